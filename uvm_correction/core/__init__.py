@@ -1,0 +1,1 @@
+"""ROS-free core: frames, correction, trajectory, arm, actuators, metrics, simulator."""

@@ -1,0 +1,25 @@
+"""The correction of eq. (2): the world target re-expressed in the moving body frame.
+
+``P* = R^T (P - Pc)``: P is the desired effector point in the world frame, Pc
+the measured offset of the vehicle centre C, R the measured body-to-world
+rotation of eq. (4) (see :mod:`uvm_correction.core.rotation`). P* has its
+origin at C and body axes. Inputs broadcast: one sample (shapes (3,), (3,),
+(3, 3)) or a time series ((N, 3), (N, 3), (N, 3, 3)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def correct(target_world: ArrayLike, vehicle_position: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
+    """Body-frame target ``R^T (P - Pc)`` [m]."""
+    offset = np.asarray(target_world, dtype=float) - np.asarray(vehicle_position, dtype=float)
+    return np.einsum("...ji,...j->...i", np.asarray(rotation, dtype=float), offset)
+
+
+def uncorrect(target_body: ArrayLike, vehicle_position: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
+    """World point ``Pc + R P*`` [m]: the inverse of :func:`correct`."""
+    rotated = np.einsum("...ij,...j->...i", np.asarray(rotation, dtype=float), np.asarray(target_body, dtype=float))
+    return np.asarray(vehicle_position, dtype=float) + rotated

@@ -1,0 +1,195 @@
+"""Frames, attitude angles and rotations: the one place the conventions are fixed.
+
+Frames (paper section 2)
+    world ``XYZ``: origin at the vehicle centre C in its initial position, Z up,
+    Y the vehicle's initial longitudinal (forward) axis, X = Y x Z to starboard.
+    body ``X*Y*Z*``: fixed to the vehicle at C, equal to the world frame at the
+    start. Both are right-forward-up, not REP 103's forward-left-up.
+
+Attitude (paper eq. 3-4)
+    alpha: trim (pitch), about the lateral axis X*;
+    beta: yaw, about the vertical axis Z;
+    gamma: roll, about the longitudinal axis Y*.
+    ``R = Rz(beta) @ Rx(alpha) @ Ry(gamma)`` maps body coordinates to world
+    coordinates: ``p_world = Pc + R @ p_body``. Angles are radians.
+
+Quaternions
+    Always ROS order ``(x, y, z, w)``, unit norm, equal to the product
+    ``qz(beta) * qx(alpha) * qy(gamma)`` so that they give the same R as eq. 4.
+    q and -q are the same rotation; functions that return a quaternion return
+    the one with ``w >= 0``.
+
+Gimbal lock
+    ``alpha = asin(R[2, 1])`` lies in [-pi/2, pi/2]. Where ``cos(alpha)`` is
+    below ``GIMBAL_LOCK_COS`` yaw and roll turn about the same axis and only
+    their sum (alpha > 0) or difference (alpha < 0) is defined; the convention
+    is then ``gamma = 0`` and the whole turn goes into beta.
+
+Angular velocity
+    ``omega_body = R^T omega_world``; both are derived from the angle rates by
+    :func:`angular_velocity_body` and :func:`angular_velocity_world`.
+
+All functions accept scalars or arrays of angles (any shape ``S``) and return
+arrays of shape ``S + (3, 3)``, ``S + (4,)`` or ``S + (3,)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+GIMBAL_LOCK_COS = 1e-9
+"""Below this cos(alpha) yaw and roll are not separable (see module docstring)."""
+
+
+def rotation_x(angle: ArrayLike) -> FloatArray:
+    """Elementary rotation about X by ``angle`` [rad] (paper eq. 3, R_X*,alpha)."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    return np.stack(
+        [np.stack([one, zero, zero], -1), np.stack([zero, c, -s], -1), np.stack([zero, s, c], -1)],
+        -2,
+    )
+
+
+def rotation_y(angle: ArrayLike) -> FloatArray:
+    """Elementary rotation about Y by ``angle`` [rad] (paper eq. 3, R_Y*,gamma)."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    return np.stack(
+        [np.stack([c, zero, s], -1), np.stack([zero, one, zero], -1), np.stack([-s, zero, c], -1)],
+        -2,
+    )
+
+
+def rotation_z(angle: ArrayLike) -> FloatArray:
+    """Elementary rotation about Z by ``angle`` [rad] (paper eq. 3, R_Z,beta)."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    return np.stack(
+        [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1), np.stack([zero, zero, one], -1)],
+        -2,
+    )
+
+
+def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:
+    """Body-to-world rotation of eq. (4): ``Rz(beta) @ Rx(alpha) @ Ry(gamma)``."""
+    return rotation_z(beta) @ rotation_x(alpha) @ rotation_y(gamma)
+
+
+def _axis_quaternion(axis: int, angle: ArrayLike) -> FloatArray:
+    half = 0.5 * np.asarray(angle, dtype=float)
+    q = np.zeros(half.shape + (4,))
+    q[..., axis] = np.sin(half)
+    q[..., 3] = np.cos(half)
+    return q
+
+
+def quaternion_multiply(left: ArrayLike, right: ArrayLike) -> FloatArray:
+    """Hamilton product ``left * right`` of (x, y, z, w) quaternions."""
+    a, b = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        -1,
+    )
+
+
+def canonical_quaternion(quaternion: ArrayLike) -> FloatArray:
+    """The same rotation with ``w >= 0`` (q and -q are equal rotations)."""
+    q = np.asarray(quaternion, dtype=float)
+    return np.where(q[..., 3:4] < 0.0, -q, q)
+
+
+def quaternion_from_angles(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of eq. (4): ``qz(beta) * qx(alpha) * qy(gamma)``."""
+    q = quaternion_multiply(
+        quaternion_multiply(_axis_quaternion(2, beta), _axis_quaternion(0, alpha)),
+        _axis_quaternion(1, gamma),
+    )
+    return canonical_quaternion(q)
+
+
+def matrix_from_quaternion(quaternion: ArrayLike) -> FloatArray:
+    """Rotation matrix of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = np.moveaxis(np.asarray(quaternion, dtype=float), -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def angles_from_matrix(rotation: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(alpha, beta, gamma) of a rotation matrix, inverse of :func:`rotation_matrix`.
+
+    Reads eq. (4): ``R[2,1] = sin(alpha)``, ``R[0,1] = -sin(beta) cos(alpha)``,
+    ``R[1,1] = cos(beta) cos(alpha)``, ``R[2,0] = -sin(gamma) cos(alpha)``,
+    ``R[2,2] = cos(gamma) cos(alpha)``. At gimbal lock gamma is 0.
+    """
+    r = np.asarray(rotation, dtype=float)
+    sin_alpha = np.clip(r[..., 2, 1], -1.0, 1.0)
+    alpha = np.arcsin(sin_alpha)
+    cos_alpha = np.sqrt(np.maximum(0.0, r[..., 0, 1] ** 2 + r[..., 1, 1] ** 2))
+    locked = cos_alpha < GIMBAL_LOCK_COS
+    beta = np.where(locked, np.arctan2(r[..., 1, 0], r[..., 0, 0]), np.arctan2(-r[..., 0, 1], r[..., 1, 1]))
+    gamma = np.where(locked, 0.0, np.arctan2(-r[..., 2, 0], r[..., 2, 2]))
+    return alpha, beta, gamma
+
+
+def angles_from_quaternion(quaternion: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(alpha, beta, gamma) of a unit quaternion (x, y, z, w)."""
+    return angles_from_matrix(matrix_from_quaternion(quaternion))
+
+
+def angular_velocity_body(angles: ArrayLike, angle_rates: ArrayLike) -> FloatArray:
+    """Body-frame angular velocity [rad/s] from (alpha, beta, gamma) and their rates.
+
+    ``omega_body = alpha' [cg, 0, sg] + beta' [-sg ca, sa, cg ca] + gamma' [0, 1, 0]``.
+    ``angles`` and ``angle_rates`` have shape ``S + (3,)`` in the order
+    (alpha, beta, gamma).
+    """
+    a, _, g = np.moveaxis(np.asarray(angles, dtype=float), -1, 0)
+    da, db, dg = np.moveaxis(np.asarray(angle_rates, dtype=float), -1, 0)
+    ca, sa, cg, sg = np.cos(a), np.sin(a), np.cos(g), np.sin(g)
+    return np.stack([da * cg - db * sg * ca, db * sa + dg, da * sg + db * cg * ca], -1)
+
+
+def angular_acceleration_body(
+    angles: ArrayLike, angle_rates: ArrayLike, angle_accelerations: ArrayLike
+) -> FloatArray:
+    """Time derivative of :func:`angular_velocity_body` [rad/s^2]."""
+    a, _, g = np.moveaxis(np.asarray(angles, dtype=float), -1, 0)
+    da, db, dg = np.moveaxis(np.asarray(angle_rates, dtype=float), -1, 0)
+    dda, ddb, ddg = np.moveaxis(np.asarray(angle_accelerations, dtype=float), -1, 0)
+    ca, sa, cg, sg = np.cos(a), np.sin(a), np.cos(g), np.sin(g)
+    return np.stack(
+        [
+            dda * cg - da * dg * sg - ddb * sg * ca - db * (dg * cg * ca - da * sg * sa),
+            ddb * sa + db * da * ca + ddg,
+            dda * sg + da * dg * cg + ddb * cg * ca - db * (dg * sg * ca + da * cg * sa),
+        ],
+        -1,
+    )
+
+
+def angular_velocity_world(angles: ArrayLike, angle_rates: ArrayLike) -> FloatArray:
+    """World-frame angular velocity [rad/s]: ``R @ omega_body``."""
+    a, b, g = np.moveaxis(np.asarray(angles, dtype=float), -1, 0)
+    rotation = rotation_matrix(a, b, g)
+    body = angular_velocity_body(angles, angle_rates)
+    return np.einsum("...ij,...j->...i", rotation, body)

@@ -1,0 +1,1 @@
+"""rclpy nodes, one executable each (see setup.py)."""

@@ -1,0 +1,1 @@
+"""ROS plumbing shared by the nodes: parameters, message conversion, QoS, process entry."""
