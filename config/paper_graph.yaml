@@ -1,0 +1,44 @@
+# The paper's scenario for the node graph: `ros2 run uvm_correction <node> --ros-args --params-file <this>`.
+# Units SI, angles in radians. The same values as config/paper_scenario.yaml (offline simulator).
+/**:
+  ros__parameters:
+    world_frame: world
+    body_frame: body
+
+nav_gyro_sim:
+  ros__parameters:
+    nav_rate: 50.0        # [Hz] navigation fixes (position of C)
+    gyro_rate: 200.0      # [Hz] attitude and rates
+    truth_rate: 200.0     # [Hz] ground truth for the plant
+    position_noise: 0.0   # [m]
+    attitude_noise: 0.0   # [rad]
+    latency: 0.0          # [s]
+
+fps:
+  ros__parameters:
+    rate: 200.0           # [Hz]
+    gx: "0.3*sin(7*y) + 0.1"
+    gz: "1.0"
+    y0: 0.0               # [m]
+    speed: 0.1            # [m/s]
+    ramp_time: 1.0        # [s]
+
+cmt:
+  ros__parameters:
+    correction_enabled: true
+    sensor_timeout: 0.2   # [s]
+    max_extrapolation: 0.05   # [s]
+
+ipk:
+  ros__parameters:
+    solver: closed_form
+    mount_position: [0.1, -0.2, 0.6]   # [m] point O, body frame
+
+arm_plant:
+  ros__parameters:
+    period: 0.001         # [s] CS and actuator period
+    publish_rate: 200.0   # [Hz]
+    control_law: feedforward
+    proportional_gain: 10.0   # [V/rad]
+    voltage_limit: 48.0   # [V]
+    mount_position: [0.1, -0.2, 0.6]   # [m]

@@ -1,0 +1,125 @@
+"""Shared helpers for in-process ROS tests.
+
+Every test gets a private rclpy ``Context`` (so tests never share a global
+state) and spins with deadline loops instead of sleeps::
+
+    with ros_context() as ctx:
+        node = rclpy.node.Node("probe", context=ctx)
+        executor = make_executor(ctx, node)
+        assert spin_until(executor, lambda: len(received) >= 10, timeout=5.0)
+
+DDS stays on this machine: ``test/conftest.py`` sets ROS_AUTOMATIC_DISCOVERY_RANGE,
+unsets ROS_STATIC_PEERS and picks a ROS_DOMAIN_ID before rclpy is imported.
+:func:`subprocess_env` returns the same settings for child processes.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@contextmanager
+def ros_context(args: list[str] | None = None) -> Iterator[Context]:
+    """A private, initialised rclpy context, shut down on exit (also on failure).
+
+    No signal handlers are installed (pytest keeps its own SIGINT handling).
+    """
+    ctx = Context()
+    rclpy.init(args=args, context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        yield ctx
+    finally:
+        ctx.try_shutdown()
+
+
+def make_executor(ctx: Context, *nodes: Node) -> SingleThreadedExecutor:
+    """A ``SingleThreadedExecutor`` bound to ``ctx`` with ``nodes`` added."""
+    executor = SingleThreadedExecutor(context=ctx)
+    for node in nodes:
+        executor.add_node(node)
+    return executor
+
+
+def spin_until(
+    executor: SingleThreadedExecutor,
+    predicate: Callable[[], bool],
+    timeout: float,
+    step: float = 0.02,
+) -> bool:
+    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` [s] passed; return predicate()."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return bool(predicate())
+
+
+def spin_for(executor: SingleThreadedExecutor, duration: float, step: float = 0.02) -> None:
+    """Spin ``executor`` for ``duration`` [s]."""
+    deadline = time.monotonic() + duration
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=min(step, max(0.0, deadline - time.monotonic())))
+
+
+def wait_for_subscribers(
+    executor: SingleThreadedExecutor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
+) -> bool:
+    """Spin until every publisher has >= ``count`` matched subscriptions."""
+    return spin_until(
+        executor,
+        lambda: all(p.get_subscription_count() >= count for p in publishers),  # type: ignore[attr-defined]
+        timeout,
+    )
+
+
+def wait_for_publishers(
+    executor: SingleThreadedExecutor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
+) -> bool:
+    """Spin until every subscription has >= ``count`` matched publishers."""
+    return spin_until(
+        executor,
+        lambda: all(s.get_publisher_count() >= count for s in subscriptions),  # type: ignore[attr-defined]
+        timeout,
+    )
+
+
+def subprocess_env(**extra: str) -> dict[str, str]:
+    """Environment for a child ROS process: localhost-only DDS, same domain, repo on PYTHONPATH."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("ROS_DOMAIN_ID", "0")
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])])
+    env["PYTHONUNBUFFERED"] = "1"
+    env.update(extra)
+    return env
+
+
+def start_node_process(module: str, ros_args: Sequence[str] = (), **popen: object) -> subprocess.Popen[str]:
+    """Start ``python -m <module> --ros-args <ros_args>`` with :func:`subprocess_env`."""
+    cmd = [sys.executable, "-m", module]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
+    return subprocess.Popen(  # type: ignore[call-overload,no-any-return]
+        cmd,
+        env=subprocess_env(),
+        cwd=str(REPO_ROOT),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **popen,
+    )

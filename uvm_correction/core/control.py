@@ -1,0 +1,300 @@
+"""Joint control systems (CS) closing the loop around the actuator W(s) = k / ((T1 s + 1) s).
+
+Every controller maps the joint reference ``(q*, q*', q*'')`` at the current tick
+and the measured joint state ``(q, q')`` to the motor voltage, which is held
+constant until the next tick (zero-order hold, period ``h``). They share the
+:class:`Controller` protocol so the simulator and the plant node can swap them.
+
+:class:`ProportionalControl` - the baseline, ``u = kp (q* - q)``.
+    The continuous closed loop is ``T1 s^2 + s + k kp``; ``kp = 1 / (4 k T1)``
+    (10 V/rad for the default motor) makes it critically damped with a double
+    pole at ``-1 / (2 T1)`` (-10 rad/s). A ramp ``q*`` is followed with the
+    constant lag ``q*' / (k kp)``, which is why this loop is far too inaccurate.
+
+:class:`FeedforwardControl` - the project's CS: model inverse plus state feedback::
+
+    u = [q*' + (T1 + h/2) q*''] / k  +  Kp (q* - q) + Kd (q*' - q')
+
+    Feedforward: the continuous model inverse ``u* = (q*' + T1 q*'') / k``
+    evaluated at the middle of the hold interval, ``t_k + h/2``, predicted to
+    first order from the reference's derivatives (``q*'(t_k + h/2) = q*' +
+    h/2 q*''``; the jerk is not available, so ``q*''`` is held). A constant
+    voltage over ``[t_k, t_k + h]`` equal to the interval's mid value matches
+    the mean of the ideal input; evaluating ``u*`` at ``t_k`` instead is half a
+    period late, which leaves an acceleration error ``k / T1 * h/2 * du*/dt``.
+    Measured (3 joints, q* = 0.3 sin 1.3t + 0.2 sin(2.7t + 0.4), 10 s, h = 1 ms,
+    default gains): max |q - q*| = 4.9e-5 rad with ``u*(t_k)``, 5.7e-6 rad with
+    the mid-interval law, 5.7e-6 rad with an input chosen by least squares so
+    that the exact discrete model goes from the reference state at ``t_k`` to
+    the Taylor-predicted one at ``t_k + h``; the mid-interval law is as good
+    and simpler, so it is the one kept. What is left is the missing jerk term
+    ``T1 h/2 q*''' / k``.
+
+    Feedback: ``K = [Kp, Kd]`` places both poles of the exact discrete closed
+    loop ``A - B K`` at ``z = exp(-bandwidth h)`` (Ackermann), i.e. a critically
+    damped loop of natural frequency ``bandwidth``. The default 20 rad/s is the
+    motor's own pole ``1 / T1``: continuous-equivalent gains Kp = 40 V/rad,
+    Kd = 2 V s/rad (39.6 and 1.98 at h = 1 ms), so a 0.1 rad disturbance asks
+    for about 4 V, far inside the 48 V limit, and the loop does not amplify
+    measurement noise beyond the motor's bandwidth. A higher bandwidth lowers
+    the residual error roughly in proportion (40 rad/s: 1.5e-6 rad) at the price
+    of noise and delay sensitivity.
+
+All controllers clip the voltage to ``+-voltage_limit``; the loops have no
+integrator, so clipping needs no anti-windup.
+
+:class:`ReferenceEstimator` turns a stream of ``(time, q*)`` samples into a
+:class:`Reference` by a least-squares polynomial fit over the last samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uvm_correction.core.actuator import ActuatorParameters, discretize
+
+FloatArray = NDArray[np.float64]
+
+
+def _as_vector(name: str, value: ArrayLike) -> FloatArray:
+    array = np.array(value, dtype=float).reshape(-1) if np.ndim(value) == 0 else np.array(value, dtype=float)
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {array}")
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Joint reference at one tick: ``q*`` [rad], ``q*'`` [rad/s], ``q*''`` [rad/s^2], each (n,)."""
+
+    position: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
+
+    def __post_init__(self) -> None:
+        position = _as_vector("position", self.position)
+        velocity = _as_vector("velocity", self.velocity)
+        acceleration = _as_vector("acceleration", self.acceleration)
+        if not (position.shape == velocity.shape == acceleration.shape):
+            raise ValueError(
+                "Reference position, velocity and acceleration must have the same shape, got "
+                f"{position.shape}, {velocity.shape}, {acceleration.shape}"
+            )
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "velocity", velocity)
+        object.__setattr__(self, "acceleration", acceleration)
+
+    @classmethod
+    def hold(cls, position: ArrayLike) -> Reference:
+        """Stand still at ``position``."""
+        q = _as_vector("position", position)
+        return cls(q, np.zeros_like(q), np.zeros_like(q))
+
+
+class Controller(Protocol):
+    """A joint control system: reference and measured state in, motor voltage [V] out."""
+
+    def voltage(self, reference: Reference, position: np.ndarray, velocity: np.ndarray) -> np.ndarray: ...
+
+
+def _state(reference: Reference, position: ArrayLike, velocity: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    q = _as_vector("position", position)
+    w = _as_vector("velocity", velocity)
+    if q.shape != reference.position.shape or w.shape != reference.position.shape:
+        raise ValueError(
+            f"state shapes {q.shape}, {w.shape} do not match the reference {reference.position.shape}"
+        )
+    return q, w
+
+
+def _clip(u: FloatArray, limit: float) -> tuple[FloatArray, NDArray[np.bool_]]:
+    saturated = np.abs(u) > limit
+    return np.clip(u, -limit, limit), saturated
+
+
+def critically_damped_gain(params: ActuatorParameters) -> float:
+    """``kp = 1 / (4 k T1)`` [V/rad]: the P gain making ``T1 s^2 + s + k kp`` critically damped."""
+    return 1.0 / (4.0 * params.gain * params.time_constant)
+
+
+class ProportionalControl:
+    """Baseline CS ``u = kp (q* - q)``, clipped to the voltage limit.
+
+    ``gain=None`` takes :func:`critically_damped_gain` (10 V/rad for the default
+    motor); 40 V/rad gives ``s^2 + 20 s + 400`` (damping 0.5). ``saturated``
+    tells, per joint, whether the last call clipped.
+    """
+
+    def __init__(self, gain: float | None = None, params: ActuatorParameters | None = None) -> None:
+        self.params = params if params is not None else ActuatorParameters()
+        self.gain = critically_damped_gain(self.params) if gain is None else float(gain)
+        if not (math.isfinite(self.gain) and self.gain > 0.0):
+            raise ValueError(f"gain must be finite and > 0, got {gain!r}")
+        self.saturated: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+
+    def voltage(self, reference: Reference, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        q, _ = _state(reference, position, velocity)
+        u = self.gain * (reference.position - q)
+        u, self.saturated = _clip(u, self.params.voltage_limit)
+        return u
+
+
+def place_double_pole(a: FloatArray, b: FloatArray, pole: float) -> FloatArray:
+    """State feedback ``K`` (2,) giving ``a - b K`` the double eigenvalue ``pole`` (Ackermann)."""
+    controllability = np.column_stack([b, a @ b])
+    if abs(np.linalg.det(controllability)) < 1e-300:
+        raise ValueError("the pair (A, B) is not controllable")
+    characteristic = a @ a - 2.0 * pole * a + pole * pole * np.eye(2)
+    gains: FloatArray = np.linalg.solve(controllability, np.eye(2))[1] @ characteristic
+    return gains
+
+
+class FeedforwardControl:
+    """Mid-interval model-inverse feedforward plus discrete state feedback (see the module text).
+
+    ``u = [q*' + (T1 + h/2) q*''] / k + Kp (q* - q) + Kd (q*' - q')``, clipped to
+    the voltage limit; ``Kp, Kd`` place both poles of the exact discrete loop at
+    ``exp(-bandwidth * period)``. ``saturated`` tells, per joint, whether the
+    last call clipped.
+    """
+
+    def __init__(
+        self, params: ActuatorParameters | None = None, period: float = 1e-3, bandwidth: float = 20.0
+    ) -> None:
+        self.params = params if params is not None else ActuatorParameters()
+        if not (math.isfinite(bandwidth) and bandwidth > 0.0):
+            raise ValueError(f"bandwidth must be finite and > 0, got {bandwidth!r}")
+        self.period = float(period)
+        self.bandwidth = float(bandwidth)
+        a, b = discretize(self.params, self.period)
+        self.pole = math.exp(-self.bandwidth * self.period)
+        self.position_gain, self.velocity_gain = (float(g) for g in place_double_pole(a, b, self.pole))
+        self.feedforward_acceleration_gain = self.params.time_constant + 0.5 * self.period
+        self.saturated: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+
+    def feedforward(self, reference: Reference) -> FloatArray:
+        """The model-inverse voltage alone [V] (not clipped)."""
+        k = self.params.gain
+        result: FloatArray = (
+            reference.velocity + self.feedforward_acceleration_gain * reference.acceleration
+        ) / k
+        return result
+
+    def voltage(self, reference: Reference, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        q, w = _state(reference, position, velocity)
+        u = (
+            self.feedforward(reference)
+            + self.position_gain * (reference.position - q)
+            + self.velocity_gain * (reference.velocity - w)
+        )
+        u, self.saturated = _clip(u, self.params.voltage_limit)
+        return u
+
+
+@dataclass
+class ReferenceEstimator:
+    """``q*'`` and ``q*''`` from a stream of ``(time, q*)`` samples.
+
+    Method: a least-squares polynomial of ``degree`` (2 by default, so exact for
+    quadratics) through the last ``window`` samples, in the time variable
+    ``(t - t_last) / span`` so the fit is well conditioned for any sample
+    spacing; sample times may be irregular. :meth:`reference` evaluates the fit
+    and its two derivatives at the requested time, clamped to
+    ``[t_first, t_last + max_extrapolation]`` of the window (a little
+    extrapolation forward is allowed, never far).
+
+    The fit's derivatives refer to the middle of the window, so they lag: with
+    5 samples at 1 ms a quadratic's acceleration is about 2 ms late. On the
+    multi-sine test of :class:`FeedforwardControl` (clean samples at 1 ms) this
+    raises the max tracking error from 5.7e-6 rad (exact derivatives) to
+    2.9e-5 rad; a cubic (``degree=3``) brings it back to 5.7e-6 rad on clean
+    samples but amplifies sample noise more. With fewer than ``degree + 1``
+    samples (and always with fewer than 3) the reference is the latest sample
+    with zero derivatives.
+
+    A sample at the latest time replaces it; a sample older than the latest
+    means the clock went back (a restarted simulation) and resets the window to
+    that sample. Non-finite samples are refused with ``ValueError``, so the
+    output is never NaN. :meth:`reference` before any sample raises
+    ``LookupError``.
+    """
+
+    joints: int
+    window: int = 5
+    degree: int = 2
+    max_extrapolation: float = 0.05
+    _times: deque[float] = field(init=False, repr=False)
+    _positions: deque[FloatArray] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.joints < 1:
+            raise ValueError(f"joints must be >= 1, got {self.joints}")
+        if self.degree not in (2, 3):
+            raise ValueError(f"degree must be 2 or 3, got {self.degree}")
+        if self.window < self.degree + 1:
+            raise ValueError(f"window must be >= degree + 1 = {self.degree + 1}, got {self.window}")
+        if not (math.isfinite(self.max_extrapolation) and self.max_extrapolation >= 0.0):
+            raise ValueError(f"max_extrapolation must be finite and >= 0, got {self.max_extrapolation!r}")
+        self._times = deque(maxlen=self.window)
+        self._positions = deque(maxlen=self.window)
+
+    def __len__(self) -> int:
+        return len(self._times)
+
+    def reset(self) -> None:
+        """Forget every sample."""
+        self._times.clear()
+        self._positions.clear()
+
+    def add(self, time: float, position: ArrayLike) -> None:
+        """Add the sample ``q*(time)`` (shape (joints,))."""
+        t = float(time)
+        if not math.isfinite(t):
+            raise ValueError(f"sample time must be finite, got {time!r}")
+        q = _as_vector("position", position)
+        if q.shape != (self.joints,):
+            raise ValueError(f"position must have shape ({self.joints},), got {q.shape}")
+        if self._times and t <= self._times[-1]:
+            if t == self._times[-1]:
+                self._positions[-1] = q
+                return
+            self.reset()
+        self._times.append(t)
+        self._positions.append(q)
+
+    def reference(self, time: float) -> Reference:
+        """The estimated reference at ``time`` (clamped to the window, see the class text)."""
+        if not self._times:
+            raise LookupError("ReferenceEstimator has no samples yet")
+        latest = self._positions[-1]
+        count = len(self._times)
+        if count < max(3, self.degree + 1):
+            return Reference.hold(latest)
+        times = np.fromiter(self._times, dtype=float, count=count)
+        values = np.stack(list(self._positions))
+        t_last = times[-1]
+        span = t_last - times[0]
+        t = float(time) if math.isfinite(time) else t_last
+        t = min(max(t, times[0]), t_last + self.max_extrapolation)
+        tau = (times - t_last) / span
+        vandermonde = np.vander(tau, self.degree + 1, increasing=True)
+        coefficients, *_ = np.linalg.lstsq(vandermonde, values, rcond=None)
+        x = (t - t_last) / span
+        powers = np.array([x**i for i in range(self.degree + 1)])
+        d1 = np.array([i * x ** (i - 1) if i >= 1 else 0.0 for i in range(self.degree + 1)]) / span
+        d2 = np.array([i * (i - 1) * x ** (i - 2) if i >= 2 else 0.0 for i in range(self.degree + 1)])
+        d2 = d2 / (span * span)
+        position = powers @ coefficients
+        velocity = d1 @ coefficients
+        acceleration = d2 @ coefficients
+        if not all(np.all(np.isfinite(v)) for v in (position, velocity, acceleration)):
+            return Reference.hold(latest)
+        return Reference(position, velocity, acceleration)

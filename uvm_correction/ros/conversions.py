@@ -1,0 +1,293 @@
+"""ROS message <-> plain numbers (no maths beyond copying).
+
+Conventions: time stamps are ``int`` nanoseconds; positions and vectors are
+``float64`` arrays of shape (3,); quaternions are ``float64`` arrays in
+``(x, y, z, w)`` order, shape (4,); covariances are row-major (9,) arrays.
+
+Builders (``*_to_msg``, ``build_*``) refuse NaN/Inf: they raise ``ValueError``
+naming the offending field, so no node publishes a non-finite number.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable, Mapping, Sequence
+from typing import NamedTuple
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import Imu, JointState
+
+NS_PER_S = 1_000_000_000
+
+ArrayLike = Sequence[float] | np.ndarray
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def _as_vector(name: str, value: ArrayLike, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (size,):
+        raise ValueError(f"field '{name}' must have {size} elements, got shape {np.shape(value)}")
+    return arr
+
+
+def require_finite(name: str, value: float | ArrayLike) -> None:
+    """Raise ``ValueError`` naming ``name`` if ``value`` contains NaN or Inf."""
+    arr = np.asarray(value, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr.reshape(-1)))
+        raise ValueError(f"field '{name}' is not finite (bad element(s) {bad.tolist()}): {arr.tolist()}")
+
+
+def all_finite(msg_fields: Mapping[str, float | ArrayLike] | Iterable[float | ArrayLike]) -> bool:
+    """True if every value (scalar or array) in ``msg_fields`` is finite."""
+    values = msg_fields.values() if isinstance(msg_fields, Mapping) else msg_fields
+    return all(bool(np.all(np.isfinite(np.asarray(v, dtype=np.float64)))) for v in values)
+
+
+def non_finite_fields(msg_fields: Mapping[str, float | ArrayLike]) -> list[str]:
+    """Names of the entries of ``msg_fields`` that contain NaN or Inf."""
+    return [k for k, v in msg_fields.items() if not np.all(np.isfinite(np.asarray(v, dtype=np.float64)))]
+
+
+# --------------------------------------------------------------------------- stamps
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """``builtin_interfaces/Time`` -> int nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """int nanoseconds (>= 0) -> ``builtin_interfaces/Time``."""
+    ns = int(ns)
+    if ns < 0:
+        raise ValueError(f"field 'stamp' must be >= 0 ns, got {ns}")
+    sec, nanosec = divmod(ns, NS_PER_S)
+    if sec > 2**31 - 1:
+        raise ValueError(f"field 'stamp' out of range for builtin_interfaces/Time: {ns} ns")
+    return Time(sec=sec, nanosec=nanosec)
+
+
+# --------------------------------------------------------------------------- PoseStamped
+
+
+class PoseData(NamedTuple):
+    """Plain content of a ``geometry_msgs/PoseStamped``."""
+
+    stamp_ns: int
+    frame_id: str
+    position: np.ndarray  # (3,)
+    quaternion: np.ndarray  # (4,) xyzw
+
+
+def pose_from_msg(msg: PoseStamped) -> PoseData:
+    """``PoseStamped`` -> :class:`PoseData`."""
+    p = msg.pose.position
+    q = msg.pose.orientation
+    return PoseData(
+        stamp_to_ns(msg.header.stamp),
+        msg.header.frame_id,
+        np.array([p.x, p.y, p.z], dtype=np.float64),
+        np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
+    )
+
+
+def pose_to_msg(stamp_ns: int, frame_id: str, position: ArrayLike, quaternion: ArrayLike) -> PoseStamped:
+    """Build a ``PoseStamped``; quaternion in xyzw order. Refuses NaN/Inf."""
+    pos = _as_vector("pose.position", position, 3)
+    quat = _as_vector("pose.orientation", quaternion, 4)
+    require_finite("pose.position", pos)
+    require_finite("pose.orientation", quat)
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pos)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    return msg
+
+
+# --------------------------------------------------------------------------- Imu
+
+
+class ImuData(NamedTuple):
+    """Plain content of a ``sensor_msgs/Imu``."""
+
+    stamp_ns: int
+    frame_id: str
+    quaternion: np.ndarray  # (4,) xyzw
+    angular_velocity: np.ndarray  # (3,) [rad/s]
+    linear_acceleration: np.ndarray  # (3,) [m/s^2]
+    orientation_covariance: np.ndarray  # (9,) row-major
+    angular_velocity_covariance: np.ndarray  # (9,)
+    linear_acceleration_covariance: np.ndarray  # (9,)
+
+
+def imu_from_msg(msg: Imu) -> ImuData:
+    """``Imu`` -> :class:`ImuData` (covariances as row-major (9,) arrays)."""
+    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return ImuData(
+        stamp_to_ns(msg.header.stamp),
+        msg.header.frame_id,
+        np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
+        np.array([w.x, w.y, w.z], dtype=np.float64),
+        np.array([a.x, a.y, a.z], dtype=np.float64),
+        np.array(msg.orientation_covariance, dtype=np.float64),
+        np.array(msg.angular_velocity_covariance, dtype=np.float64),
+        np.array(msg.linear_acceleration_covariance, dtype=np.float64),
+    )
+
+
+def imu_to_msg(
+    stamp_ns: int,
+    frame_id: str,
+    quaternion: ArrayLike,
+    angular_velocity: ArrayLike,
+    linear_acceleration: ArrayLike,
+    orientation_covariance: ArrayLike | None = None,
+    angular_velocity_covariance: ArrayLike | None = None,
+    linear_acceleration_covariance: ArrayLike | None = None,
+) -> Imu:
+    """Build an ``Imu``. Covariances default to zeros ("unknown"). Refuses NaN/Inf.
+
+    ROS convention: a covariance whose first element is -1 means "not provided";
+    -1 is finite and therefore allowed.
+    """
+    fields: dict[str, np.ndarray] = {
+        "orientation": _as_vector("orientation", quaternion, 4),
+        "angular_velocity": _as_vector("angular_velocity", angular_velocity, 3),
+        "linear_acceleration": _as_vector("linear_acceleration", linear_acceleration, 3),
+    }
+    for name, cov in (
+        ("orientation_covariance", orientation_covariance),
+        ("angular_velocity_covariance", angular_velocity_covariance),
+        ("linear_acceleration_covariance", linear_acceleration_covariance),
+    ):
+        fields[name] = np.zeros(9) if cov is None else _as_vector(name, np.asarray(cov).reshape(-1), 9)
+    for name, arr in fields.items():
+        require_finite(name, arr)
+    msg = Imu()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    q = fields["orientation"]
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
+    w = fields["angular_velocity"]
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in w)
+    a = fields["linear_acceleration"]
+    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (float(v) for v in a)
+    msg.orientation_covariance = fields["orientation_covariance"]
+    msg.angular_velocity_covariance = fields["angular_velocity_covariance"]
+    msg.linear_acceleration_covariance = fields["linear_acceleration_covariance"]
+    return msg
+
+
+# --------------------------------------------------------------------------- JointState
+
+
+class JointStateData(NamedTuple):
+    """Plain content of a ``sensor_msgs/JointState`` (empty arrays where not filled)."""
+
+    stamp_ns: int
+    names: list[str]
+    positions: np.ndarray  # (n,) [rad] or [m]
+    velocities: np.ndarray  # (n,) or (0,)
+    efforts: np.ndarray  # (n,) or (0,)
+    frame_id: str = ""
+
+
+def joint_state_from_msg(msg: JointState) -> JointStateData:
+    """``JointState`` -> :class:`JointStateData`."""
+    return JointStateData(
+        stamp_to_ns(msg.header.stamp),
+        list(msg.name),
+        np.array(msg.position, dtype=np.float64),
+        np.array(msg.velocity, dtype=np.float64),
+        np.array(msg.effort, dtype=np.float64),
+        msg.header.frame_id,
+    )
+
+
+def joint_state_to_msg(
+    stamp_ns: int,
+    names: Sequence[str],
+    positions: ArrayLike,
+    velocities: ArrayLike | None = None,
+    efforts: ArrayLike | None = None,
+    frame_id: str = "",
+) -> JointState:
+    """Build a ``JointState``. velocities/efforts may be omitted (left empty). Refuses NaN/Inf.
+
+    Every non-empty array must have one entry per name.
+    """
+    n = len(names)
+    arrays: dict[str, np.ndarray] = {}
+    for name, value in (("position", positions), ("velocity", velocities), ("effort", efforts)):
+        arr = np.zeros(0) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
+        if arr.size not in (0, n) or (name == "position" and arr.size != n):
+            raise ValueError(f"field '{name}' must have {n} elements (one per name), got {arr.size}")
+        require_finite(name, arr)
+        arrays[name] = arr
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = [str(s) for s in names]
+    msg.position = arrays["position"].tolist()
+    msg.velocity = arrays["velocity"].tolist()
+    msg.effort = arrays["effort"].tolist()
+    return msg
+
+
+# --------------------------------------------------------------------------- generic
+
+
+def msg_fields(msg: object, prefix: str = "") -> dict[str, float | np.ndarray]:
+    """Flatten the numeric (float/int/array) fields of a ROS message, dotted names.
+
+    Useful with :func:`all_finite` / :func:`non_finite_fields` to check an incoming
+    message before using it.
+    """
+    out: dict[str, float | np.ndarray] = {}
+    slots = getattr(msg, "get_fields_and_field_types", None)
+    if slots is None:
+        return out
+    for name in slots():
+        value = getattr(msg, name)
+        key = f"{prefix}{name}"
+        if isinstance(value, bool | str | bytes):
+            continue
+        if isinstance(value, int | float):
+            out[key] = float(value)
+        elif isinstance(value, np.ndarray) or (
+            isinstance(value, Sequence | np.ndarray)
+            and len(value) > 0
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        ):
+            out[key] = np.asarray(value, dtype=np.float64)
+        elif hasattr(value, "get_fields_and_field_types"):
+            out.update(msg_fields(value, prefix=f"{key}."))
+        elif isinstance(value, Sequence):
+            for i, item in enumerate(value):
+                if hasattr(item, "get_fields_and_field_types"):
+                    out.update(msg_fields(item, prefix=f"{key}[{i}]."))
+    return out
+
+
+def msg_is_finite(msg: object) -> bool:
+    """True if every numeric field of ``msg`` (recursively) is finite."""
+    return all_finite(msg_fields(msg))
+
+
+def message_class(msgtype: str) -> type:
+    """``"pkg/msg/Name"`` (as in the graph and in bags) -> the rclpy message class.
+
+    Raises ``ImportError`` / ``AttributeError`` if the package is not available.
+    """
+    parts = msgtype.split("/")
+    if len(parts) != 3:
+        raise ValueError(f"message type must look like 'pkg/msg/Name', got {msgtype!r}")
+    pkg, sub, name = parts
+    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)

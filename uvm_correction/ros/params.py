@@ -1,0 +1,308 @@
+"""Declarative, typed, validated parameter tables for the nodes.
+
+Each node describes its parameters once, as a sequence of :class:`ParameterSpec`.
+:func:`validate` checks values against such a table without ROS (usable in tests
+and offline tools); :func:`declare_parameters` declares the table on an rclpy
+node with full descriptors, validates the start-up values and guards every
+later runtime change.
+
+Type rules:
+
+* a ``float`` parameter accepts an ``int`` value (converted to ``float``), never a
+  ``bool``; floats must be finite;
+* an ``int`` parameter accepts only ``int`` (not ``bool``);
+* ``list[float]`` / ``list[str]`` parameters are checked element-wise (bounds and
+  choices apply to every element);
+* the type of a list parameter is taken from its default; an empty default
+  is taken as ``list[str]`` unless ``list_type`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+ParameterValueType = float | int | bool | str | list[float] | list[str]
+Kind = Literal["float", "int", "bool", "str", "float_list", "str_list"]
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: name, default, description with units, bounds, choices."""
+
+    name: str
+    default: ParameterValueType
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+    read_only: bool = False
+    list_type: Literal["float", "str"] | None = None
+
+    @property
+    def kind(self) -> Kind:
+        """Parameter kind derived from the default value."""
+        return _kind_of(self)
+
+
+class ParameterError(ValueError):
+    """A parameter value is of the wrong type, out of range or not an allowed choice."""
+
+
+def _kind_of(spec: ParameterSpec) -> Kind:
+    d = spec.default
+    if isinstance(d, bool):
+        return "bool"
+    if isinstance(d, int):
+        return "int"
+    if isinstance(d, float):
+        return "float"
+    if isinstance(d, str):
+        return "str"
+    if isinstance(d, list | tuple):
+        if spec.list_type is not None:
+            return "float_list" if spec.list_type == "float" else "str_list"
+        if len(d) == 0 or all(isinstance(v, str) for v in d):
+            return "str_list"
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in d):
+            return "float_list"
+    raise TypeError(f"parameter {spec.name!r}: unsupported default {d!r}")
+
+
+def _range_text(spec: ParameterSpec) -> str:
+    parts = []
+    if spec.choices is not None:
+        parts.append(f"one of {list(spec.choices)}")
+    if spec.minimum is not None or spec.maximum is not None:
+        lo = "-inf" if spec.minimum is None else f"{spec.minimum:g}"
+        hi = "+inf" if spec.maximum is None else f"{spec.maximum:g}"
+        parts.append(f"range [{lo}, {hi}]")
+    return ", ".join(parts) if parts else "no bounds"
+
+
+def _fail(spec: ParameterSpec, value: object, why: str) -> ParameterError:
+    return ParameterError(
+        f"parameter '{spec.name}' = {value!r}: {why} (allowed: {_range_text(spec)}; {spec.description})"
+    )
+
+
+def _check_scalar_number(spec: ParameterSpec, value: object, whole: object, as_int: bool) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _fail(spec, whole, f"expected {'int' if as_int else 'float'}, got {type(value).__name__}")
+    if as_int and not isinstance(value, int):
+        raise _fail(spec, whole, f"expected int, got {type(value).__name__}")
+    number: float | int = value if as_int else float(value)
+    if isinstance(number, float) and not math.isfinite(number):
+        raise _fail(spec, whole, "value is not finite")
+    if spec.minimum is not None and number < spec.minimum:
+        raise _fail(spec, whole, f"below minimum {spec.minimum:g}")
+    if spec.maximum is not None and number > spec.maximum:
+        raise _fail(spec, whole, f"above maximum {spec.maximum:g}")
+    return number
+
+
+def _check_str(spec: ParameterSpec, value: object, whole: object) -> str:
+    if not isinstance(value, str):
+        raise _fail(spec, whole, f"expected str, got {type(value).__name__}")
+    if spec.choices is not None and value not in spec.choices:
+        raise _fail(spec, whole, f"{value!r} is not an allowed choice")
+    return value
+
+
+def validate_one(spec: ParameterSpec, value: object) -> object:
+    """Validate (and normalise) one value for ``spec``; raise :class:`ParameterError`."""
+    kind = spec.kind
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise _fail(spec, value, f"expected bool, got {type(value).__name__}")
+        return value
+    if kind in ("float", "int"):
+        return _check_scalar_number(spec, value, value, kind == "int")
+    if kind == "str":
+        return _check_str(spec, value, value)
+    if not isinstance(value, list | tuple):
+        raise _fail(spec, value, f"expected a list, got {type(value).__name__}")
+    if kind == "float_list":
+        return [_check_scalar_number(spec, v, value, False) for v in value]
+    return [_check_str(spec, v, value) for v in value]
+
+
+def validate(specs: Sequence[ParameterSpec], values: Mapping[str, object]) -> dict[str, object]:
+    """Validate ``values`` against ``specs``; missing names take their default.
+
+    Returns a new dict with every spec'd parameter (ints converted to float for
+    float parameters, tuples to lists). Unknown names raise :class:`ParameterError`.
+    """
+    by_name = {s.name: s for s in specs}
+    unknown = sorted(set(values) - set(by_name))
+    if unknown:
+        raise ParameterError(f"unknown parameter(s) {unknown}; known: {sorted(by_name)}")
+    out: dict[str, object] = {}
+    for spec in specs:
+        out[spec.name] = validate_one(spec, values.get(spec.name, spec.default))
+    return out
+
+
+def check_specs(specs: Sequence[ParameterSpec]) -> None:
+    """Raise ``ValueError`` if the table itself is inconsistent (bad default, duplicates)."""
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError(f"duplicate parameter names in {names}")
+    for spec in specs:
+        if not spec.description.strip():
+            raise ValueError(f"parameter {spec.name!r} needs a description")
+        validate_one(spec, spec.default)
+
+
+# --------------------------------------------------------------------------- rclpy side
+
+OnChange = Callable[[dict[str, object]], None]
+
+
+def _ros_type(kind: Kind):  # type: ignore[no-untyped-def]
+    from rclpy.parameter import Parameter
+
+    return {
+        "bool": Parameter.Type.BOOL,
+        "int": Parameter.Type.INTEGER,
+        "float": Parameter.Type.DOUBLE,
+        "str": Parameter.Type.STRING,
+        "float_list": Parameter.Type.DOUBLE_ARRAY,
+        "str_list": Parameter.Type.STRING_ARRAY,
+    }[kind]
+
+
+def _descriptor(spec: ParameterSpec):  # type: ignore[no-untyped-def]
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    kind = spec.kind
+    desc = ParameterDescriptor(
+        name=spec.name,
+        type=_ros_type(kind).value,
+        description=spec.description,
+        read_only=spec.read_only,
+    )
+    constraints = []
+    if spec.choices is not None:
+        constraints.append(f"one of {list(spec.choices)}")
+    if spec.minimum is not None or spec.maximum is not None:
+        constraints.append(_range_text(spec))
+        if kind in ("float", "float_list"):
+            desc.floating_point_range = [
+                FloatingPointRange(
+                    from_value=-math.inf if spec.minimum is None else float(spec.minimum),
+                    to_value=math.inf if spec.maximum is None else float(spec.maximum),
+                    step=0.0,
+                )
+            ]
+        elif kind == "int":
+            lo = -(2**63) if spec.minimum is None else math.ceil(spec.minimum)
+            hi = 2**63 - 1 if spec.maximum is None else math.floor(spec.maximum)
+            desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    desc.additional_constraints = "; ".join(constraints)
+    return desc
+
+
+def _coerce_for_ros(spec: ParameterSpec, value: object) -> object:
+    """Bring a validated value to the exact Python type rclpy expects for the descriptor."""
+    kind = spec.kind
+    if kind == "float":
+        return float(value)  # type: ignore[arg-type]
+    if kind == "float_list":
+        return [float(v) for v in value]  # type: ignore[attr-defined]
+    if kind == "str_list":
+        return [str(v) for v in value]  # type: ignore[attr-defined]
+    return value
+
+
+def declare_parameters(
+    node: Node,
+    specs: Sequence[ParameterSpec],
+    on_change: OnChange | None = None,
+) -> dict[str, object]:
+    """Declare ``specs`` on ``node``, validate start-up values, guard runtime changes.
+
+    * Each parameter is declared with a ``ParameterDescriptor`` (type, description,
+      floating/integer range when bounded, read_only).
+    * Start-up values (defaults or overrides) are validated; an invalid one raises
+      :class:`ParameterError`. An ``int`` override of a ``float`` parameter
+      (``-p rate:=2``) is accepted and stored as ``2.0``.
+    * An on-set callback refuses invalid runtime changes
+      (``SetParametersResult(successful=False, reason=...)``), so the old value stays.
+    * ``on_change`` (optional) is called after an accepted runtime change with a
+      dict ``{name: new validated value}`` of the changed parameters.
+
+    Returns the validated start-up values.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.exceptions import InvalidParameterTypeException
+    from rclpy.parameter import Parameter
+
+    check_specs(specs)
+    overrides: Mapping[str, Parameter] = getattr(node, "_parameter_overrides", {}) or {}
+    values: dict[str, object] = {}
+    for spec in specs:
+        kind = spec.kind
+        ros_type = _ros_type(kind)
+        if spec.name in overrides:
+            raw = overrides[spec.name].value
+            if kind.endswith("_list") and raw is not None:
+                raw = list(raw)
+        else:
+            raw = spec.default
+        value = validate_one(spec, raw)
+        ros_value = _coerce_for_ros(spec, value)
+        try:
+            if isinstance(ros_value, list) and len(ros_value) == 0:
+                # An empty list cannot carry its element type: declare typed, then set.
+                node.declare_parameter(spec.name, ros_type, _descriptor(spec), ignore_override=True)
+                node.set_parameters([Parameter(spec.name, ros_type, [])])
+            else:
+                node.declare_parameter(spec.name, ros_value, _descriptor(spec), ignore_override=True)
+        except InvalidParameterTypeException as exc:
+            raise ParameterError(f"parameter '{spec.name}' = {raw!r}: {exc}") from exc
+        values[spec.name] = value
+
+    by_name = {s.name: s for s in specs}
+    pending: dict[str, object] = {}
+
+    def _on_set(params: list[Parameter]) -> SetParametersResult:
+        accepted: dict[str, object] = {}
+        for p in params:
+            spec = by_name.get(p.name)
+            if spec is None:
+                continue
+            try:
+                if p.type_ == Parameter.Type.NOT_SET:
+                    raise _fail(spec, None, "parameter cannot be undeclared")
+                accepted[p.name] = validate_one(spec, p.value)
+            except ParameterError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        pending.update(accepted)
+        return SetParametersResult(successful=True, reason="")
+
+    def _post_set(params: list[Parameter]) -> None:
+        changed = {p.name: pending.pop(p.name) for p in params if p.name in pending}
+        if changed and on_change is not None:
+            on_change(changed)
+
+    node.add_on_set_parameters_callback(_on_set)
+    if hasattr(node, "add_post_set_parameters_callback"):
+        node.add_post_set_parameters_callback(_post_set)
+    else:  # pragma: no cover - older rclpy
+        raise RuntimeError("rclpy without post-set parameter callbacks is not supported")
+    return values
+
+
+def describe(specs: Sequence[ParameterSpec]) -> str:
+    """Human-readable table of ``specs`` (for --help texts and docs)."""
+    lines = []
+    for s in specs:
+        ro = " (read-only)" if s.read_only else ""
+        lines.append(f"{s.name} [{s.kind}] = {s.default!r}{ro}: {s.description}; {_range_text(s)}")
+    return "\n".join(lines)

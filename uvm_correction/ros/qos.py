@@ -1,0 +1,79 @@
+"""QoS profiles of the pipeline topics.
+
+=====================  ==============  ==================================================
+profile                settings        topics
+=====================  ==============  ==================================================
+``SENSOR_QOS``         best effort,    ``nav/pose``, ``gyro/imu``, ``fps/target``,
+                       volatile,       ``truth/vehicle_pose``, ``truth/imu``
+                       keep last 5     (high-rate streams: a late sample is worthless,
+                                       a newer one follows)
+``COMMAND_QOS``        reliable,       ``cmt/target``, ``ipk/joint_command``
+                       volatile,       (every command must arrive, in order)
+                       keep last 10
+``STATE_QOS``          reliable,       ``joint_states``, ``arm/effector_pose``,
+                       volatile,       ``arm/deviation``, ``status``
+                       keep last 10    (state for other nodes, recording and reports)
+``CLOCK_QOS``          reliable,       ``/clock`` published by ``replay``
+                       keep last 1
+=====================  ==============  ==================================================
+
+A reliable subscription does not match a best-effort publisher; a best-effort
+subscription matches both. Subscribers of sensor streams therefore use
+``SENSOR_QOS`` too. :data:`TOPIC_QOS` maps relative topic names to profiles.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+SENSOR_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+STATE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+TOPIC_QOS: dict[str, QoSProfile] = {
+    "nav/pose": SENSOR_QOS,
+    "gyro/imu": SENSOR_QOS,
+    "fps/target": SENSOR_QOS,
+    "truth/vehicle_pose": SENSOR_QOS,
+    "truth/imu": SENSOR_QOS,
+    "cmt/target": COMMAND_QOS,
+    "ipk/joint_command": COMMAND_QOS,
+    "joint_states": STATE_QOS,
+    "arm/effector_pose": STATE_QOS,
+    "arm/deviation": STATE_QOS,
+    "status": STATE_QOS,
+}
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """Profile for a pipeline topic (relative or absolute name); ``STATE_QOS`` if unknown."""
+    return TOPIC_QOS.get(topic.lstrip("/"), STATE_QOS)
