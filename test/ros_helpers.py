@@ -114,7 +114,7 @@ def start_node_process(module: str, ros_args: Sequence[str] = (), **popen: objec
     cmd = [sys.executable, "-m", module]
     if ros_args:
         cmd += ["--ros-args", *ros_args]
-    return subprocess.Popen(  # type: ignore[call-overload,no-any-return]
+    return subprocess.Popen(  # type: ignore[call-overload]
         cmd,
         env=subprocess_env(),
         cwd=str(REPO_ROOT),

@@ -29,9 +29,21 @@ def colcon() -> str:
 def install_prefix(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ws = tmp_path_factory.mktemp("colcon")
     subprocess.run(
-        [colcon(), "--log-base", str(ws / "log"), "build", "--base-paths", str(ROOT),
-         "--build-base", str(ws / "build"), "--install-base", str(ws / "install")],
-        check=True, capture_output=True, timeout=180,
+        [
+            colcon(),
+            "--log-base",
+            str(ws / "log"),
+            "build",
+            "--base-paths",
+            str(ROOT),
+            "--build-base",
+            str(ws / "build"),
+            "--install-base",
+            str(ws / "install"),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=180,
     )
     return ws / "install" / "uvm_correction"
 
@@ -40,7 +52,9 @@ def installed_env(prefix: Path) -> dict[str, str]:
     env = dict(os.environ)
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(prefix), env.get("AMENT_PREFIX_PATH", "")]).rstrip(os.pathsep)
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(prefix), env.get("AMENT_PREFIX_PATH", "")]).rstrip(
+        os.pathsep
+    )
     return env
 
 
@@ -60,8 +74,13 @@ def test_ros2_run_lookup_finds_the_installed_executable(install_prefix: Path) ->
         "print(find_executable('cmt')); print(uvm_correction.__file__)"
     )
     out = subprocess.run(
-        [sys.executable, "-c", probe], env=installed_env(install_prefix), cwd="/", check=True,
-        capture_output=True, text=True, timeout=60,
+        [sys.executable, "-c", probe],
+        env=installed_env(install_prefix),
+        cwd="/",
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     executable, module = out.stdout.split()
     assert Path(executable) == install_prefix / "lib" / "uvm_correction" / "cmt"
@@ -70,13 +89,23 @@ def test_ros2_run_lookup_finds_the_installed_executable(install_prefix: Path) ->
 
 
 @pytest.mark.parametrize("name", NODES)
-def test_installed_node_starts_with_params_file_and_exits_cleanly(install_prefix: Path, name: str, tmp_path: Path) -> None:
-    command = [str(install_prefix / "lib" / "uvm_correction" / name), "--ros-args", "--params-file", str(PARAMS)]
+def test_installed_node_starts_with_params_file_and_exits_cleanly(
+    install_prefix: Path, name: str, tmp_path: Path
+) -> None:
+    command = [
+        str(install_prefix / "lib" / "uvm_correction" / name),
+        "--ros-args",
+        "--params-file",
+        str(PARAMS),
+    ]
     if name == "recorder":
         command += ["-p", f"output:={tmp_path / 'bag'}"]
     process = subprocess.Popen(
-        command, env=installed_env(install_prefix), cwd=tmp_path,
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        command,
+        env=installed_env(install_prefix),
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
     )
     time.sleep(2.5)
     alive = process.poll() is None
@@ -96,7 +125,10 @@ def test_installed_report_and_offline_sim_answer_help(install_prefix: Path) -> N
     for name in ("report", "offline_sim", "replay"):
         result = subprocess.run(
             [str(install_prefix / "lib" / "uvm_correction" / name), "--help"],
-            env=installed_env(install_prefix), capture_output=True, text=True, timeout=60,
+            env=installed_env(install_prefix),
+            capture_output=True,
+            text=True,
+            timeout=60,
         )
         if name == "replay":
             # replay is a node: --help is not a ROS argument, so it must not crash with a traceback.

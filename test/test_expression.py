@@ -64,7 +64,9 @@ def test_values_and_derivatives_match_analytic(text, f, f1, f2, domain):
     np.testing.assert_allclose(second, f2(y), rtol=1e-11, atol=1e-11)
     # the scalar fast path agrees with the vectorised one
     for yi in y[::10]:
-        np.testing.assert_allclose(expression.derivatives_at(float(yi)), (f(yi), f1(yi), f2(yi)), 1e-11, 1e-11)
+        np.testing.assert_allclose(
+            expression.derivatives_at(float(yi)), (f(yi), f1(yi), f2(yi)), 1e-11, 1e-11
+        )
         assert expression.value_at(float(yi)) == pytest.approx(float(f(yi)), rel=1e-13, abs=1e-13)
 
 
@@ -105,7 +107,7 @@ def test_constant_expressions_broadcast_with_zero_derivatives():
     assert expression(5.0).shape == ()
     assert compile_expression("2*pi - sin(pi/2)")(np.arange(4)).tolist() == [2 * math.pi - 1.0] * 4
     assert not compile_expression("y - y").is_constant  # depends on y syntactically
-    assert compile_expression("y", "t").variable == "t"
+    assert compile_expression("t", "t").variable == "t"
     assert compile_expression("t**2", "t").derivatives_at(3.0) == (9.0, 6.0, 2.0)
 
 
@@ -226,7 +228,8 @@ def test_variable_name_is_checked():
 
 def test_equality_and_repr():
     assert compile_expression("y+1") == compile_expression("y+1")
-    assert compile_expression("y+1") != compile_expression("y+1", "t")
+    assert compile_expression("y+1") != compile_expression("y+2")
+    assert compile_expression("1") != compile_expression("1", "t")
     assert len({compile_expression("y"), compile_expression("y")}) == 1
     assert repr(compile_expression("y")) == "Expression('y', variable='y')"
     assert isinstance(compile_expression("y"), Expression)

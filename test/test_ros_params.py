@@ -8,8 +8,8 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
 from ros_helpers import ros_context
+
 from uvm_correction.ros.params import (
     ParameterError,
     ParameterSpec,

@@ -35,7 +35,9 @@ def paper_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
     )
 
 
-def paper_expanded_correction(p: np.ndarray, pc: np.ndarray, alpha: float, beta: float, gamma: float) -> np.ndarray:
+def paper_expanded_correction(
+    p: np.ndarray, pc: np.ndarray, alpha: float, beta: float, gamma: float
+) -> np.ndarray:
     """The expanded product P* = R^T (P - Pc) as printed after eq. (4)."""
     sa, ca = np.sin(alpha), np.cos(alpha)
     sb, cb = np.sin(beta), np.cos(beta)
@@ -58,7 +60,9 @@ def random_angles(count: int, limit: float = np.pi) -> np.ndarray:
 
 def test_rotation_matches_printed_eq4() -> None:
     for alpha, beta, gamma in random_angles(200):
-        np.testing.assert_allclose(rotation_matrix(alpha, beta, gamma), paper_matrix(alpha, beta, gamma), atol=1e-15)
+        np.testing.assert_allclose(
+            rotation_matrix(alpha, beta, gamma), paper_matrix(alpha, beta, gamma), atol=1e-15
+        )
 
 
 def test_rotation_is_vectorised_and_orthonormal() -> None:
@@ -123,7 +127,11 @@ def test_gimbal_lock_puts_the_turn_into_yaw(alpha: float) -> None:
 
 
 def test_angular_velocity_matches_finite_differences() -> None:
-    angles, rates, accels = random_angles(200, 1.0), RNG.uniform(-1, 1, (200, 3)), RNG.uniform(-1, 1, (200, 3))
+    angles, rates, accels = (
+        random_angles(200, 1.0),
+        RNG.uniform(-1, 1, (200, 3)),
+        RNG.uniform(-1, 1, (200, 3)),
+    )
     h = 1e-6
     rotation = rotation_matrix(*angles.T)
     later = rotation_matrix(*(angles + h * rates).T)
@@ -135,4 +143,6 @@ def test_angular_velocity_matches_finite_differences() -> None:
     np.testing.assert_allclose(angular_velocity_world(angles, rates), world, atol=1e-8)
     ahead = angular_velocity_body(angles + h * rates + 0.5 * h * h * accels, rates + h * accels)
     behind = angular_velocity_body(angles - h * rates + 0.5 * h * h * accels, rates - h * accels)
-    np.testing.assert_allclose(angular_acceleration_body(angles, rates, accels), (ahead - behind) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(
+        angular_acceleration_body(angles, rates, accels), (ahead - behind) / (2 * h), atol=1e-7
+    )

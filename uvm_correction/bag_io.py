@@ -61,9 +61,7 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> dict[str,
         for conn, timestamp, raw in reader.messages(connections=conns):
             times[conn.topic].append(timestamp)
             msgs[conn.topic].append(reader.deserialize(raw, conn.msgtype))
-    return {
-        t: TopicSeries(t, types[t], np.asarray(times[t], dtype=np.int64), msgs[t]) for t in sorted(types)
-    }
+    return {t: TopicSeries(t, types[t], np.asarray(times[t], dtype=np.int64), msgs[t]) for t in sorted(types)}
 
 
 def _stamp_ns(stamp: object) -> int:

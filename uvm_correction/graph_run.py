@@ -154,10 +154,14 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     report = [
         str(find_executable("report")),
-        "--corrected", str(bags["corrected"]),
-        "--uncorrected", str(bags["uncorrected"]),
-        "--output", str(out / "plots"),
-        "--duration", str(args.duration),
+        "--corrected",
+        str(bags["corrected"]),
+        "--uncorrected",
+        str(bags["uncorrected"]),
+        "--output",
+        str(out / "plots"),
+        "--duration",
+        str(args.duration),
     ]
     if args.scenario:
         report += ["--scenario", args.scenario]

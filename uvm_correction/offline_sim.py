@@ -29,7 +29,9 @@ RUNS = (
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="offline_sim", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default=None, help="scenario YAML (default: config/paper_scenario.yaml)")
+    parser.add_argument(
+        "--scenario", default=None, help="scenario YAML (default: config/paper_scenario.yaml)"
+    )
     parser.add_argument("--output", type=Path, default=Path("results/offline"), help="folder for the plots")
     parser.add_argument("--no-plots", action="store_true", help="print the table only")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -70,16 +72,25 @@ def main(argv: list[str] | None = None) -> int:
         best, uncorrected = results[labels[0]], results[labels[1]]
         written = [
             plot_effector(
-                best.times, best.effector, best.desired, best.point_error,
-                args.output / "fig5_corrected.png", title="With correction (feedforward CS): effector and eps(t)",
+                best.times,
+                best.effector,
+                best.desired,
+                best.point_error,
+                args.output / "fig5_corrected.png",
+                title="With correction (feedforward CS): effector and eps(t)",
             ),
             plot_effector(
-                uncorrected.times, uncorrected.effector, uncorrected.desired, uncorrected.point_error,
-                args.output / "fig6_uncorrected.png", title="Without correction: effector and eps(t)",
+                uncorrected.times,
+                uncorrected.effector,
+                uncorrected.desired,
+                uncorrected.point_error,
+                args.output / "fig6_uncorrected.png",
+                title="Without correction: effector and eps(t)",
             ),
             plot_deviation_comparison(
                 [(label, r.times, r.point_error) for label, r in results.items()],
-                args.output / "deviation_comparison.png", title="eps(t) = |Pk - P(t)|, all runs",
+                args.output / "deviation_comparison.png",
+                title="eps(t) = |Pk - P(t)|, all runs",
             ),
         ]
         print("plots: " + ", ".join(str(p) for p in written))

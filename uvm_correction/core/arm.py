@@ -47,8 +47,10 @@ Reachable shell
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -82,13 +84,17 @@ def default_urdf_path() -> Path:
             return installed
     except (ImportError, LookupError, ValueError, OSError):
         pass
-    raise FileNotFoundError(f"{URDF_NAME} neither in {source.parent} nor in the {PACKAGE_NAME} share directory")
+    raise FileNotFoundError(
+        f"{URDF_NAME} neither in {source.parent} nor in the {PACKAGE_NAME} share directory"
+    )
 
 
 class UnreachableTargetError(ValueError):
     """The target is outside the reachable shell, outside the joint limits or on the waist axis."""
 
-    def __init__(self, target: ArrayLike, miss_distance: float, nearest_q: ArrayLike, reason: str = "") -> None:
+    def __init__(
+        self, target: ArrayLike, miss_distance: float, nearest_q: ArrayLike, reason: str = ""
+    ) -> None:
         self.target = np.array(target, dtype=float)
         self.miss_distance = float(miss_distance)
         self.nearest_q = np.array(nearest_q, dtype=float)
@@ -101,7 +107,7 @@ class UnreachableTargetError(ValueError):
 
 @dataclass(frozen=True)
 class JointLimits:
-    """Per-joint limits, in joint order: positions [rad], velocity [rad/s], effort [N m], acceleration [rad/s^2]."""
+    """Per-joint limits: position [rad], velocity [rad/s], effort [N m], acceleration [rad/s^2]."""
 
     lower: FloatArray
     upper: FloatArray
@@ -280,7 +286,7 @@ class ArmModel:
 
     def _relative(self, p_body: ArrayLike) -> tuple[float, float, float]:
         try:
-            px, py, pz = p_body  # type: ignore[misc]
+            px, py, pz = cast("Sequence[float]", p_body)
         except (TypeError, ValueError):
             raise ValueError(f"expected a 3-vector target, got {p_body!r}") from None
         mx, my, mz = self._mount
@@ -290,7 +296,7 @@ class ArmModel:
     def _previous(q_previous: ArrayLike | None) -> tuple[float, float, float] | None:
         if q_previous is None:
             return None
-        a, b, c = q_previous  # type: ignore[misc]
+        a, b, c = cast("Sequence[float]", q_previous)
         return float(a), float(b), float(c)
 
     def _candidates(
@@ -452,7 +458,7 @@ class ArmModel:
     # ------------------------------------------------------------------ workspace
 
     def reach_margin(self, p_body: ArrayLike) -> tuple[float, float]:
-        """(distance inside the reachable shell [m], negative outside; horizontal distance from the waist axis [m])."""
+        """(Distance inside the reachable shell [m], negative outside; distance from the waist axis [m])."""
         dx, dy, dz = self._relative(p_body)
         s = dz - self._l[0]
         dist = math.sqrt(dx * dx + dy * dy + s * s)

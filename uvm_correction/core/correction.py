@@ -19,7 +19,11 @@ def correct(target_world: ArrayLike, vehicle_position: ArrayLike, rotation: Arra
     return np.einsum("...ji,...j->...i", np.asarray(rotation, dtype=float), offset)
 
 
-def uncorrect(target_body: ArrayLike, vehicle_position: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
+def uncorrect(
+    target_body: ArrayLike, vehicle_position: ArrayLike, rotation: ArrayLike
+) -> NDArray[np.float64]:
     """World point ``Pc + R P*`` [m]: the inverse of :func:`correct`."""
-    rotated = np.einsum("...ij,...j->...i", np.asarray(rotation, dtype=float), np.asarray(target_body, dtype=float))
+    rotated = np.einsum(
+        "...ij,...j->...i", np.asarray(rotation, dtype=float), np.asarray(target_body, dtype=float)
+    )
     return np.asarray(vehicle_position, dtype=float) + rotated

@@ -142,27 +142,31 @@ class BaseMotion:
 
 
 @dataclass(frozen=True)
-class _Link:
-    joint_id: int  # in the floating model
-    mass: float
-    centre: FloatArray  # centre of buoyancy = cylinder centre, link frame [m]
-    axis: FloatArray  # unit, link frame
-    radius: float
-    length: float
-    nodes: FloatArray = field(init=False)  # quadrature abscissae along the axis from the centre [m]
-    weights: FloatArray = field(init=False)  # quadrature weights [m]
-    points: FloatArray = field(init=False)  # quadrature points, link frame [m]
-    skew_centre: FloatArray = field(init=False)
-    skew_axis: FloatArray = field(init=False)
+class _Links:
+    """The links' cylinders, stacked (n links, k quadrature points), link frames."""
+
+    joint_ids: tuple[int, ...]  # in the floating model
+    mass: FloatArray  # (n,) [kg]
+    centre: FloatArray  # (n, 3) centre of buoyancy = cylinder centre [m]
+    axis: FloatArray  # (n, 3) unit
+    radius: FloatArray  # (n,) [m]
+    length: FloatArray  # (n,) [m]
+    nodes: FloatArray = field(init=False)  # (n, k) quadrature abscissae along the axis from the centre [m]
+    weights: FloatArray = field(init=False)  # (n, k) quadrature weights [m]
+    points: FloatArray = field(init=False)  # (n, k, 3) quadrature points [m]
+    skew_centre: FloatArray = field(init=False)  # (n, 3, 3)
+    skew_axis: FloatArray = field(init=False)  # (n, 3, 3)
 
     def __post_init__(self) -> None:
-        half = 0.5 * self.length
+        half = 0.5 * self.length[:, None]
         nodes = half * _GAUSS_X
         object.__setattr__(self, "nodes", nodes)
         object.__setattr__(self, "weights", half * _GAUSS_W)
-        object.__setattr__(self, "points", self.centre + nodes[:, None] * self.axis)
-        object.__setattr__(self, "skew_centre", _skew(self.centre))
-        object.__setattr__(self, "skew_axis", _skew(self.axis))
+        object.__setattr__(
+            self, "points", self.centre[:, None, :] + nodes[:, :, None] * self.axis[:, None, :]
+        )
+        object.__setattr__(self, "skew_centre", _skews(self.centre))
+        object.__setattr__(self, "skew_axis", _skews(self.axis))
 
 
 class _FloatingArm:
@@ -178,39 +182,44 @@ class _FloatingArm:
         self.idx_q = [self.model.joints[self.model.getJointId(n)].idx_q for n in arm.joint_names]
         self.idx_v = [self.model.joints[self.model.getJointId(n)].idx_v for n in arm.joint_names]
         self.links = self._links(arm)
-        self._added_mass: dict[WaterProperties, list[FloatArray]] = {}
+        self._added_mass: dict[WaterProperties, FloatArray] = {}
 
-    def _links(self, arm: ArmModel) -> list[_Link]:
+    def _links(self, arm: ArmModel) -> _Links:
         cylinders = _urdf_cylinders(arm.urdf_path) if arm.urdf_path is not None else {}
         child_of = _urdf_children(arm.urdf_path) if arm.urdf_path is not None else {}
-        links = []
+        rows = []
         for name in arm.joint_names:
             jid = self.model.getJointId(name)
-            inertia = self.model.inertias[jid]
             cyl = cylinders.get(child_of.get(name, ""))
-            if cyl is None:
-                continue
-            centre, axis, radius, length = cyl
-            links.append(_Link(jid, float(inertia.mass), centre, axis, radius, length))
-        return links
+            if cyl is not None:
+                rows.append((jid, float(self.model.inertias[jid].mass), *cyl))
+        return _Links(
+            joint_ids=tuple(r[0] for r in rows),
+            mass=np.array([r[1] for r in rows]),
+            centre=np.array([r[2] for r in rows]).reshape(-1, 3),
+            axis=np.array([r[3] for r in rows]).reshape(-1, 3),
+            radius=np.array([r[4] for r in rows]),
+            length=np.array([r[5] for r in rows]),
+        )
 
-    def added_mass(self, water: WaterProperties) -> list[FloatArray]:
-        """Per link, the 6x6 added-mass matrix in the link (joint) frame, Pinocchio's [linear; angular] order."""
+    def added_mass(self, water: WaterProperties) -> FloatArray:
+        """(n, 6, 6): per link, the added-mass matrix in the link (joint) frame, [linear; angular] order."""
         cached = self._added_mass.get(water)
         if cached is not None:
             return cached
-        out = []
-        for link in self.links:
-            per_length = water.density * math.pi * link.radius**2
-            m_t = water.transverse_added_mass_coefficient * per_length * link.length
-            m_a = water.axial_added_mass_coefficient * per_length * link.length
-            ee = np.outer(link.axis, link.axis)
+        L = self.links
+        out = np.zeros((len(L.joint_ids), 6, 6))
+        for i in range(len(L.joint_ids)):
+            per_length = water.density * math.pi * L.radius[i] ** 2
+            m_t = water.transverse_added_mass_coefficient * per_length * L.length[i]
+            m_a = water.axial_added_mass_coefficient * per_length * L.length[i]
+            ee = np.outer(L.axis[i], L.axis[i])
             across = np.eye(3) - ee
             M_c = np.zeros((6, 6))
             M_c[:3, :3] = m_t * across + m_a * ee
-            M_c[3:, 3:] = m_t * link.length**2 / 12.0 * across
-            X = pin.SE3(np.eye(3), link.centre).inverse().toActionMatrix()  # motion: link frame -> centre
-            out.append(X.T @ M_c @ X)
+            M_c[3:, 3:] = m_t * L.length[i] ** 2 / 12.0 * across
+            X = pin.SE3(np.eye(3), L.centre[i]).inverse().toActionMatrix()  # motion: link frame -> centre
+            out[i] = X.T @ M_c @ X
         self._added_mass[water] = out
         return out
 
@@ -225,12 +234,18 @@ def _urdf_children(path: Path) -> dict[str, str]:
     return out
 
 
-def _rpy_matrix(rpy: tuple[float, float, float]) -> FloatArray:
+def _rpy_matrix(rpy: FloatArray) -> FloatArray:
     return np.array(pin.rpy.rpyToMatrix(*rpy))
 
 
+def _floats(origin: ET.Element | None, key: str) -> FloatArray:
+    """A URDF ``<origin>`` attribute as 3 floats (zeros when absent)."""
+    text = "0 0 0" if origin is None else origin.get(key, "0 0 0")
+    return np.array([float(v) for v in text.split()]).reshape(3)
+
+
 def _urdf_cylinders(path: Path) -> dict[str, tuple[FloatArray, FloatArray, float, float]]:
-    """Link name -> (centre, unit axis, radius, length) of its collision (else visual) cylinder, link frame."""
+    """Link -> (centre, unit axis, radius, length) of its collision (else visual) cylinder, link frame."""
     root = ET.parse(path).getroot()
     out = {}
     for link in root.iter("link"):
@@ -240,11 +255,10 @@ def _urdf_cylinders(path: Path) -> dict[str, tuple[FloatArray, FloatArray, float
             if element is None or cylinder is None:
                 continue
             origin = element.find("origin")
-            xyz = (0.0, 0.0, 0.0) if origin is None else tuple(float(v) for v in origin.get("xyz", "0 0 0").split())
-            rpy = (0.0, 0.0, 0.0) if origin is None else tuple(float(v) for v in origin.get("rpy", "0 0 0").split())
-            axis = _rpy_matrix(rpy) @ np.array([0.0, 0.0, 1.0])  # type: ignore[arg-type]
+            xyz = _floats(origin, "xyz")
+            axis = _rpy_matrix(_floats(origin, "rpy")) @ np.array([0.0, 0.0, 1.0])
             out[link.get("name", "")] = (
-                np.array(xyz),
+                xyz,
                 axis / np.linalg.norm(axis),
                 float(cylinder.get("radius", "0")),
                 float(cylinder.get("length", "0")),
@@ -271,8 +285,16 @@ def _skew(v: FloatArray) -> FloatArray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def _water_force(
-    link: _Link,
+def _skews(v: FloatArray) -> FloatArray:
+    """(n, 3) -> (n, 3, 3): the matrices of ``v_i x``."""
+    S = np.zeros((v.shape[0], 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return S
+
+
+def _water_forces(
+    links: _Links,
     M_A: FloatArray,
     v: FloatArray,
     a: FloatArray,
@@ -280,31 +302,43 @@ def _water_force(
     water: WaterProperties,
     gravity: FloatArray,
 ) -> FloatArray:
-    """Water's force on one link, [linear; angular] about the link frame's origin, link frame."""
-    lin = v[:3]
-    S_ang, S_lin = _skew(v[3:]), _skew(lin)
+    """(n, 6): the water's force on each link, [linear; angular] about the link frame's origin, link frame.
+
+    ``v``, ``a``: (n, 6) spatial velocities and accelerations (link frames);
+    ``rotation``: (n, 3, 3) link-to-world.
+    """
+    lin = v[:, :3]
+    S_ang, S_lin = _skews(v[:, 3:]), _skews(lin)
     # Added mass (Kirchhoff): -(M a + v x* (M v)).
-    h = M_A @ v
-    f_lin = -(M_A[:3] @ a + S_ang @ h[:3])
-    f_ang = -(M_A[3:] @ a + S_ang @ h[3:] + S_lin @ h[:3])
+    h = np.einsum("nij,nj->ni", M_A, v)
+    Ma = np.einsum("nij,nj->ni", M_A, a)
+    f_lin = -(Ma[:, :3] + np.einsum("nij,nj->ni", S_ang, h[:, :3]))
+    f_ang = -(Ma[:, 3:] + np.einsum("nij,nj->ni", S_ang, h[:, 3:]) + np.einsum("nij,nj->ni", S_lin, h[:, :3]))
     if water.buoyancy:
-        lift = rotation.T @ (-link.mass * gravity)
+        lift = np.einsum("nji,j->ni", rotation, -gravity) * links.mass[:, None]
         f_lin += lift
-        f_ang += link.skew_centre @ lift
+        f_ang += np.einsum("nij,nj->ni", links.skew_centre, lift)
     # Quadratic drag, Gauss-Legendre along the axis.
     if water.transverse_drag_coefficient or water.axial_drag_coefficient:
-        u = lin + link.points @ S_ang.T
-        u_a = u @ link.axis
-        u_t = u - u_a[:, None] * link.axis
-        k_t = 0.5 * water.density * water.transverse_drag_coefficient * 2.0 * link.radius
-        k_a = 0.5 * water.density * water.axial_drag_coefficient * 2.0 * math.pi * link.radius
-        speed_t = np.sqrt((u_t * u_t).sum(axis=1))
-        df = -(k_t * (link.weights * speed_t)[:, None] * u_t + (k_a * link.weights * np.abs(u_a) * u_a)[:, None] * link.axis)
-        total = df.sum(axis=0)
+        axis = links.axis[:, None, :]
+        u = lin[:, None, :] + np.einsum("nij,nkj->nki", S_ang, links.points)  # (n, k, 3)
+        u_a = (u * axis).sum(axis=-1)
+        u_t = u - u_a[..., None] * axis
+        k_t = (0.5 * water.density * water.transverse_drag_coefficient * 2.0) * links.radius[:, None]
+        k_a = (0.5 * water.density * water.axial_drag_coefficient * 2.0 * math.pi) * links.radius[:, None]
+        speed_t = np.sqrt((u_t * u_t).sum(axis=-1))
+        df = -(
+            (k_t * links.weights * speed_t)[..., None] * u_t
+            + (k_a * links.weights * np.abs(u_a) * u_a)[..., None] * axis
+        )
+        total = df.sum(axis=1)
         f_lin += total
         # sum of p_k x df_k with p_k = c + s_k e
-        f_ang += link.skew_centre @ total + link.skew_axis @ (link.nodes @ df)
-    return np.concatenate([f_lin, f_ang])
+        moment_arm = (links.nodes[..., None] * df).sum(axis=1)
+        f_ang += np.einsum("nij,nj->ni", links.skew_centre, total) + np.einsum(
+            "nij,nj->ni", links.skew_axis, moment_arm
+        )
+    return np.concatenate([f_lin, f_ang], axis=1)
 
 
 def inverse_dynamics(
@@ -322,6 +356,7 @@ def inverse_dynamics(
     ``water=None``: dry (rigid body only, gravity ``STANDARD_GRAVITY``).
     ``gravity``: world-frame gravity vector [m/s^2] overriding
     ``(0, 0, -water.gravity)``; buoyancy follows it.
+    Uses the arm's cached floating model and its Data: not thread-safe.
     """
     fa = floating_arm(arm)
     model, data = fa.model, fa.data
@@ -347,12 +382,18 @@ def inverse_dynamics(
         tau = pin.rnea(model, data, q_full, v_full, a_full)
     else:
         pin.forwardKinematics(model, data, q_full, v_full, a_full)
+        ids = fa.links.joint_ids
+        forces = _water_forces(
+            fa.links,
+            fa.added_mass(water),
+            np.array([data.v[j].vector for j in ids]),
+            np.array([data.a[j].vector for j in ids]),
+            np.array([data.oMi[j].rotation for j in ids]),
+            water,
+            g,
+        )
         fext = [pin.Force.Zero() for _ in range(model.njoints)]
-        for link, M_A in zip(fa.links, fa.added_mass(water), strict=True):
-            j = link.joint_id
-            f = _water_force(
-                link, M_A, data.v[j].vector, data.a[j].vector, data.oMi[j].rotation, water, g
-            )
+        for j, f in zip(ids, forces, strict=True):
             fext[j] = pin.Force(f)
         tau = pin.rnea(model, data, q_full, v_full, a_full, fext)
     return np.array(tau[fa.idx_v])

@@ -78,7 +78,7 @@ MAX_TEXT_LENGTH = 1000
 MAX_NODES = 500
 """Most syntax-tree nodes in one expression (as counted by :func:`ast.walk`)."""
 
-MAX_DEPTH = 100
+MAX_DEPTH = 200
 """Deepest accepted nesting of operators and calls."""
 
 CONSTANTS: dict[str, float] = {"pi": math.pi, "e": math.e}
@@ -647,8 +647,9 @@ class Expression:
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
                 i = int(bad[0])
+                where = f"{self.variable} = {float(xs[i])!r}"
                 raise ExpressionError(
-                    f"{self.text!r}: {label} is not finite ({values[i]}) at {self.variable} = {xs[i]!r} "
+                    f"{self.text!r}: {label} is not finite ({values[i]}) at {where} "
                     f"(sample {i} of {xs.size}; {bad.size} such samples)"
                 )
 

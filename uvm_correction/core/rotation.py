@@ -84,7 +84,7 @@ def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> Floa
 
 def _axis_quaternion(axis: int, angle: ArrayLike) -> FloatArray:
     half = 0.5 * np.asarray(angle, dtype=float)
-    q = np.zeros(half.shape + (4,))
+    q = np.zeros((*half.shape, 4))
     q[..., axis] = np.sin(half)
     q[..., 3] = np.cos(half)
     return q

@@ -100,7 +100,9 @@ def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
         raise ScenarioError(f"{key}: expected a mapping, got {type(value).__name__}")
     unknown = set(value) - _SCHEMA[key]
     if unknown:
-        raise ScenarioError(f"{key}.{sorted(map(str, unknown))[0]}: unknown key (allowed: {', '.join(sorted(_SCHEMA[key]))})")
+        raise ScenarioError(
+            f"{key}.{sorted(map(str, unknown))[0]}: unknown key (allowed: {', '.join(sorted(_SCHEMA[key]))})"
+        )
     return value
 
 
@@ -143,7 +145,9 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
         raise ScenarioError(f"scenario: expected a mapping at the top level, got {type(data).__name__}")
     unknown = set(data) - _SCHEMA[""]
     if unknown:
-        raise ScenarioError(f"{sorted(map(str, unknown))[0]}: unknown key (allowed: {', '.join(sorted(_SCHEMA['']))})")
+        raise ScenarioError(
+            f"{sorted(map(str, unknown))[0]}: unknown key (allowed: {', '.join(sorted(_SCHEMA['']))})"
+        )
     simulation = _section(data, "simulation")
     trajectory = _section(data, "trajectory")
     arm = _section(data, "arm")
@@ -183,7 +187,9 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
     seed = measurement.get("seed", 1)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise ScenarioError(f"measurement.seed: expected an integer, got {seed!r}")
-    limits = _vector(arm, "arm", "acceleration_limits") if "acceleration_limits" in arm else (20.0, 20.0, 20.0)
+    limits = (
+        _vector(arm, "arm", "acceleration_limits") if "acceleration_limits" in arm else (20.0, 20.0, 20.0)
+    )
     if min(limits) <= 0.0:
         raise ScenarioError(f"arm.acceleration_limits: must be > 0, got {list(limits)}")
 
@@ -198,7 +204,9 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
         gz_text=gz_text,
         y0=_number(trajectory, "trajectory", "y0") if "y0" in trajectory else 0.0,
         speed=_number(trajectory, "trajectory", "speed", minimum=0.0),
-        ramp_time=_number(trajectory, "trajectory", "ramp_time", minimum=0.0) if "ramp_time" in trajectory else 0.0,
+        ramp_time=_number(trajectory, "trajectory", "ramp_time", minimum=0.0)
+        if "ramp_time" in trajectory
+        else 0.0,
         vehicle_motion=motion,
         urdf_path=urdf_path,
         mount_position=_vector(arm, "arm", "mount_position"),
@@ -217,7 +225,9 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
             attitude_noise=_number(measurement, "measurement", "attitude_noise", minimum=0.0)
             if "attitude_noise" in measurement
             else 0.0,
-            latency=_number(measurement, "measurement", "latency", minimum=0.0) if "latency" in measurement else 0.0,
+            latency=_number(measurement, "measurement", "latency", minimum=0.0)
+            if "latency" in measurement
+            else 0.0,
             seed=seed,
         ),
     )

@@ -32,7 +32,6 @@ import numpy as np
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
 from uvm_correction.core.arm import ArmModel
 from uvm_correction.core.control import (
-    Controller,
     FeedforwardControl,
     ProportionalControl,
     ReferenceEstimator,
@@ -82,7 +81,9 @@ class RunResult:
         return summarize(self.times, self.path_error, window or self.window())
 
 
-def make_controller(scenario: Scenario, actuator: ActuatorParameters) -> Controller:
+def make_controller(
+    scenario: Scenario, actuator: ActuatorParameters
+) -> ProportionalControl | FeedforwardControl:
     """The scenario's control law (see README: CS law and gains)."""
     if scenario.control_law == "proportional":
         return ProportionalControl(scenario.proportional_gain, actuator)
@@ -155,9 +156,7 @@ def simulate(
         estimator.add(float(times[k]), joint_targets[k])
         reference = estimator.reference(float(times[k]))
         u = controller.voltage(reference, q, qd)
-        if np.any(np.abs(u) > actuator.voltage_limit):
-            saturated += 1
-        u = np.clip(u, -actuator.voltage_limit, actuator.voltage_limit)
+        saturated += bool(np.any(controller.saturated))
         voltages[k] = u
         if k % torque_stride == 0 and times[k] >= 0.0:
             qdd = (actuator.gain * u - qd) / actuator.time_constant

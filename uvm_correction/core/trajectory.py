@@ -238,9 +238,7 @@ class ProgramTrajectory:
             yddot = dv / phi - v * dphi * ydot / (phi * phi)
         position = np.stack([gx, ya, gz], -1)
         velocity = np.stack([gx1 * ydot, ydot, gz1 * ydot], -1)
-        acceleration = np.stack(
-            [gx2 * ydot * ydot + gx1 * yddot, yddot, gz2 * ydot * ydot + gz1 * yddot], -1
-        )
+        acceleration = np.stack([gx2 * ydot * ydot + gx1 * yddot, yddot, gz2 * ydot * ydot + gz1 * yddot], -1)
         return position, velocity, acceleration
 
     def ydot_at(self, t: float, y: float) -> float:

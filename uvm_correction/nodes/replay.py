@@ -13,7 +13,9 @@
   recorded time base, at ``clock_frequency`` Hz and right before each message,
   so nodes can run with ``use_sim_time:=true``. On ``loop`` the clock jumps
   back to the start of the bag.
-* The process exits 0 at the end of the bag (unless ``loop``).
+* The process exits 0 at the end of the bag (unless ``loop``), after
+  ``end_linger`` s and the acknowledgement of every reliable message, so the
+  last messages are not lost when the process ends.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -50,6 +53,13 @@ PARAMETERS = (
         "before starting, wait (at most wait_timeout) until every topic has a subscriber [-]",
     ),
     ParameterSpec("wait_timeout", 10.0, "longest wait for subscribers [s]", minimum=0.0, maximum=600.0),
+    ParameterSpec(
+        "end_linger",
+        0.3,
+        "after the last message, wait for reliable acknowledgements and this long before ending [s]",
+        minimum=0.0,
+        maximum=60.0,
+    ),
     ParameterSpec("tick", 0.002, "scheduling period, the timing resolution [s]", minimum=1e-4, maximum=0.1),
 )
 
@@ -116,7 +126,10 @@ class Replay(Node):
         self._conns = [c for c in conns if c.id in self._raw_pubs]
         self._clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self._publish_clock else None
 
-        self._bag_start = self._reader.start_time
+        self._empty = sum(c.msgcount for c in self._conns) == 0
+        if self._empty:
+            self.get_logger().warning(f"nothing to play in {self.bag} for the chosen topics")
+        self._bag_start = 0 if self._empty else self._reader.start_time
         self._play_start = self._bag_start + int(float(p["start_offset"]) * 1e9)  # type: ignore[arg-type]
         self._iter: Iterator[tuple[Connection, int, bytes]] | None = None
         self._next: tuple[Connection, int, bytes] | None = None
@@ -126,6 +139,8 @@ class Replay(Node):
         self._wait_deadline = time.monotonic() + float(p["wait_timeout"])  # type: ignore[arg-type]
         self._not_before = time.monotonic() + float(p["start_delay"])  # type: ignore[arg-type]
         self._started = False
+        self._end_linger = float(p["end_linger"])  # type: ignore[arg-type]
+        self._ended_at: float | None = None
         self.get_logger().info(
             f"playing {len(self._conns)} topic(s) of {self.bag} at rate {self._rate:g}"
             f"{' (loop)' if self._loop else ''}"
@@ -153,7 +168,7 @@ class Replay(Node):
         return self._play_start + int((time.monotonic_ns() - self._wall_start_ns) * self._rate)
 
     def _send_clock(self, bag_time_ns: int, force: bool = False) -> None:
-        if self._clock_pub is None:
+        if self._clock_pub is None or self._empty:
             return
         wall = time.monotonic_ns()
         if force or wall - self._last_clock_wall >= self._clock_period_ns:
@@ -162,6 +177,9 @@ class Replay(Node):
 
     def _on_tick(self) -> None:
         if self.finished:
+            return
+        if self._ended_at is not None:
+            self._linger()
             return
         if not self._started:
             if not self._ready():
@@ -183,10 +201,20 @@ class Replay(Node):
             if self._loop:
                 self._restart()
                 return
-            self.finished = True
-            self._timer.cancel()
+            self._ended_at = time.monotonic()
             self.get_logger().info(f"end of bag: published {self.published}")
-            self._on_finished()
+            self._linger()
+
+    def _linger(self) -> None:
+        """Give the last messages time to arrive (subscribers still matching) before finishing."""
+        assert self._ended_at is not None
+        if time.monotonic() - self._ended_at < self._end_linger:
+            return
+        for pub in self._raw_pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=1.0))
+        self.finished = True
+        self._timer.cancel()
+        self._on_finished()
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""

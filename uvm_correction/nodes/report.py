@@ -51,7 +51,9 @@ class BagRun:
     def row(self, duration: float | None) -> AccuracyRow:
         window = (0.0, float(self.times[-1]) if duration is None else duration)
         return AccuracyRow(
-            self.label, summarize(self.times, self.point_error, window), summarize(self.times, self.path_error, window)
+            self.label,
+            summarize(self.times, self.point_error, window),
+            summarize(self.times, self.path_error, window),
         )
 
 
@@ -94,7 +96,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--corrected", type=Path, required=True, help="bag of the run with correction")
     parser.add_argument("--uncorrected", type=Path, default=None, help="bag of the run without correction")
     parser.add_argument("--output", type=Path, default=Path("results/report"), help="folder for the plots")
-    parser.add_argument("--duration", type=float, default=None, help="window length from the program's start [s]")
+    parser.add_argument(
+        "--duration", type=float, default=None, help="window length from the program's start [s]"
+    )
     parser.add_argument("--scenario", default=None, help="scenario YAML with the path (default: the paper's)")
     parser.add_argument("--namespace", default="", help="namespace the graph ran in")
     parser.add_argument("--no-plots", action="store_true")
@@ -104,10 +108,19 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv if argv is not None else sys.argv[1:])
     try:
-        runs = [load_run(args.corrected, "graph, corrected", scenario_path=args.scenario, namespace=args.namespace)]
+        runs = [
+            load_run(
+                args.corrected, "graph, corrected", scenario_path=args.scenario, namespace=args.namespace
+            )
+        ]
         if args.uncorrected is not None:
             runs.append(
-                load_run(args.uncorrected, "graph, uncorrected", scenario_path=args.scenario, namespace=args.namespace)
+                load_run(
+                    args.uncorrected,
+                    "graph, uncorrected",
+                    scenario_path=args.scenario,
+                    namespace=args.namespace,
+                )
             )
         rows = [run.row(args.duration) for run in runs]
     except (ReportError, ValueError) as error:
@@ -118,21 +131,30 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots:
         written = [
             plot_effector(
-                runs[0].times, runs[0].effector, runs[0].desired, runs[0].point_error,
-                args.output / "fig5_graph_corrected.png", title="Graph, with correction: effector and eps(t)",
+                runs[0].times,
+                runs[0].effector,
+                runs[0].desired,
+                runs[0].point_error,
+                args.output / "fig5_graph_corrected.png",
+                title="Graph, with correction: effector and eps(t)",
             )
         ]
         if len(runs) == 2:
             written.append(
                 plot_effector(
-                    runs[1].times, runs[1].effector, runs[1].desired, runs[1].point_error,
-                    args.output / "fig6_graph_uncorrected.png", title="Graph, without correction: eps(t)",
+                    runs[1].times,
+                    runs[1].effector,
+                    runs[1].desired,
+                    runs[1].point_error,
+                    args.output / "fig6_graph_uncorrected.png",
+                    title="Graph, without correction: eps(t)",
                 )
             )
         written.append(
             plot_deviation_comparison(
                 [(run.label, run.times, run.point_error) for run in runs],
-                args.output / "graph_deviation_comparison.png", title="eps(t) = |Pk - P(t)| from the bags",
+                args.output / "graph_deviation_comparison.png",
+                title="eps(t) = |Pk - P(t)| from the bags",
             )
         )
         print("plots: " + ", ".join(str(path) for path in written))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Iterable, Mapping, Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -42,13 +42,13 @@ def require_finite(name: str, value: float | ArrayLike) -> None:
         raise ValueError(f"field '{name}' is not finite (bad element(s) {bad.tolist()}): {arr.tolist()}")
 
 
-def all_finite(msg_fields: Mapping[str, float | ArrayLike] | Iterable[float | ArrayLike]) -> bool:
+def all_finite(msg_fields: Mapping[str, Any] | Iterable[Any]) -> bool:
     """True if every value (scalar or array) in ``msg_fields`` is finite."""
     values = msg_fields.values() if isinstance(msg_fields, Mapping) else msg_fields
     return all(bool(np.all(np.isfinite(np.asarray(v, dtype=np.float64)))) for v in values)
 
 
-def non_finite_fields(msg_fields: Mapping[str, float | ArrayLike]) -> list[str]:
+def non_finite_fields(msg_fields: Mapping[str, Any]) -> list[str]:
     """Names of the entries of ``msg_fields`` that contain NaN or Inf."""
     return [k for k, v in msg_fields.items() if not np.all(np.isfinite(np.asarray(v, dtype=np.float64)))]
 

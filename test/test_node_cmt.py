@@ -1,0 +1,236 @@
+"""cmt in-process: hand-made nav/gyro/fps messages in, cmt/target = correct(...) at the paired stamp out."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_helpers import (
+    make_executor,
+    ros_context,
+    spin_for,
+    spin_until,
+    wait_for_publishers,
+    wait_for_subscribers,
+)
+from sensor_msgs.msg import Imu
+
+from uvm_correction.core.correction import correct
+from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
+from uvm_correction.core.sensor_sync import integrate_body_rate
+from uvm_correction.nodes.cmt import Cmt
+from uvm_correction.ros.conversions import imu_to_msg, ns_to_stamp, pose_to_msg, stamp_to_ns
+from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+
+MS = 1_000_000
+T0 = 1_000_000_000  # stamps start at 1 s
+
+# A vehicle moving linearly with a constant body rate: interpolation and extrapolation are exact.
+PC0 = np.array([0.05, -0.04, 0.03])
+PC_VELOCITY = np.array([0.1, -0.05, 0.02])
+Q0 = quaternion_from_angles(0.06, 0.04, 0.06)
+BODY_RATE = np.array([0.15, -0.1, 0.3])
+TARGET = np.array([0.1, 0.2, 1.0])
+
+
+def vehicle_position(stamp_ns: int) -> np.ndarray:
+    return PC0 + PC_VELOCITY * (stamp_ns - T0) / 1e9
+
+
+def vehicle_quaternion(stamp_ns: int) -> np.ndarray:
+    return integrate_body_rate(Q0, BODY_RATE, (stamp_ns - T0) / 1e9)
+
+
+def raw_pose(stamp_ns: int, frame: str, position: tuple[float, float, float]) -> PoseStamped:
+    """A PoseStamped built by hand (the conversion builders refuse NaN)."""
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+class Harness:
+    def __init__(self, cmt: Cmt, probe: Node) -> None:
+        self.cmt, self.probe = cmt, probe
+        self.nav = probe.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
+        self.gyro = probe.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
+        self.fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
+        self.out: list[PoseStamped] = []
+        self.status: list[DiagnosticStatus] = []
+        out_sub = probe.create_subscription(PoseStamped, "cmt/target", self.out.append, COMMAND_QOS)
+        probe.create_subscription(DiagnosticArray, "status", self._on_status, STATE_QOS)
+        self.executor = make_executor(probe.context, cmt, probe)
+        assert wait_for_subscribers(self.executor, [self.nav, self.gyro, self.fps])
+        assert wait_for_publishers(self.executor, [out_sub])
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        self.status.extend(s for s in msg.status if s.name == "cmt")
+
+    def _state(self) -> tuple[Any, ...]:
+        sync = self.cmt.sync
+        return (sync.newest_position_stamp_ns, sync.newest_attitude_stamp_ns, sum(self.cmt.counts.values()))
+
+    def send(self, publisher: Any, msg: Any) -> None:
+        """Publish and spin until cmt has handled the message."""
+        before = self._state()
+        publisher.publish(msg)
+        assert spin_until(self.executor, lambda: self._state() != before, timeout=3.0), "message not handled"
+
+    def send_nav(self, stamp_ns: int, position: Any = None, frame: str = "world") -> None:
+        p = vehicle_position(stamp_ns) if position is None else position
+        self.send(self.nav, pose_to_msg(stamp_ns, frame, p, [0, 0, 0, 1]))
+
+    def send_gyro(self, stamp_ns: int, quaternion: Any = None, frame: str = "body") -> None:
+        q = vehicle_quaternion(stamp_ns) if quaternion is None else quaternion
+        msg = imu_to_msg(stamp_ns, frame, [0.0, 0.0, 0.0, 1.0], BODY_RATE, [0.0, 0.0, 9.81])
+        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
+        self.send(self.gyro, msg)
+
+    def send_target(self, stamp_ns: int, position: Any = TARGET, frame: str = "world") -> PoseStamped | None:
+        """Send a target; return the cmt/target it produced, or None if none came within 0.3 s."""
+        count = len(self.out)
+        self.send(self.fps, raw_pose(stamp_ns, frame, tuple(float(v) for v in position)))
+        if spin_until(self.executor, lambda: len(self.out) > count, timeout=0.3):
+            return self.out[-1]
+        return None
+
+    def wait_status(self, predicate: Any, timeout: float = 3.0) -> DiagnosticStatus:
+        assert spin_until(self.executor, lambda: bool(self.status) and predicate(self.status[-1]), timeout), (
+            self.status[-1] if self.status else "no status"
+        )
+        return self.status[-1]
+
+
+@contextmanager
+def harness(**parameters: Any) -> Iterator[Harness]:
+    with ros_context() as ctx:
+        cmt = Cmt(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
+        probe = Node("probe", context=ctx)
+        h = Harness(cmt, probe)
+        try:
+            yield h
+        finally:
+            h.executor.shutdown()
+            cmt.destroy_node()
+            probe.destroy_node()
+
+
+def _position(msg: PoseStamped) -> np.ndarray:
+    return np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+
+
+def _expected(stamp_ns: int) -> np.ndarray:
+    return correct(TARGET, vehicle_position(stamp_ns), matrix_from_quaternion(vehicle_quaternion(stamp_ns)))
+
+
+def test_target_is_corrected_with_the_measurements_at_its_stamp() -> None:
+    with harness() as h:
+        for k in range(4):
+            h.send_nav(T0 + 20 * MS * k)  # 50 Hz: 1.00 ... 1.06 s
+        for k in range(13):
+            h.send_gyro(T0 + 5 * MS * k)  # 200 Hz: 1.000 ... 1.060 s
+        for stamp in (
+            T0 + 40 * MS,  # exactly on both streams
+            T0 + 13 * MS,  # bracketed: interpolation
+            T0 + 37_500_000,
+            T0 + 100 * MS,  # 40 ms past both newest samples: extrapolation
+        ):
+            out = h.send_target(stamp)
+            assert out is not None, f"no output for {stamp}"
+            assert stamp_to_ns(out.header.stamp) == stamp
+            assert out.header.frame_id == "body"
+            np.testing.assert_allclose(_position(out), _expected(stamp), rtol=0, atol=1e-9)
+            # Not the uncorrected point: the correction matters at this scale.
+            assert np.linalg.norm(_position(out) - TARGET) > 0.05
+        # The periodic (1 Hz) status catches up with the count.
+        status = h.wait_status(lambda s: {kv.key: kv.value for kv in s.values}["published"] == "4")
+        assert status.level == DiagnosticStatus.OK
+
+
+def test_correction_disabled_publishes_the_program_point() -> None:
+    with harness(correction_enabled=False) as h:
+        out = h.send_target(T0, position=TARGET)  # no vehicle data at all
+        assert out is not None and out.header.frame_id == "body"
+        np.testing.assert_array_equal(_position(out), TARGET)
+
+
+def test_correction_can_be_switched_off_at_run_time() -> None:
+    with harness() as h:
+        assert h.send_target(T0) is None  # no measurements yet
+        result = h.cmt.set_parameters([Parameter("correction_enabled", value=False)])[0]
+        assert result.successful
+        out = h.send_target(T0 + MS)
+        assert out is not None
+        np.testing.assert_array_equal(_position(out), TARGET)
+        refused = h.cmt.set_parameters([Parameter("max_extrapolation", value=-1.0)])[0]
+        assert not refused.successful
+
+
+def test_stale_nav_gives_no_output_and_a_stale_status() -> None:
+    with harness(sensor_timeout=0.2) as h:
+        h.send_nav(T0)
+        h.send_nav(T0 + 20 * MS)
+        for k in range(6):
+            h.send_gyro(T0 + 100 * MS * k)  # gyro up to 1.5 s, nav stopped at 1.02 s
+        assert h.send_target(T0 + 500 * MS) is None
+        status = h.wait_status(lambda s: s.level == DiagnosticStatus.STALE)
+        assert "nav/pose" in status.message and "gyro/imu" not in status.message
+        values = {kv.key: kv.value for kv in status.values}
+        assert values["/nav/pose age at last target"] == "0.4800 s"
+        assert h.cmt.counts["not corrected"] == 1
+
+
+def test_beyond_the_extrapolation_bound_gives_no_output_and_a_warning() -> None:
+    with harness(sensor_timeout=0.2, max_extrapolation=0.05) as h:
+        for k in range(4):
+            h.send_nav(T0 + 50 * MS * k)
+            h.send_gyro(T0 + 50 * MS * k)
+        assert h.send_target(T0 + 150 * MS + 60 * MS) is None  # 60 ms past: over the bound, under the timeout
+        status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
+        assert "nav/pose" in status.message and "gyro/imu" in status.message
+        assert h.send_target(T0 + 150 * MS + 40 * MS) is not None  # within the bound
+
+
+@pytest.mark.parametrize(
+    ("position", "frame"),
+    [((math.nan, 0.2, 1.0), "world"), ((0.1, math.inf, 1.0), "world"), ((0.1, 0.2, 1.0), "body")],
+)
+def test_bad_target_is_dropped(position: tuple[float, float, float], frame: str) -> None:
+    with harness() as h:
+        for k in range(3):
+            h.send_nav(T0 + 20 * MS * k)
+            h.send_gyro(T0 + 20 * MS * k)
+        assert h.send_target(T0 + 10 * MS, position=position, frame=frame) is None
+        assert h.cmt.counts["rejected input"] == 1
+        status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
+        assert "fps/target" in status.message
+        good = h.send_target(T0 + 30 * MS)  # the node keeps working
+        assert good is not None and np.all(np.isfinite(_position(good)))
+        assert len(h.out) == 1
+
+
+def test_bad_measurements_are_rejected() -> None:
+    with harness() as h:
+        h.send(h.nav, raw_pose(T0, "world", (math.nan, 0.0, 0.0)))
+        h.send_nav(T0, frame="map")
+        h.send_gyro(T0, quaternion=[0.0, 0.0, 0.0, 0.0])
+        h.send_gyro(T0, quaternion=[0.0, math.nan, 0.0, 1.0])
+        h.send_gyro(T0, frame="world")
+        assert h.cmt.counts["rejected input"] == 5
+        assert h.cmt.sync.position_count == 0 and h.cmt.sync.attitude_count == 0
+        h.send_nav(T0 + 20 * MS)
+        h.send_nav(T0 + 10 * MS)  # out of order
+        assert h.cmt.counts["rejected input"] == 6
+        assert h.cmt.sync.position_count == 1
+        spin_for(h.executor, 0.05)
+        assert not h.out

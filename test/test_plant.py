@@ -1,0 +1,286 @@
+"""Arm plant stage: settling, tracking per control law, fixed grid, hold, command checks, limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uvm_correction.core.actuator import ActuatorParameters
+from uvm_correction.core.control import FeedforwardControl, ProportionalControl
+from uvm_correction.core.plant import (
+    ArmPlant,
+    CommandResult,
+    PlantLimits,
+    PointHistory,
+    PoseHistory,
+)
+from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
+
+H = 1e-3
+PARAMS = ActuatorParameters()
+
+
+def feedforward_plant(**kwargs: object) -> ArmPlant:
+    return ArmPlant(FeedforwardControl(PARAMS, H), period=H, **kwargs)  # type: ignore[arg-type]
+
+
+def run_stream(plant: ArmPlant, q_of_t: object, duration: float, command_period: float = H) -> list[float]:
+    """Feed q*(t) every command_period, advance to each command time; return max |q - q*(t)| per step."""
+    errors = []
+    n = round(duration / command_period)
+    for k in range(1, n + 1):
+        t = k * command_period
+        assert plant.command(t, q_of_t(t)).accepted  # type: ignore[operator]
+        plant.advance_to(t)
+        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))  # type: ignore[operator]
+    return errors
+
+
+def test_constant_command_settles_to_it() -> None:
+    plant = feedforward_plant(initial_position=[0.0, 0.0, 0.0], start_time=0.0)
+    target = np.array([0.2, -0.1, 0.3])
+    errors = run_stream(plant, lambda t: target, 1.0)
+    state = plant.state()
+    assert errors[-1] < 1e-4
+    assert np.max(np.abs(state.velocity)) < 1e-3
+    assert math.isclose(state.time, 1.0, abs_tol=1e-12)
+
+
+def test_ramp_is_tracked_far_better_with_feedforward_than_proportional() -> None:
+    rate = np.array([0.3, -0.2, 0.5])
+
+    def ramp(t: float) -> np.ndarray:
+        return rate * t
+
+    def steady_error(plant: ArmPlant) -> float:
+        errors = run_stream(plant, ramp, 2.0)
+        return max(errors[1000:])  # after the start-up transient
+
+    ff = steady_error(feedforward_plant(initial_position=np.zeros(3), start_time=0.0))
+    p = steady_error(
+        ArmPlant(ProportionalControl(10.0, PARAMS), period=H, initial_position=np.zeros(3), start_time=0.0)
+    )
+    # P control lags a ramp by rate / (k kp) = 0.5 / 5 = 0.1 rad on the fastest joint.
+    assert 0.09 < p < 0.11
+    assert ff < 1e-6
+    assert p / ff > 1e4
+
+
+def test_sine_with_latency_is_compensated_by_the_extrapolated_reference() -> None:
+    """Commands arrive 10 ms after their stamp; the reference is predicted to the plant's time."""
+    latency = 0.010
+
+    def q_star(t: float) -> np.ndarray:
+        return 0.3 * np.sin(1.3 * t + np.array([0.0, 1.0, 2.0]))
+
+    plant = feedforward_plant(initial_position=q_star(0.0), start_time=latency)
+    worst = 0.0
+    for k in range(1, 3001):
+        now = latency + k * H
+        plant.command(now - latency, q_star(now - latency))
+        plant.advance_to(now)
+        if now > 1.0:
+            worst = max(worst, float(np.max(np.abs(plant.state().position - q_star(now)))))
+    lag_without_compensation = 0.3 * 1.3 * latency  # |q*'| max times the latency
+    assert worst < 0.05 * lag_without_compensation
+
+
+def test_fixed_grid_is_independent_of_how_advance_to_calls_are_split() -> None:
+    rng = np.random.default_rng(3)
+
+    def build() -> ArmPlant:
+        plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, max_lead=2.0)
+        for k in range(1, 601):
+            t = k * 2e-3
+            assert plant.command(t, 0.4 * np.sin(np.array([1.0, 2.0, 3.0]) * t)).accepted
+        return plant
+
+    one = build()
+    assert one.advance_to(1.0) == 1000
+    split = build()
+    t, total = 0.0, 0
+    while t < 1.0:
+        t = min(1.0, t + float(rng.uniform(0.0, 7e-3)))
+        total += split.advance_to(t)
+    assert total == 1000
+    a, b = one.state(), split.state()
+    assert a.time == b.time
+    np.testing.assert_array_equal(a.position, b.position)
+    np.testing.assert_array_equal(a.velocity, b.velocity)
+    np.testing.assert_array_equal(a.voltage, b.voltage)
+
+
+def test_grid_points_are_reached_without_drift() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=100.0)
+    assert plant.advance_to(100.0 + 0.0099999) == 9
+    assert plant.advance_to(100.0 + 0.01) == 1
+    assert plant.advance_to(100.0 + 0.01) == 0
+    assert plant.advance_to(99.0) == 0  # time never goes back
+    assert math.isclose(plant.time, 100.01, abs_tol=1e-12)
+
+
+def test_no_command_holds_the_initial_position() -> None:
+    q0 = np.array([0.5, -0.3, 1.0])
+    plant = feedforward_plant(initial_position=q0, start_time=0.0)
+    plant.advance_to(1.0)
+    state = plant.state()
+    assert state.holding
+    np.testing.assert_array_equal(state.position, q0)
+    np.testing.assert_array_equal(state.velocity, np.zeros(3))
+    np.testing.assert_array_equal(state.voltage, np.zeros(3))
+
+
+def test_without_initial_position_the_first_command_is_the_initial_state() -> None:
+    plant = feedforward_plant(start_time=0.0)
+    assert not plant.initialized
+    with pytest.raises(LookupError):
+        plant.state()
+    assert plant.advance_to(0.5) == 0  # no state: the grid moves on, no physics
+    q0 = np.array([0.1, 0.2, 0.3])
+    assert plant.command(0.5, q0).accepted
+    np.testing.assert_array_equal(plant.state().position, q0)
+    plant.advance_to(0.6)
+    np.testing.assert_allclose(plant.state().position, q0, atol=1e-12)
+
+
+def test_stream_that_stops_is_held_without_a_jump() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, command_timeout=0.05)
+    rate = np.array([0.4, -0.4, 0.2])
+    run_stream(plant, lambda t: rate * t, 1.0)
+    at_stop = plant.state().position.copy()
+    previous = at_stop.copy()
+    biggest_step = 0.0
+    for k in range(1, 1001):
+        plant.advance_to(1.0 + k * H)
+        q = plant.state().position
+        biggest_step = max(biggest_step, float(np.max(np.abs(q - previous))))
+        previous = q.copy()
+    state = plant.state()
+    assert state.holding
+    assert np.max(np.abs(state.velocity)) < 1e-3
+    assert np.all(np.abs(state.reference.velocity) == 0.0)
+    # Held where the extrapolated reference stopped: at most timeout * rate beyond the last command.
+    assert np.max(np.abs(state.position - at_stop)) < 0.05 * 0.4 + 1e-3
+    assert biggest_step < 0.4 * H * 1.5  # never faster than the stream was moving
+
+
+def test_out_of_order_duplicate_stale_future_and_invalid_commands_are_refused() -> None:
+    plant = feedforward_plant(
+        initial_position=np.zeros(3), start_time=0.0, command_timeout=0.05, max_lead=1.0
+    )
+    plant.advance_to(1.0)
+    assert plant.command(1.0, [0.1, 0.1, 0.1]) is CommandResult.ACCEPTED
+    assert plant.command(0.99, [0.2, 0.2, 0.2]) is CommandResult.OUT_OF_ORDER
+    assert plant.command(1.0, [0.2, 0.2, 0.2]) is CommandResult.OUT_OF_ORDER
+    assert plant.command(1.01, [math.nan, 0.0, 0.0]) is CommandResult.INVALID
+    assert plant.command(1.01, [0.0, 0.0]) is CommandResult.INVALID
+    assert plant.command(2.5, [0.0, 0.0, 0.0]) is CommandResult.FUTURE
+    plant.advance_to(2.0)
+    assert plant.command(1.5, [0.0, 0.0, 0.0]) is CommandResult.STALE
+    assert plant.accepted == 1
+    assert plant.refused[CommandResult.OUT_OF_ORDER] == 2
+    assert plant.refused[CommandResult.INVALID] == 2
+    # The refused commands left no trace: the plant settled at the accepted one.
+    np.testing.assert_allclose(plant.state().position, [0.1, 0.1, 0.1], atol=1e-4)
+
+
+def test_position_and_velocity_limits_are_enforced() -> None:
+    limits = PlantLimits(
+        lower=np.array([-1.0, -1.0, -1.0]),
+        upper=np.array([1.0, 0.5, 1.0]),
+        velocity=np.array([3.0, 3.0, 0.5]),
+        acceleration=np.array([20.0, 20.0, 20.0]),
+    )
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, limits=limits)
+    top_speed = 0.0
+    for k in range(1, 2001):
+        t = k * H
+        plant.command(t, [0.0, 2.0, 0.8])  # joint 2 beyond its limit; joint 3 a big step
+        plant.advance_to(t)
+        state = plant.state()
+        assert np.all(state.position <= limits.upper) and np.all(state.position >= limits.lower)
+        top_speed = max(top_speed, abs(float(state.velocity[2])))
+    state = plant.state()
+    assert math.isclose(state.position[1], 0.5, abs_tol=1e-3)  # reference clipped to the limit
+    assert math.isclose(state.position[2], 0.8, abs_tol=1e-3)
+    assert top_speed <= 0.5
+    assert plant.limit_events > 0
+
+
+def test_hard_stop_zeroes_the_velocity_into_it() -> None:
+    limits = PlantLimits(np.full(3, -0.1), np.full(3, 0.1), np.full(3, 10.0), np.full(3, 100.0))
+    # A proportional loop with a huge gain overshoots; the stop catches it.
+    plant = ArmPlant(
+        ProportionalControl(200.0, PARAMS),
+        period=H,
+        limits=limits,
+        initial_position=np.zeros(3),
+        start_time=0.0,
+    )
+    for k in range(1, 301):
+        plant.command(k * H, [0.1, -0.1, 0.0])
+        plant.advance_to(k * H)
+        s = plant.state()
+        assert np.all(np.abs(s.position) <= 0.1)
+        assert np.all(np.isfinite(s.acceleration))
+    assert plant.limit_events > 0
+
+
+def test_outputs_give_the_actuator_acceleration_and_clipped_voltage() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0)
+    plant.command(1e-3, [3.0, 0.0, 0.0])  # a big step saturates joint 1
+    plant.advance_to(2e-3)
+    s = plant.state()
+    assert s.voltage[0] == PARAMS.voltage_limit
+    expected = (PARAMS.gain * s.voltage - s.velocity) / PARAMS.time_constant
+    np.testing.assert_allclose(s.acceleration, expected, rtol=1e-12)
+
+
+def test_long_gap_is_skipped_with_max_steps() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0)
+    assert plant.advance_to(100.0, max_steps=50) == 50
+    assert plant.skipped_steps == 100_000 - 50
+    assert math.isclose(plant.time, 100.0, abs_tol=1e-9)
+
+
+def test_restart_rebases_the_grid_and_keeps_the_joints() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=10.0)
+    plant.advance_to(10.5)
+    assert plant.command(0.5, [0.2, 0.2, 0.2]) is CommandResult.STALE  # another clock, behind
+    plant.restart(0.0)
+    assert plant.time == 0.0
+    assert plant.command(0.001, [0.2, 0.2, 0.2]).accepted
+    plant.advance_to(1.0)
+    np.testing.assert_allclose(plant.state().position, [0.2, 0.2, 0.2], atol=1e-4)
+
+
+def test_point_history_interpolates_and_extrapolates_with_a_bound() -> None:
+    h = PointHistory(size=4, max_extrapolation=0.1)
+    with pytest.raises(LookupError):
+        h.at(0.0)
+    for t in (0.0, 0.1, 0.2):
+        assert h.add(t, [t, 2 * t, 1.0])
+    assert not h.add(0.3, [math.nan, 0.0, 0.0])
+    np.testing.assert_allclose(h.at(0.15), [0.15, 0.3, 1.0])
+    np.testing.assert_allclose(h.at(0.25), [0.25, 0.5, 1.0])
+    np.testing.assert_allclose(h.at(5.0), [0.3, 0.6, 1.0])  # bounded
+    np.testing.assert_allclose(h.at(-1.0), [0.0, 0.0, 1.0])
+    assert h.add(0.05, [9.0, 9.0, 9.0])  # clock went back: history restarts
+    np.testing.assert_allclose(h.at(1.0), [9.0, 9.0, 9.0])
+
+
+def test_pose_history_slerps_and_extrapolates_the_rotation() -> None:
+    h = PoseHistory(max_extrapolation=0.5)
+    for t in (0.0, 0.1):
+        assert h.add(t, [t, 0.0, 0.0], quaternion_from_angles(0.0, 2.0 * t, 0.0))
+    assert not h.add(0.2, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0])
+    for t in (0.05, 0.3):
+        position, q = h.at(t)
+        np.testing.assert_allclose(position, [t, 0.0, 0.0], atol=1e-12)
+        np.testing.assert_allclose(
+            matrix_from_quaternion(q),
+            matrix_from_quaternion(quaternion_from_angles(0.0, 2.0 * t, 0.0)),
+            atol=1e-12,
+        )

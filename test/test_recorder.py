@@ -1,0 +1,169 @@
+"""Recorder: raw CDR into rosbag2 v9 / MCAP, QoS-following, clean stop on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import yaml
+from geometry_msgs.msg import PoseStamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import ReliabilityPolicy
+from ros_helpers import (
+    make_executor,
+    ros_context,
+    spin_for,
+    spin_until,
+    start_node_process,
+    wait_for_subscribers,
+)
+from sensor_msgs.msg import JointState
+
+from uvm_correction.bag_io import bag_summary, joint_series, pose_series, read_bag
+from uvm_correction.nodes.recorder import Recorder, subscription_qos
+from uvm_correction.ros.conversions import joint_state_to_msg, pose_to_msg
+from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
+
+N = 40
+POSE_TOPIC = "/rec_test/nav/pose"
+JOINT_TOPIC = "/rec_test/joint_states"
+NAMES = ["waist", "shoulder", "elbow"]
+EXPECTED = {POSE_TOPIC: ("geometry_msgs/msg/PoseStamped", N), JOINT_TOPIC: ("sensor_msgs/msg/JointState", N)}
+
+
+def _publish_all(pub_pose: object, pub_joint: object, spin: Callable[[], None]) -> None:
+    for i in range(N):
+        pub_pose.publish(pose_to_msg(1_000_000 * i, "world", [0.01 * i, 0.0, -1.0], [0, 0, 0, 1]))  # type: ignore[attr-defined]
+        pub_joint.publish(joint_state_to_msg(1_000_000 * i, NAMES, [0.1 * i, 0.2, 0.3], [0.0, 0.0, 0.0]))  # type: ignore[attr-defined]
+        spin()
+
+
+def _check_bag(bag: Path, expected: dict[str, tuple[str, int]]) -> None:
+    # metadata.yaml: version 9, MCAP, offered QoS of the publishers.
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9
+    assert meta["storage_identifier"] == "mcap"
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert {k: (v["topic_metadata"]["type"], v["message_count"]) for k, v in topics.items()} == expected
+    qos = {k: v["topic_metadata"]["offered_qos_profiles"] for k, v in topics.items()}
+    assert qos[POSE_TOPIC][0]["reliability"] == "best_effort"
+    assert qos[JOINT_TOPIC][0]["reliability"] == "reliable"
+
+    # rosbags.
+    assert bag_summary(bag) == expected
+    series = read_bag(bag)
+    _, positions, quats = pose_series(series[POSE_TOPIC])
+    assert positions[:, 0].tolist() == pytest.approx([0.01 * i for i in range(N)])
+    assert quats[:, 3].tolist() == [1.0] * N
+    stamps, names, jpos, _, _efforts = joint_series(series[JOINT_TOPIC])
+    assert names == NAMES and jpos.shape == (N, 3)
+    assert stamps.tolist() == [1_000_000 * i for i in range(N)]
+    assert (series[POSE_TOPIC].log_times_ns[1:] >= series[POSE_TOPIC].log_times_ns[:-1]).all()
+
+    # mcap + mcap_ros2, independently of rosbags (schemas carry the msg definitions).
+    files = list(bag.glob("*.mcap"))
+    assert len(files) == 1
+    counts: dict[str, int] = {}
+    types: dict[str, str] = {}
+    with files[0].open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, _message, decoded in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            assert schema is not None
+            types[channel.topic] = schema.name
+            if channel.topic == JOINT_TOPIC:
+                assert list(decoded.name) == NAMES
+    assert {t: (types[t], counts[t]) for t in counts} == expected
+
+
+def test_subscription_qos_follows_publishers() -> None:
+    assert subscription_qos([SENSOR_QOS], 10).reliability == ReliabilityPolicy.BEST_EFFORT
+    assert subscription_qos([STATE_QOS], 10).reliability == ReliabilityPolicy.RELIABLE
+    assert subscription_qos([STATE_QOS, SENSOR_QOS], 10).reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_record_in_process(tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    with ros_context() as ctx:
+        pub_node = Node("rec_test_pub", context=ctx)
+        pub_pose = pub_node.create_publisher(PoseStamped, POSE_TOPIC, SENSOR_QOS)
+        pub_joint = pub_node.create_publisher(JointState, JOINT_TOPIC, STATE_QOS)
+        recorder = Recorder(
+            context=ctx,
+            parameter_overrides=[
+                Parameter("output", value=str(bag)),
+                Parameter("topics", value=[POSE_TOPIC, JOINT_TOPIC, "/rec_test/never_published"]),
+                Parameter("chunk_size", value=2048),
+            ],
+        )
+        executor = make_executor(ctx, pub_node, recorder)
+        try:
+            assert wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=10.0)
+            _publish_all(pub_pose, pub_joint, lambda: executor.spin_once(timeout_sec=0.002))
+            assert spin_until(executor, lambda: sum(recorder.received_counts.values()) >= 2 * N, 5.0)
+            spin_for(executor, 0.1)
+            summary = recorder.close_bag()
+        finally:
+            executor.shutdown()
+            recorder.destroy_node()
+            pub_node.destroy_node()
+    assert summary[POSE_TOPIC] == (N, N)
+    assert summary[JOINT_TOPIC] == (N, N)
+    assert summary["/rec_test/never_published"] == (0, 0)
+    assert recorder.exit_code == 0
+    _check_bag(bag, EXPECTED)
+    # Small chunks: more than one chunk in the file.
+    with next(bag.glob("*.mcap")).open("rb") as f:
+        summary_rec = make_reader(f).get_summary()
+        assert summary_rec is not None and summary_rec.statistics is not None
+        assert summary_rec.statistics.chunk_count > 1
+
+
+def test_refuses_existing_output(tmp_path: Path) -> None:
+    from uvm_correction.ros.params import ParameterError
+
+    (tmp_path / "exists").mkdir()
+    with ros_context() as ctx, pytest.raises(ParameterError, match="exists already"):
+        Recorder(context=ctx, parameter_overrides=[Parameter("output", value=str(tmp_path / "exists"))])
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_record_subprocess_stops_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
+    bag = tmp_path / "bag"
+    proc = start_node_process(
+        "uvm_correction.nodes.recorder",
+        [
+            *("-p", f"output:={bag}"),
+            *("-p", f"topics:=[{POSE_TOPIC},{JOINT_TOPIC}]"),
+            *("-p", "discovery_period:=0.05"),
+        ],
+    )
+    try:
+        with ros_context() as ctx:
+            pub_node = Node("rec_test_pub_sub", context=ctx)
+            pub_pose = pub_node.create_publisher(PoseStamped, POSE_TOPIC, SENSOR_QOS)
+            pub_joint = pub_node.create_publisher(JointState, JOINT_TOPIC, STATE_QOS)
+            executor = make_executor(ctx, pub_node)
+            try:
+                matched = wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=15.0)
+                assert matched, "recorder did not subscribe"
+                _publish_all(pub_pose, pub_joint, lambda: spin_for(executor, 0.003))
+                spin_for(executor, 0.5)
+            finally:
+                executor.shutdown()
+                pub_node.destroy_node()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=15.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert f"{POSE_TOPIC}: received {N}, written {N}" in err + out
+    assert f"{JOINT_TOPIC}: received {N}, written {N}" in err + out
+    _check_bag(bag, EXPECTED)

@@ -1,0 +1,140 @@
+"""Vehicle displacement laws: paper values, exact derivatives, configuration."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from uvm_correction.core import rotation
+from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion
+
+
+def test_paper_values_at_zero():
+    s = VehicleMotion.paper().sample([0.0])
+    np.testing.assert_allclose(s.position[0], [0.0, 0.0, 0.0], atol=1e-18)
+    assert s.angles[0, 0] == 0.0
+    assert s.angles[0, 1] == pytest.approx(0.04, abs=1e-17)  # beta(0) = 0.04 cos 0
+    assert s.angles[0, 2] == pytest.approx(0.06, abs=1e-17)  # gamma(0) = 0.06 cos 0
+    np.testing.assert_allclose(s.velocity[0], [0.1, -0.06, 0.06], atol=1e-17)
+    np.testing.assert_allclose(s.angle_rates[0], [0.15, 0.0, 0.0], atol=1e-17)
+    np.testing.assert_allclose(s.angle_accelerations[0], [0.0, -0.16, -0.24], atol=1e-17)
+
+
+def test_paper_laws_over_time():
+    t = np.linspace(0.0, 10.0, 1001)
+    s = VehicleMotion.paper().sample(t)
+    expected_position = np.stack([0.05 * np.sin(2 * t), -0.04 * np.sin(1.5 * t), 0.03 * np.sin(2 * t)], 1)
+    expected_angles = np.stack([0.06 * np.sin(2.5 * t), 0.04 * np.cos(2 * t), 0.06 * np.cos(2 * t)], 1)
+    np.testing.assert_allclose(s.position, expected_position, atol=1e-15)
+    np.testing.assert_allclose(s.angles, expected_angles, atol=1e-15)
+    assert s.times.shape == (1001,)
+    for name in ("position", "velocity", "acceleration", "angles", "angle_rates", "angle_accelerations"):
+        assert getattr(s, name).shape == (1001, 3)
+
+
+def test_derivatives_match_finite_differences():
+    motion = VehicleMotion.paper()
+    t = np.linspace(0.0, 5.0, 5001)
+    s = motion.sample(t)
+    h = t[1] - t[0]
+    for value, rate, acceleration in (
+        (s.position, s.velocity, s.acceleration),
+        (s.angles, s.angle_rates, s.angle_accelerations),
+    ):
+        np.testing.assert_allclose(rate[1:-1], (value[2:] - value[:-2]) / (2 * h), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(acceleration[1:-1], (rate[2:] - rate[:-2]) / (2 * h), rtol=0, atol=1e-6)
+    series = SineSeries(0.3, (SineTerm(0.2, 3.0, 0.4), SineTerm(-0.1, 0.7, -1.0)))
+    ts = np.random.default_rng(1).uniform(-5, 5, 40)
+    eps = 1e-5
+    np.testing.assert_allclose(
+        series.rate(ts), (series.value(ts + eps) - series.value(ts - eps)) / (2 * eps), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        series.acceleration(ts), (series.rate(ts + eps) - series.rate(ts - eps)) / (2 * eps), atol=1e-9
+    )
+    assert series.value(0.0) == pytest.approx(0.3 + 0.2 * math.sin(0.4) - 0.1 * math.sin(-1.0))
+
+
+def test_rotation_and_angular_velocity_use_the_rotation_module():
+    s = VehicleMotion.paper().sample(np.linspace(0.0, 3.0, 3001))
+    R = s.rotation()
+    assert R.shape == (3001, 3, 3)
+    np.testing.assert_allclose(R, rotation.rotation_matrix(*s.angles.T), atol=0)
+    # omega_body from the rotation's rate: skew(omega) = R^T dR/dt
+    h = s.times[1] - s.times[0]
+    dR = (R[2:] - R[:-2]) / (2 * h)
+    skew = np.einsum("nji,njk->nik", R[1:-1], dR)
+    omega_fd = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], 1)
+    omega = s.angular_velocity_body()
+    np.testing.assert_allclose(omega[1:-1], omega_fd, rtol=0, atol=1e-6)
+    domega = s.angular_acceleration_body()
+    np.testing.assert_allclose(domega[1:-1], (omega[2:] - omega[:-2]) / (2 * h), rtol=0, atol=1e-6)
+    assert np.abs(omega).max() > 0.1
+
+
+def test_still_vehicle_does_not_move():
+    s = VehicleMotion.still().sample(np.linspace(0, 2, 5))
+    for name in ("position", "velocity", "acceleration", "angles", "angle_rates", "angle_accelerations"):
+        np.testing.assert_array_equal(getattr(s, name), 0.0)
+    np.testing.assert_array_equal(s.rotation(), np.broadcast_to(np.eye(3), (5, 3, 3)))
+    assert VehicleMotion.from_config({}) == VehicleMotion.still()
+
+
+def test_config_round_trip():
+    paper = VehicleMotion.paper()
+    config = paper.to_config()
+    assert set(config) == set(AXES)
+    assert config["x"] == {
+        "offset": 0.0,
+        "terms": [{"amplitude": 0.05, "angular_frequency": 2.0, "phase": 0.0}],
+    }
+    assert VehicleMotion.from_config(config) == paper
+    assert VehicleMotion.from_config(copy.deepcopy(config)).to_config() == config
+    custom = VehicleMotion(
+        z=SineSeries(-0.5, (SineTerm(0.1, 0.3), SineTerm(0.02, 4.0, 1.0))), alpha=SineSeries(0.01)
+    )
+    assert VehicleMotion.from_config(custom.to_config()) == custom
+
+
+def test_config_defaults_and_ints():
+    motion = VehicleMotion.from_config(
+        {"beta": {"terms": [{"amplitude": 1, "angular_frequency": 2}]}, "z": {"offset": -1}}
+    )
+    assert motion.beta == SineSeries(0.0, (SineTerm(1.0, 2.0, 0.0),))
+    assert motion.z == SineSeries(-1.0)
+    assert motion.x == SineSeries()
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [
+        ({"x": {"terms": [{"amplitde": 0.05, "angular_frequency": 2.0}]}},
+         "vehicle_motion.x.terms[0].amplitde: unknown key"),
+        ({"roll": {}}, "vehicle_motion.roll: unknown key"),
+        ({"x": {"ofset": 0.0}}, "vehicle_motion.x.ofset: unknown key"),
+        ({"y": {"terms": [{"amplitude": 0.1, "angular_frequency": 1.0}, {"amplitude": 0.1}]}},
+         "vehicle_motion.y.terms[1].angular_frequency: missing key"),
+        ({"z": {"offset": "0.1"}}, "vehicle_motion.z.offset: expected a number"),
+        ({"z": {"offset": True}}, "vehicle_motion.z.offset: expected a number"),
+        ({"alpha": {"terms": [{"amplitude": math.inf, "angular_frequency": 1.0}]}},
+         "vehicle_motion.alpha.terms[0].amplitude: expected a finite number"),
+        ({"gamma": {"terms": {"amplitude": 0.1}}}, "vehicle_motion.gamma.terms: expected a list"),
+        ({"gamma": {"terms": ["sin"]}}, "vehicle_motion.gamma.terms[0]: expected a mapping"),
+        ({"beta": 0.04}, "vehicle_motion.beta: expected a mapping"),
+    ],
+)  # fmt: skip
+def test_config_errors_name_the_key_path(config, message):
+    with pytest.raises(ValueError) as raised:
+        VehicleMotion.from_config(config)
+    assert message in str(raised.value)
+
+
+def test_config_error_prefix_and_direct_validation():
+    with pytest.raises(ValueError, match=r"^sim\.vehicle\.x: expected a mapping"):
+        VehicleMotion.from_config({"x": []}, name="sim.vehicle")
+    with pytest.raises(ValueError, match="amplitude"):
+        SineTerm(math.nan, 1.0)
+    assert SineSeries(terms=[SineTerm(1.0, 1.0)]).terms == (SineTerm(1.0, 1.0),)  # type: ignore[arg-type]

@@ -1,0 +1,619 @@
+"""The arm plant stage of Fig. 3: control system (CS) + actuators + joints, ROS-free.
+
+:class:`ArmPlant` holds the joint state ``(q, q')``, the
+:class:`~uvm_correction.core.control.ReferenceEstimator` that turns the stream of
+joint commands ``q*`` into ``(q*, q*', q*'')``, the control law and the exactly
+discretised actuators (:class:`~uvm_correction.core.actuator.DiscreteActuator`).
+Times are float seconds on one clock (the node passes seconds since its own
+epoch, so that the values stay small and keep their resolution).
+
+Fixed time grid
+    The physics runs on the grid ``t_k = t_0 + k h`` (``h`` = ``period``), whatever
+    the times at which :meth:`ArmPlant.advance_to` is called: ``advance_to(t)``
+    takes every grid step up to the last ``t_k <= t`` (none if ``t`` is before the
+    next grid point). ``t_0`` is the time of the first :meth:`advance_to` call (or
+    ``start_time``). Each step: the reference at ``t_k`` from the estimator, the
+    control law's voltage, held constant over ``[t_k, t_k + h]`` (zero-order
+    hold), the exact actuator step, then the joint limits. Splitting one call
+    into several (a timer's jitter) therefore gives the same states to the last
+    bit, as long as the commands have arrived before the plant reaches their
+    stamps.
+
+Commands
+    :meth:`ArmPlant.command` takes ``(stamp, q*)``, ``stamp`` being the time of
+    the desired point that ``q*`` encodes. Accepted commands wait in a queue and
+    enter the estimator when the plant's step time reaches their stamp, so the
+    reference at ``t_k`` uses only the commands stamped at or before ``t_k``
+    (causal in the commands' own time, and independent of their arrival time).
+    A command that arrives late (stamp already passed) enters at the next step.
+    Because the estimator extrapolates its fit to ``t_k`` (at most
+    ``command_timeout`` beyond the latest stamp), the reference is the command
+    stream predicted to the plant's own time: a pipeline latency shorter than
+    that is compensated to first and second order instead of showing up as a
+    lag of the arm.
+
+    Refused (the reason is returned as a :class:`CommandResult`): wrong shape
+    or non-finite values; a stamp not later than the latest accepted one
+    (out of order or duplicate); a stamp older than ``t - command_timeout``
+    (stale: it would be held at once); a stamp more than ``max_lead`` ahead of
+    the plant's time (another clock).
+
+Hold
+    Before the first command, and whenever the plant's time passes the latest
+    command stamp by more than ``command_timeout``, the reference is frozen at
+    the position it had (no jump) with zero velocity and acceleration; the arm
+    comes to rest there. With no initial position the plant has no state until
+    the first accepted command, which becomes the initial state, at rest. A
+    command after a hold restarts the estimator from that command.
+
+Joint limits
+    The reference is clipped to the position limits (its velocity and
+    acceleration zeroed on the clipped joints), its velocity to the velocity
+    limits and its acceleration to the acceleration limits. After each actuator
+    step a joint beyond a position limit is put back on it with zero velocity
+    (a hard stop), and a joint speed beyond the velocity limit is clipped (the
+    drive's speed limiter). The control law clips the voltage; so does the
+    actuator.
+
+Outputs (:class:`PlantState`)
+    ``q``, ``q'`` at the grid time, the voltage applied over the last step, the
+    joint acceleration ``q'' = (k u - q') / T1`` of the actuator model at the end
+    of that step (zero on a joint held by a hard stop) for the inverse dynamics,
+    and the reference used in the last step.
+
+The module also holds :class:`PointHistory` and :class:`PoseHistory`, the small
+time-series interpolators the plant node uses to bring the vehicle's pose and
+the desired point to the plant's time.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
+from uvm_correction.core.control import Controller, Reference, ReferenceEstimator
+
+FloatArray = NDArray[np.float64]
+
+_GRID_EPS = 1e-9
+"""Fraction of a period by which a requested time may fall short of a grid point and still reach it."""
+
+
+class CommandResult(enum.Enum):
+    """Outcome of :meth:`ArmPlant.command`."""
+
+    ACCEPTED = "accepted"
+    INVALID = "invalid (wrong shape or not finite)"
+    OUT_OF_ORDER = "out of order (stamp not after the latest accepted)"
+    STALE = "stale (stamp older than the command timeout)"
+    FUTURE = "too far ahead of the plant's time"
+
+    @property
+    def accepted(self) -> bool:
+        return self is CommandResult.ACCEPTED
+
+
+@dataclass(frozen=True)
+class PlantLimits:
+    """Per-joint limits: positions [rad], velocity [rad/s], acceleration [rad/s^2] (each (n,))."""
+
+    lower: FloatArray
+    upper: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
+
+    def __post_init__(self) -> None:
+        arrays = [np.array(getattr(self, n), dtype=float).reshape(-1) for n in self._names()]
+        if len({a.shape for a in arrays}) != 1:
+            raise ValueError(f"limit arrays must have one shape, got {[a.shape for a in arrays]}")
+        for name, array in zip(self._names(), arrays, strict=True):
+            if np.any(np.isnan(array)):
+                raise ValueError(f"PlantLimits.{name} holds NaN")
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+        if np.any(self.lower > self.upper):
+            raise ValueError("lower position limit above upper")
+        if np.any(self.velocity <= 0.0) or np.any(self.acceleration <= 0.0):
+            raise ValueError("velocity and acceleration limits must be > 0")
+
+    @staticmethod
+    def _names() -> tuple[str, ...]:
+        return ("lower", "upper", "velocity", "acceleration")
+
+    @classmethod
+    def from_joint_limits(cls, limits: object) -> PlantLimits:
+        """From an object with lower, upper, velocity and acceleration arrays (``ArmModel.limits``)."""
+        return cls(*(np.asarray(getattr(limits, n), dtype=float) for n in cls._names()))
+
+    @classmethod
+    def unlimited(cls, joints: int) -> PlantLimits:
+        inf = np.full(joints, math.inf)
+        return cls(-inf, inf, inf, inf)
+
+    @property
+    def joints(self) -> int:
+        return int(self.lower.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class PlantState:
+    """The plant at one grid time (see the module text); arrays (n,)."""
+
+    time: float
+    """Grid time [s]."""
+    position: FloatArray
+    """q [rad]."""
+    velocity: FloatArray
+    """q' [rad/s]."""
+    acceleration: FloatArray
+    """q'' [rad/s^2] at ``time`` (actuator model), for the inverse dynamics."""
+    voltage: FloatArray
+    """Voltage applied over the last step [V] (after clipping)."""
+    reference: Reference
+    """Reference used in the last step."""
+    holding: bool
+    """True while the reference is held (no fresh command)."""
+
+
+class ArmPlant:
+    """CS + actuators + joints of ``joints`` decoupled joints on a fixed grid of ``period`` (module text).
+
+    ``controller`` is any :class:`~uvm_correction.core.control.Controller`; it
+    should be built for the same ``period`` and ``actuator`` parameters.
+    ``initial_position`` None: no state until the first command.
+    """
+
+    def __init__(
+        self,
+        controller: Controller,
+        *,
+        period: float = 1e-3,
+        actuator: ActuatorParameters | None = None,
+        limits: PlantLimits | None = None,
+        joints: int = 3,
+        initial_position: ArrayLike | None = None,
+        start_time: float | None = None,
+        command_timeout: float = 0.05,
+        max_lead: float = 1.0,
+        estimator_window: int = 5,
+    ) -> None:
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"period must be finite and > 0, got {period!r}")
+        if not (math.isfinite(command_timeout) and command_timeout > 0.0):
+            raise ValueError(f"command_timeout must be finite and > 0, got {command_timeout!r}")
+        if not (math.isfinite(max_lead) and max_lead >= 0.0):
+            raise ValueError(f"max_lead must be finite and >= 0, got {max_lead!r}")
+        self.controller = controller
+        self.period = float(period)
+        self.params = actuator if actuator is not None else ActuatorParameters()
+        self.joints = int(joints)
+        self.limits = limits if limits is not None else PlantLimits.unlimited(self.joints)
+        if self.limits.joints != self.joints:
+            raise ValueError(f"limits are for {self.limits.joints} joints, the plant has {self.joints}")
+        self.command_timeout = float(command_timeout)
+        self.max_lead = float(max_lead)
+        self.actuator = DiscreteActuator(self.params, self.period, joints=self.joints)
+        self.estimator = ReferenceEstimator(
+            joints=self.joints, window=estimator_window, max_extrapolation=self.command_timeout
+        )
+        self._queue: deque[tuple[float, FloatArray]] = deque()
+        self._latest_stamp = -math.inf
+        self._applied_stamp = -math.inf
+        self._t0: float | None = None if start_time is None else float(start_time)
+        self._k = 0
+        self._q: FloatArray | None = None
+        self._qd = np.zeros(self.joints)
+        self._u = np.zeros(self.joints)
+        self._qdd = np.zeros(self.joints)
+        self._hold_position: FloatArray | None = None
+        self._reference: Reference | None = None
+        self.steps = 0
+        """Grid steps taken since construction."""
+        self.skipped_steps = 0
+        """Grid steps passed over without physics by ``advance_to(..., max_steps=...)``."""
+        self.limit_events = 0
+        """Joint-steps on which a position (hard stop) or velocity limit acted."""
+        self.refused: dict[CommandResult, int] = {r: 0 for r in CommandResult if not r.accepted}
+        """Refused commands by reason."""
+        self.accepted = 0
+        if initial_position is not None:
+            self._set_initial(initial_position)
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def initialized(self) -> bool:
+        """True once the joints have a state (initial position or first command)."""
+        return self._q is not None
+
+    @property
+    def started(self) -> bool:
+        """True once the time grid is fixed (first :meth:`advance_to` or ``start_time``)."""
+        return self._t0 is not None
+
+    @property
+    def time(self) -> float:
+        """The current grid time [s] (NaN before the grid is fixed)."""
+        return math.nan if self._t0 is None else self._t0 + self._k * self.period
+
+    @property
+    def holding(self) -> bool:
+        """True while the reference is held (no command yet or the latest one too old)."""
+        return self._hold_position is not None
+
+    @property
+    def latest_stamp(self) -> float:
+        """Stamp of the latest accepted command [s] (-inf before any)."""
+        return self._latest_stamp
+
+    def state(self) -> PlantState:
+        """The current state; raises ``LookupError`` before :attr:`initialized`."""
+        if self._q is None:
+            raise LookupError("the plant has no joint state yet (no initial position, no command)")
+        reference = self._reference if self._reference is not None else Reference.hold(self._q)
+        return PlantState(
+            time=self.time,
+            position=self._q.copy(),
+            velocity=self._qd.copy(),
+            acceleration=self._qdd.copy(),
+            voltage=self._u.copy(),
+            reference=reference,
+            holding=self.holding,
+        )
+
+    def _set_initial(self, position: ArrayLike) -> None:
+        q = np.array(position, dtype=float).reshape(-1)
+        if q.shape != (self.joints,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"initial position must be {self.joints} finite values, got {position!r}")
+        q = np.clip(q, self.limits.lower, self.limits.upper)
+        self._q = q
+        self._qd = np.zeros(self.joints)
+        self._qdd = np.zeros(self.joints)
+        self._u = np.zeros(self.joints)
+        self._hold_position = q.copy()
+        self._reference = Reference.hold(q)
+
+    def restart(self, time: float) -> None:
+        """Re-base the grid at ``time`` (a clock that went back); keep the joints, at rest, holding.
+
+        Pending commands and the estimator are dropped; the next command must
+        only be later than ``time - command_timeout``.
+        """
+        self._t0 = float(time)
+        self._k = 0
+        self._queue.clear()
+        self.estimator.reset()
+        self._latest_stamp = -math.inf
+        self._applied_stamp = -math.inf
+        if self._q is not None:
+            self._qd = np.zeros(self.joints)
+            self._qdd = np.zeros(self.joints)
+            self._hold_position = self._held_reference_position()
+            self._reference = Reference.hold(self._hold_position)
+
+    # ------------------------------------------------------------------ commands
+
+    def command(self, stamp: float, q_star: ArrayLike) -> CommandResult:
+        """Offer the joint command ``q*`` [rad] for time ``stamp`` [s]; see the module text."""
+        result = self._check(stamp, q_star)
+        if not result.accepted:
+            self.refused[result] += 1
+            return result
+        q = np.array(q_star, dtype=float).reshape(self.joints)
+        t = float(stamp)
+        self._latest_stamp = t
+        self.accepted += 1
+        if self._q is None:
+            self._set_initial(q)
+        self._queue.append((t, q))
+        return result
+
+    def _check(self, stamp: float, q_star: ArrayLike) -> CommandResult:
+        try:
+            t = float(stamp)
+            q = np.asarray(q_star, dtype=float)
+        except (TypeError, ValueError):
+            return CommandResult.INVALID
+        if q.shape != (self.joints,) or not math.isfinite(t) or not np.all(np.isfinite(q)):
+            return CommandResult.INVALID
+        if t <= self._latest_stamp:
+            return CommandResult.OUT_OF_ORDER
+        if self._t0 is not None:
+            now = self.time
+            if t < now - self.command_timeout:
+                return CommandResult.STALE
+            if t > now + self.max_lead:
+                return CommandResult.FUTURE
+        return CommandResult.ACCEPTED
+
+    # ------------------------------------------------------------------ stepping
+
+    def advance_to(self, time: float, *, max_steps: int | None = None) -> int:
+        """Take every grid step up to ``time`` [s]; return how many were taken.
+
+        The first call fixes the grid at ``time`` (no step). With ``max_steps``,
+        a longer gap (a stalled process, a clock jump) is first passed over
+        without physics, the joints at rest and holding, and only the last
+        ``max_steps`` steps are integrated (counted in :attr:`skipped_steps`).
+        Before the joints have a state the grid moves on without physics.
+        """
+        t = float(time)
+        if not math.isfinite(t):
+            raise ValueError(f"time must be finite, got {time!r}")
+        if self._t0 is None:
+            self._t0 = t
+            return 0
+        target = math.floor((t - self._t0) / self.period + _GRID_EPS)
+        count = target - self._k
+        if count <= 0:
+            return 0
+        if self._q is None:
+            self._k = target
+            self._drop_queued_before(self.time)
+            return 0
+        if max_steps is not None and count > max_steps:
+            skip = count - max(0, int(max_steps))
+            self._skip(skip)
+            count -= skip
+        for _ in range(count):
+            self._step()
+        return count
+
+    def _drop_queued_before(self, now: float) -> None:
+        while len(self._queue) > 1 and self._queue[1][0] <= now:
+            self._queue.popleft()
+
+    def _skip(self, steps: int) -> None:
+        self._k += steps
+        self.skipped_steps += steps
+        self._qd = np.zeros(self.joints)
+        self._qdd = np.zeros(self.joints)
+        self._drop_queued_before(self.time)
+        self._hold_position = self._held_reference_position()
+        self.estimator.reset()
+
+    def _held_reference_position(self) -> FloatArray:
+        if self._reference is not None:
+            return np.clip(self._reference.position, self.limits.lower, self.limits.upper)
+        assert self._q is not None
+        return self._q.copy()
+
+    def _current_reference(self, now: float) -> Reference:
+        while self._queue and self._queue[0][0] <= now:
+            stamp, q = self._queue.popleft()
+            if self._hold_position is not None:
+                self.estimator.reset()
+                self._hold_position = None
+            self.estimator.add(stamp, q)
+            self._applied_stamp = stamp
+        if self._hold_position is None and (
+            len(self.estimator) == 0 or now > self._applied_stamp + self.command_timeout
+        ):
+            self._hold_position = self._held_reference_position()
+        if self._hold_position is not None:
+            return Reference.hold(self._hold_position)
+        return self._limit_reference(self.estimator.reference(now))
+
+    def _limit_reference(self, reference: Reference) -> Reference:
+        lim = self.limits
+        position = np.clip(reference.position, lim.lower, lim.upper)
+        clipped = position != reference.position
+        velocity = np.where(clipped, 0.0, np.clip(reference.velocity, -lim.velocity, lim.velocity))
+        acceleration = np.where(
+            clipped, 0.0, np.clip(reference.acceleration, -lim.acceleration, lim.acceleration)
+        )
+        return Reference(position, velocity, acceleration)
+
+    def _step(self) -> None:
+        assert self._q is not None
+        now = self.time
+        reference = self._current_reference(now)
+        voltage = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
+        limit = self.params.voltage_limit
+        voltage = np.clip(np.where(np.isfinite(voltage), voltage, 0.0), -limit, limit)
+        q, qd = self.actuator.step(self._q, self._qd, voltage)
+        lim = self.limits
+        below, above = q < lim.lower, q > lim.upper
+        stopped = below | above
+        q = np.clip(q, lim.lower, lim.upper)
+        qd = np.where(stopped, 0.0, qd)
+        fast = np.abs(qd) > lim.velocity
+        qd = np.clip(qd, -lim.velocity, lim.velocity)
+        self.limit_events += int(np.count_nonzero(stopped | fast))
+        qdd = (self.params.gain * voltage - qd) / self.params.time_constant
+        self._qdd = np.where(stopped, 0.0, qdd)
+        self._q, self._qd, self._u = q, qd, voltage
+        self._reference = reference
+        self._k += 1
+        self.steps += 1
+
+
+# ---------------------------------------------------------------------- world-side histories
+
+
+def _bracket(times: deque[float], time: float, max_extrapolation: float) -> tuple[int, int, float]:
+    """Indices (i, j) and fraction f with value(time) = v_i + f (v_j - v_i) (see :class:`PointHistory`)."""
+    n = len(times)
+    if n == 1 or time <= times[0]:
+        return 0, 0, 0.0
+    if time >= times[-1]:
+        ahead = min(time - times[-1], max_extrapolation)
+        return n - 2, n - 1, 1.0 + ahead / (times[-1] - times[-2])
+    j = next(i for i in range(1, n) if times[i] >= time)
+    return j - 1, j, (time - times[j - 1]) / (times[j] - times[j - 1])
+
+
+class PointHistory:
+    """The last few samples of a point [m] and its value at any time.
+
+    :meth:`at` interpolates linearly between the two samples that bracket the
+    time, extrapolates linearly from the last two beyond the newest (at most
+    ``max_extrapolation`` [s]; further out the value at that bound), and holds
+    the oldest before the first. Samples must come in increasing time; one at
+    the newest time replaces it, an older one (a clock that went back) clears
+    the history first.
+    """
+
+    def __init__(self, size: int = 8, max_extrapolation: float = 0.1) -> None:
+        if size < 2:
+            raise ValueError(f"size must be >= 2, got {size}")
+        if not (math.isfinite(max_extrapolation) and max_extrapolation >= 0.0):
+            raise ValueError(f"max_extrapolation must be finite and >= 0, got {max_extrapolation!r}")
+        self.max_extrapolation = float(max_extrapolation)
+        self._times: deque[float] = deque(maxlen=size)
+        self._values: deque[FloatArray] = deque(maxlen=size)
+
+    def __len__(self) -> int:
+        return len(self._times)
+
+    def clear(self) -> None:
+        self._times.clear()
+        self._values.clear()
+
+    @property
+    def latest_time(self) -> float:
+        """Time of the newest sample [s] (-inf when empty)."""
+        return self._times[-1] if self._times else -math.inf
+
+    def add(self, time: float, value: ArrayLike) -> bool:
+        """Add a sample; False (ignored) if not finite."""
+        v = np.array(value, dtype=float).reshape(-1)
+        t = float(time)
+        if not (math.isfinite(t) and np.all(np.isfinite(v))):
+            return False
+        if self._times and t <= self._times[-1]:
+            if t == self._times[-1]:
+                self._values[-1] = v
+                return True
+            self.clear()
+        self._times.append(t)
+        self._values.append(v)
+        return True
+
+    def at(self, time: float) -> FloatArray:
+        """The value at ``time``; raises ``LookupError`` when empty."""
+        if not self._times:
+            raise LookupError("no samples yet")
+        i, j, f = _bracket(self._times, float(time), self.max_extrapolation)
+        a, b = self._values[i], self._values[j]
+        result: FloatArray = a + f * (b - a)
+        return result
+
+    def rate(self, time: float) -> FloatArray:
+        """Time derivative [unit/s] at ``time``: the slope of the segment :meth:`at` uses there.
+
+        Before the first sample the first segment's, zeros with a single sample.
+        """
+        if not self._times:
+            raise LookupError("no samples yet")
+        times, values = self._times, self._values
+        if len(times) == 1:
+            return np.zeros_like(values[0])
+        i, j, _ = _bracket(times, float(time), self.max_extrapolation)
+        if i == j:
+            i, j = 0, 1
+        result: FloatArray = (values[j] - values[i]) / (times[j] - times[i])
+        return result
+
+
+def _quaternion_log(q: FloatArray) -> FloatArray:
+    """Rotation vector of the unit quaternion (x, y, z, w), the shorter way round."""
+    v, w = q[:3], float(q[3])
+    if w < 0.0:
+        v, w = -v, -w
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        small: FloatArray = 2.0 * v
+        return small
+    result: FloatArray = 2.0 * math.atan2(s, w) * v / s
+    return result
+
+
+def _quaternion_exp(r: FloatArray) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of the rotation vector ``r``."""
+    angle = float(np.linalg.norm(r))
+    if angle < 1e-12:
+        q = np.array([0.5 * r[0], 0.5 * r[1], 0.5 * r[2], 1.0])
+        small: FloatArray = q / np.linalg.norm(q)
+        return small
+    half = 0.5 * angle
+    return np.concatenate([math.sin(half) * r / angle, [math.cos(half)]])
+
+
+def _multiply(a: FloatArray, b: FloatArray) -> FloatArray:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ]
+    )
+
+
+class PoseHistory:
+    """Position [m] and orientation (unit quaternion x, y, z, w) at any time, like :class:`PointHistory`.
+
+    Orientation: geodesic interpolation between the bracketing samples (slerp),
+    extrapolated beyond the newest at the constant angular velocity of the last
+    two, with the same bound. A quaternion far from unit norm is refused.
+    """
+
+    def __init__(self, size: int = 8, max_extrapolation: float = 0.1) -> None:
+        self._positions = PointHistory(size, max_extrapolation)
+        self._quaternions = PointHistory(size, max_extrapolation)
+
+    def __len__(self) -> int:
+        return len(self._positions)
+
+    def clear(self) -> None:
+        self._positions.clear()
+        self._quaternions.clear()
+
+    @property
+    def latest_time(self) -> float:
+        return self._positions.latest_time
+
+    def add(self, time: float, position: ArrayLike, quaternion: ArrayLike) -> bool:
+        """Add a sample; False (ignored) if anything is not finite or the quaternion's norm is off."""
+        p = np.array(position, dtype=float).reshape(-1)
+        q = np.array(quaternion, dtype=float).reshape(-1)
+        t = float(time)
+        if p.shape != (3,) or q.shape != (4,) or not (math.isfinite(t) and np.all(np.isfinite([*p, *q]))):
+            return False
+        norm = float(np.linalg.norm(q))
+        if not 0.5 < norm < 1.5:
+            return False
+        q = q / norm
+        times = self._quaternions._times
+        if times and t > times[-1] and float(np.dot(self._quaternions._values[-1], q)) < 0.0:
+            q = -q  # consecutive samples on one hemisphere
+        self._positions.add(t, p)
+        self._quaternions.add(t, q)
+        return True
+
+    def velocity(self, time: float) -> FloatArray:
+        """Linear velocity [m/s] at ``time`` (:meth:`PointHistory.rate` of the positions)."""
+        return self._positions.rate(time)
+
+    def at(self, time: float) -> tuple[FloatArray, FloatArray]:
+        """(position, quaternion) at ``time``; raises ``LookupError`` when empty."""
+        position = self._positions.at(time)
+        quaternions = self._quaternions
+        i, j, f = _bracket(quaternions._times, float(time), quaternions.max_extrapolation)
+        a, b = quaternions._values[i], quaternions._values[j]
+        if i == j or f == 0.0:
+            return position, a.copy()
+        conjugate_a = np.array([-a[0], -a[1], -a[2], a[3]])
+        delta = _quaternion_log(_multiply(conjugate_a, b))
+        q = _multiply(a, _quaternion_exp(f * delta))
+        result: FloatArray = q / np.linalg.norm(q)
+        return position, result

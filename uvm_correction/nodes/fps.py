@@ -1,0 +1,172 @@
+"""``fps``: forms the program trajectory P(t) of eq. (1) (the paper's FPS block).
+
+Publishes ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS) at ``rate``:
+the position is the program point ``(gx(y), y, gz(y))`` [m] with
+``ydot = v(t) / Phi(y)`` integrated by
+:class:`~uvm_correction.core.trajectory.TrajectoryIntegrator` (RK4, steps of
+at most ``max_step``); the orientation is the identity (only the point is
+programmed). The speed v(t) ramps smoothly from 0 to ``speed`` over
+``ramp_time`` (:meth:`~uvm_correction.core.trajectory.SpeedProfile.ramped`).
+``status`` (DiagnosticArray) at 1 Hz and on change.
+
+``gx`` and ``gz`` are expressions in ``y`` (see
+:mod:`uvm_correction.core.expression`); a refused or non-finite expression
+at ``y0`` is a start-up failure naming the parameter (exit code 2).
+
+Time: ``t = stamp - start_time`` with ``start_time`` [s] of ROS time (0: the
+node's start). Before t = 0 the first point (y = y0) is held. Each stamp is
+the node clock's time of the timer event; if the clock goes back (a restarted
+simulation), the integration restarts from y0 at t = 0.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+
+from uvm_correction.core.expression import ExpressionError, compile_expression
+from uvm_correction.core.trajectory import (
+    DEFAULT_MAX_STEP,
+    PAPER_GX,
+    PAPER_GZ,
+    ProgramTrajectory,
+    SpeedProfile,
+    TrajectoryIntegrator,
+)
+from uvm_correction.nodes.nav_gyro_sim import IDENTITY_QUATERNION, StatusReporter, time_origin_ns
+from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg
+from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.qos import SENSOR_QOS
+from uvm_correction.ros.runtime import main_entry
+
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec(
+        "rate", 200.0, "[Hz] fps/target publication rate", minimum=0.1, maximum=2000.0, read_only=True
+    ),
+    ParameterSpec("gx", PAPER_GX, "[m] path x = gx(y), an expression in y [m]", read_only=True),
+    ParameterSpec("gz", PAPER_GZ, "[m] path z = gz(y), an expression in y [m]", read_only=True),
+    ParameterSpec("y0", 0.0, "[m] path parameter (world y) of the first point", read_only=True),
+    ParameterSpec(
+        "speed", 0.1, "[m/s] speed along the path after the ramp", minimum=0.0, maximum=10.0, read_only=True
+    ),
+    ParameterSpec(
+        "ramp_time",
+        1.0,
+        "[s] duration of the smooth start from rest (0: no ramp)",
+        minimum=0.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "start_time",
+        0.0,
+        "[s] ROS time of the scenario's t = 0 (0: the node's start)",
+        minimum=0.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "max_step",
+        DEFAULT_MAX_STEP,
+        "[s] largest RK4 step of the path parameter y(t)",
+        minimum=1e-6,
+        maximum=0.1,
+        read_only=True,
+    ),
+    ParameterSpec("world_frame", "world", "frame id of fps/target", read_only=True),
+)
+
+
+def trajectory_from_parameters(values: dict[str, object]) -> ProgramTrajectory:
+    """The program trajectory; an unusable expression raises ParameterError naming its parameter."""
+    y0 = float(values["y0"])  # type: ignore[arg-type]
+    expressions = {}
+    for name in ("gx", "gz"):
+        text = str(values[name])
+        try:
+            expression = compile_expression(text, "y")
+            expression.check_finite([y0])
+        except ExpressionError as exc:
+            raise ParameterError(f"parameter '{name}' = {text!r}: {exc}") from None
+        expressions[name] = expression
+    speed = SpeedProfile.ramped(float(values["speed"]), float(values["ramp_time"]))  # type: ignore[arg-type]
+    return ProgramTrajectory(expressions["gx"], expressions["gz"], speed, y0)
+
+
+class Fps(Node):
+    """Publishes the program point P(t) in the world frame."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("fps", **node_kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self.trajectory = trajectory_from_parameters(p)
+        self.world_frame = str(p["world_frame"])
+        self._start_time = float(p["start_time"])  # type: ignore[arg-type]
+        self._max_step = float(p["max_step"])  # type: ignore[arg-type]
+        self._integrator = TrajectoryIntegrator(self.trajectory, 0.0, self._max_step)
+        self._start_point = self.trajectory.point(self.trajectory.y0)
+        self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
+        self.published = 0
+        self._last_t: float | None = None
+        self._last_y = self.trajectory.y0
+        self._publisher = self.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
+        self.status = StatusReporter(self, self._status_values)
+        rate = float(p["rate"])  # type: ignore[arg-type]
+        self.create_timer(1.0 / rate, self._on_timer)
+        self.get_logger().info(
+            f"publishing {self._publisher.topic_name} at {rate:g} Hz: x = {self.trajectory.gx.text}, "
+            f"z = {self.trajectory.gz.text}, y0 = {self.trajectory.y0:g} m, speed {p['speed']} m/s"
+        )
+
+    def scenario_time(self, stamp_ns: int) -> float:
+        """t [s] of a stamp (requires a time origin)."""
+        assert self.time_origin_ns is not None
+        return (stamp_ns - self.time_origin_ns) / NS_PER_S
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self.time_origin_ns is None:
+            self.time_origin_ns = time_origin_ns(self._start_time, now)
+            if self.time_origin_ns is None:
+                return
+        t = self.scenario_time(now)
+        if t < 0.0:
+            position = self._start_point
+            message = "holding the first point until t = 0"
+        else:
+            if t < self._integrator.time:
+                back_from = self._integrator.time
+                self.get_logger().warning(
+                    f"clock went back from t = {back_from:.3f} s to {t:.3f} s: restarting the path"
+                )
+                self._integrator = TrajectoryIntegrator(self.trajectory, 0.0, self._max_step)
+            self._last_y, position, _, _ = self._integrator.advance_to(t)
+            message = "publishing"
+        try:
+            msg = pose_to_msg(now, self.world_frame, position, IDENTITY_QUATERNION)
+        except ValueError as exc:
+            self.get_logger().error(
+                f"fps/target not published at t = {t:.3f} s: {exc}", throttle_duration_sec=1.0
+            )
+            self.status.update(DiagnosticStatus.ERROR, f"path point not finite at t = {t:.3f} s")
+            return
+        self._publisher.publish(msg)
+        self.published += 1
+        self._last_t = t
+        self.status.update(DiagnosticStatus.OK, message)
+
+    def _status_values(self) -> dict[str, str]:
+        values = {"published": str(self.published), "y": f"{self._last_y:.6f} m"}
+        if self._last_t is not None:
+            values["t"] = f"{self._last_t:.3f} s"
+        return values
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console entry point ``fps``."""
+    main_entry(Fps, args)
+
+
+if __name__ == "__main__":
+    main()

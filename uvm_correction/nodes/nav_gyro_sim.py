@@ -1,0 +1,410 @@
+"""``nav_gyro_sim``: the navigation system and gyros (NS+H of the paper's Fig. 3), simulated.
+
+Evaluates the vehicle's motion law (:class:`~uvm_correction.core.vehicle_motion.VehicleMotion`,
+one sine series per coordinate, the paper's section 4 law by default) at the
+scenario time ``t = stamp - start_time`` and publishes:
+
+``nav/pose`` (PoseStamped, ``world_frame``, SENSOR QoS, ``nav_rate``)
+    position = measured offset Pc of the vehicle centre C [m]. The orientation
+    is the identity quaternion: in the paper the correction takes the attitude
+    from the gyros, not from the navigation system, so ``cmt`` ignores it.
+``gyro/imu`` (Imu, ``body_frame``, SENSOR QoS, ``gyro_rate``)
+    orientation = measured R of eq. (4) (body to world) as (x, y, z, w);
+    angular_velocity = body rates [rad/s]; linear_acceleration = specific
+    force in the body frame, ``R^T (a - g)`` with ``g = (0, 0, -gravity)``
+    (what an accelerometer reads: ``+gravity`` on body Z at rest) [m/s^2].
+``truth/vehicle_pose`` (PoseStamped, ``world_frame``) and ``truth/imu`` (Imu, ``body_frame``)
+    the same quantities without noise or latency, at ``truth_rate``, for the plant.
+``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change.
+
+Measurement model: ``position_noise`` [m] per axis, ``attitude_noise`` [rad]
+per angle (alpha, beta, gamma), ``rate_noise`` [rad/s] per body axis,
+independent zero-mean Gaussian, seeded by ``seed``; all off by default. With
+``latency`` [s] the measurement of time t is published at t + latency and
+stamped t (so the stamp says when it was measured). Truth is never noisy or late.
+
+Covariances (row-major 3x3, diagonal): the noise variance when the noise is
+on; otherwise :data:`EXACT_VARIANCE` (1e-12), because an all-zero covariance
+means "unknown" in ``sensor_msgs/Imu``. The orientation variance is
+``attitude_noise**2`` per axis (small-angle reading of the per-angle noise);
+the accelerometer is noise-free, so its variance is always ``EXACT_VARIANCE``.
+
+Time origin: ``start_time`` [s] of ROS time; 0 means the node's clock at
+start-up (or the first non-zero clock reading, with ``use_sim_time`` before
+``/clock`` arrives). Before ``t = 0`` the motion law is evaluated at negative t
+(the vehicle was already drifting). All stamps come from the node's clock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from numpy.typing import NDArray
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+
+from uvm_correction.core.rotation import quaternion_from_angles
+from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion, VehicleSamples
+from uvm_correction.ros.conversions import NS_PER_S, imu_to_msg, pose_to_msg
+from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
+from uvm_correction.ros.runtime import main_entry
+
+FloatArray = NDArray[np.float64]
+
+EXACT_VARIANCE = 1e-12
+"""Diagonal variance published for a noise-free quantity (all zeros would mean "unknown")."""
+
+IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
+
+_AXIS_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
+
+
+def _motion_specs() -> list[ParameterSpec]:
+    paper = VehicleMotion.paper()
+    specs: list[ParameterSpec] = []
+    for axis, series in zip(AXES, paper.series(), strict=True):
+        unit = _AXIS_UNITS[axis]
+        prefix = f"motion.{axis}"
+        what = f"{axis} = offset + sum(amplitude sin(angular_frequency t + phase))"
+        specs += [
+            ParameterSpec(
+                f"{prefix}.amplitudes",
+                [t.amplitude for t in series.terms],
+                f"[{unit}] amplitudes of {what}",
+                read_only=True,
+                list_type="float",
+            ),
+            ParameterSpec(
+                f"{prefix}.angular_frequencies",
+                [t.angular_frequency for t in series.terms],
+                f"[rad/s] angular frequencies of {what}; one per amplitude",
+                read_only=True,
+                list_type="float",
+            ),
+            ParameterSpec(
+                f"{prefix}.phases",
+                [t.phase for t in series.terms],
+                f"[rad] phases of {what}; one per amplitude, or empty for all 0",
+                read_only=True,
+                list_type="float",
+            ),
+            ParameterSpec(
+                f"{prefix}.offset", series.offset, f"[{unit}] constant offset of {what}", read_only=True
+            ),
+        ]
+    return specs
+
+
+PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec(
+        "nav_rate", 50.0, "[Hz] nav/pose publication rate", minimum=0.1, maximum=2000.0, read_only=True
+    ),
+    ParameterSpec(
+        "gyro_rate", 200.0, "[Hz] gyro/imu publication rate", minimum=0.1, maximum=2000.0, read_only=True
+    ),
+    ParameterSpec(
+        "truth_rate",
+        200.0,
+        "[Hz] truth/vehicle_pose and truth/imu publication rate",
+        minimum=0.1,
+        maximum=2000.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "start_time",
+        0.0,
+        "[s] ROS time of the scenario's t = 0 (0: the node's start)",
+        minimum=0.0,
+        read_only=True,
+    ),
+    ParameterSpec("world_frame", "world", "frame id of nav/pose and truth/vehicle_pose", read_only=True),
+    ParameterSpec("body_frame", "body", "frame id of gyro/imu and truth/imu", read_only=True),
+    ParameterSpec(
+        "position_noise",
+        0.0,
+        "[m] std. dev. of the nav position noise per axis",
+        minimum=0.0,
+        maximum=10.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "attitude_noise",
+        0.0,
+        "[rad] std. dev. of the gyro angle noise per angle",
+        minimum=0.0,
+        maximum=1.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "rate_noise",
+        0.0,
+        "[rad/s] std. dev. of the gyro body-rate noise per axis",
+        minimum=0.0,
+        maximum=10.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "latency",
+        0.0,
+        "[s] measurement delay: the sample of time t is published at t + latency, stamped t",
+        minimum=0.0,
+        maximum=10.0,
+        read_only=True,
+    ),
+    ParameterSpec("seed", 1, "[-] seed of the measurement noise", minimum=0, read_only=True),
+    ParameterSpec(
+        "gravity",
+        9.81,
+        "[m/s^2] gravity magnitude in the specific force",
+        minimum=0.0,
+        maximum=100.0,
+        read_only=True,
+    ),
+    *_motion_specs(),
+)
+
+
+# --------------------------------------------------------------------------------------------
+# Small pure functions.
+# --------------------------------------------------------------------------------------------
+
+
+def motion_from_parameters(values: Mapping[str, object]) -> VehicleMotion:
+    """The motion law from the ``motion.<axis>.*`` parameters; ParameterError on mismatched lists."""
+    series: dict[str, SineSeries] = {}
+    for axis in AXES:
+        prefix = f"motion.{axis}"
+        amplitudes = [float(v) for v in values[f"{prefix}.amplitudes"]]  # type: ignore[attr-defined]
+        frequencies = [float(v) for v in values[f"{prefix}.angular_frequencies"]]  # type: ignore[attr-defined]
+        phases = [float(v) for v in values[f"{prefix}.phases"]]  # type: ignore[attr-defined]
+        if not phases:
+            phases = [0.0] * len(amplitudes)
+        if not (len(amplitudes) == len(frequencies) == len(phases)):
+            raise ParameterError(
+                f"parameters '{prefix}.amplitudes' ({len(amplitudes)}), '{prefix}.angular_frequencies' "
+                f"({len(frequencies)}) and '{prefix}.phases' ({len(phases)}) must have the same length "
+                "(phases may be empty)"
+            )
+        terms = tuple(SineTerm(a, w, p) for a, w, p in zip(amplitudes, frequencies, phases, strict=True))
+        series[axis] = SineSeries(offset=float(values[f"{prefix}.offset"]), terms=terms)  # type: ignore[arg-type]
+    return VehicleMotion(**series)
+
+
+def specific_force_body(rotation: FloatArray, acceleration_world: FloatArray, gravity: float) -> FloatArray:
+    """Accelerometer reading ``R^T (a - g)``, ``g = (0, 0, -gravity)`` [m/s^2], in the body frame."""
+    return np.asarray(rotation).T @ (np.asarray(acceleration_world) + np.array([0.0, 0.0, -gravity]))
+
+
+def diagonal_covariance(std: float) -> FloatArray:
+    """Row-major 3x3 diagonal covariance ``std**2`` (``EXACT_VARIANCE`` when std is 0)."""
+    variance = std * std if std > 0.0 else EXACT_VARIANCE
+    return np.diag([variance] * 3).reshape(-1)
+
+
+def time_origin_ns(start_time: float, now_ns: int) -> int | None:
+    """Stamp [ns] of t = 0: ``start_time`` if set, else ``now_ns`` if the clock runs, else None."""
+    if start_time > 0.0:
+        return round(start_time * NS_PER_S)
+    return now_ns if now_ns > 0 else None
+
+
+# --------------------------------------------------------------------------------------------
+# The node.
+# --------------------------------------------------------------------------------------------
+
+
+class StatusReporter:
+    """One DiagnosticStatus (name = node name) on ``status``: every ``period`` s and on change."""
+
+    def __init__(self, node: Node, values: Callable[[], dict[str, str]], period: float = 1.0) -> None:
+        self._node = node
+        self._values = values
+        self._publisher = node.create_publisher(DiagnosticArray, "status", STATE_QOS)
+        self.level: bytes = DiagnosticStatus.STALE
+        self.message = "starting"
+        self._last: tuple[bytes, str] | None = None
+        self._timer = node.create_timer(period, self.publish)
+
+    def update(self, level: bytes, message: str) -> None:
+        """Set the status; publish at once if level or message changed."""
+        self.level, self.message = level, message
+        if (level, message) != self._last:
+            self.publish()
+
+    def publish(self) -> None:
+        """Publish the current status now."""
+        status = DiagnosticStatus(level=self.level, name=self._node.get_name(), message=self.message)
+        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
+        array = DiagnosticArray()
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        array.status = [status]
+        self._publisher.publish(array)
+        self._last = (self.level, self.message)
+
+
+class NavGyroSim(Node):
+    """Publishes simulated navigation and gyro measurements and the ground truth."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("nav_gyro_sim", **node_kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self.motion = motion_from_parameters(p)
+        self.world_frame = str(p["world_frame"])
+        self.body_frame = str(p["body_frame"])
+        self._start_time = float(p["start_time"])  # type: ignore[arg-type]
+        self._gravity = float(p["gravity"])  # type: ignore[arg-type]
+        self._latency_ns = round(float(p["latency"]) * NS_PER_S)  # type: ignore[arg-type]
+        self._position_noise = float(p["position_noise"])  # type: ignore[arg-type]
+        self._attitude_noise = float(p["attitude_noise"])  # type: ignore[arg-type]
+        self._rate_noise = float(p["rate_noise"])  # type: ignore[arg-type]
+        nav_seed, gyro_seed = np.random.SeedSequence(int(p["seed"])).spawn(2)  # type: ignore[call-overload]
+        self._nav_rng = np.random.default_rng(nav_seed)
+        self._gyro_rng = np.random.default_rng(gyro_seed)
+        self._orientation_cov = diagonal_covariance(self._attitude_noise)
+        self._rate_cov = diagonal_covariance(self._rate_noise)
+        self._accel_cov = diagonal_covariance(0.0)
+        self._exact_cov = diagonal_covariance(0.0)
+        self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
+        self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth": 0}
+
+        self._nav_pub = self.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
+        self._gyro_pub = self.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
+        self._truth_pose_pub = self.create_publisher(PoseStamped, "truth/vehicle_pose", SENSOR_QOS)
+        self._truth_imu_pub = self.create_publisher(Imu, "truth/imu", SENSOR_QOS)
+        self.status = StatusReporter(self, self._status_values)
+        self._rates = {k: float(p[k]) for k in ("nav_rate", "gyro_rate", "truth_rate")}  # type: ignore[arg-type]
+        self.create_timer(1.0 / self._rates["nav_rate"], self._on_nav_timer)
+        self.create_timer(1.0 / self._rates["gyro_rate"], self._on_gyro_timer)
+        self.create_timer(1.0 / self._rates["truth_rate"], self._on_truth_timer)
+        self.get_logger().info(
+            f"publishing {self._nav_pub.topic_name} at {self._rates['nav_rate']:g} Hz, "
+            f"{self._gyro_pub.topic_name} at {self._rates['gyro_rate']:g} Hz, truth at "
+            f"{self._rates['truth_rate']:g} Hz; latency {self._latency_ns / NS_PER_S:g} s"
+        )
+
+    # -- time ---------------------------------------------------------------------------------
+
+    def scenario_time(self, stamp_ns: int) -> float:
+        """t [s] of a stamp (requires a time origin)."""
+        assert self.time_origin_ns is not None
+        return (stamp_ns - self.time_origin_ns) / NS_PER_S
+
+    def _stamp(self, delay_ns: int) -> int | None:
+        """Stamp of the sample to publish now (now - delay), or None before the clock runs."""
+        now = self.get_clock().now().nanoseconds
+        if self.time_origin_ns is None:
+            self.time_origin_ns = time_origin_ns(self._start_time, now)
+            if self.time_origin_ns is None:
+                return None
+        stamp = now - delay_ns
+        return stamp if stamp >= 0 else None
+
+    def _sample(self, stamp_ns: int) -> VehicleSamples:
+        return self.motion.sample([self.scenario_time(stamp_ns)])
+
+    # -- publication --------------------------------------------------------------------------
+
+    def _publish(self, publish: Callable[[], None], topic: str) -> None:
+        try:
+            publish()
+        except ValueError as exc:  # a non-finite value: the builders refuse it
+            self.get_logger().error(f"{topic} not published: {exc}", throttle_duration_sec=1.0)
+            self.status.update(DiagnosticStatus.ERROR, f"{topic} not published: {exc}")
+            return
+        self.status.update(DiagnosticStatus.OK, "publishing")
+
+    def _on_nav_timer(self) -> None:
+        stamp = self._stamp(self._latency_ns)
+        if stamp is None:
+            return
+        position = self._sample(stamp).position[0]
+        if self._position_noise > 0.0:
+            position = position + self._nav_rng.normal(0.0, self._position_noise, 3)
+
+        def publish() -> None:
+            self._nav_pub.publish(pose_to_msg(stamp, self.world_frame, position, IDENTITY_QUATERNION))
+            self.counts["nav/pose"] += 1
+
+        self._publish(publish, "nav/pose")
+
+    def _on_gyro_timer(self) -> None:
+        stamp = self._stamp(self._latency_ns)
+        if stamp is None:
+            return
+        s = self._sample(stamp)
+        true_quaternion = quaternion_from_angles(*s.angles[0])
+        angles = s.angles[0]
+        rates = s.angular_velocity_body()[0]
+        if self._attitude_noise > 0.0:
+            angles = angles + self._gyro_rng.normal(0.0, self._attitude_noise, 3)
+        if self._rate_noise > 0.0:
+            rates = rates + self._gyro_rng.normal(0.0, self._rate_noise, 3)
+        quaternion = quaternion_from_angles(*angles) if self._attitude_noise > 0.0 else true_quaternion
+        force = specific_force_body(s.rotation()[0], s.acceleration[0], self._gravity)
+
+        def publish() -> None:
+            msg = imu_to_msg(
+                stamp,
+                self.body_frame,
+                quaternion,
+                rates,
+                force,
+                self._orientation_cov,
+                self._rate_cov,
+                self._accel_cov,
+            )
+            self._gyro_pub.publish(msg)
+            self.counts["gyro/imu"] += 1
+
+        self._publish(publish, "gyro/imu")
+
+    def _on_truth_timer(self) -> None:
+        stamp = self._stamp(0)
+        if stamp is None:
+            return
+        s = self._sample(stamp)
+        quaternion = quaternion_from_angles(*s.angles[0])
+        force = specific_force_body(s.rotation()[0], s.acceleration[0], self._gravity)
+
+        def publish() -> None:
+            pose = pose_to_msg(stamp, self.world_frame, s.position[0], quaternion)
+            imu = imu_to_msg(
+                stamp,
+                self.body_frame,
+                quaternion,
+                s.angular_velocity_body()[0],
+                force,
+                self._exact_cov,
+                self._exact_cov,
+                self._exact_cov,
+            )
+            self._truth_pose_pub.publish(pose)
+            self._truth_imu_pub.publish(imu)
+            self.counts["truth"] += 1
+
+        self._publish(publish, "truth")
+
+    def _status_values(self) -> dict[str, str]:
+        values = {f"{k} published": str(v) for k, v in self.counts.items()}
+        values.update({k: f"{v:g} Hz" for k, v in self._rates.items()})
+        values["latency"] = f"{self._latency_ns / NS_PER_S:g} s"
+        values["noise (position, attitude, rate)"] = (
+            f"{self._position_noise:g} m, {self._attitude_noise:g} rad, {self._rate_noise:g} rad/s"
+        )
+        if self.time_origin_ns is not None:
+            values["t"] = f"{self.scenario_time(self.get_clock().now().nanoseconds):.3f} s"
+        return values
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console entry point ``nav_gyro_sim``."""
+    main_entry(NavGyroSim, args)
+
+
+if __name__ == "__main__":
+    main()
