@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -26,7 +27,10 @@ from sensor_msgs.msg import Imu
 from uvm_correction.core.correction import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
 from uvm_correction.core.sensor_sync import integrate_body_rate
+from uvm_correction.core.vehicle_motion import VehicleMotion
 from uvm_correction.nodes.cmt import Cmt
+from uvm_correction.nodes.fps import Fps
+from uvm_correction.nodes.nav_gyro_sim import NavGyroSim
 from uvm_correction.ros.conversions import imu_to_msg, ns_to_stamp, pose_to_msg, stamp_to_ns
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 
@@ -234,3 +238,39 @@ def test_bad_measurements_are_rejected() -> None:
         assert h.cmt.sync.position_count == 1
         spin_for(h.executor, 0.05)
         assert not h.out
+
+
+def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
+    with ros_context() as ctx:
+        start = [Parameter("start_time", value=time.time() - 3.0)]
+        sim = NavGyroSim(context=ctx, parameter_overrides=start)
+        fps = Fps(context=ctx, parameter_overrides=[*start, Parameter("rate", value=100.0)])
+        cmt = Cmt(context=ctx)
+        probe = Node("probe", context=ctx)
+        out: list[PoseStamped] = []
+        targets: dict[int, np.ndarray] = {}
+        probe.create_subscription(PoseStamped, "cmt/target", out.append, COMMAND_QOS)
+        probe.create_subscription(
+            PoseStamped,
+            "fps/target",
+            lambda m: targets.update({stamp_to_ns(m.header.stamp): _position(m)}),
+            SENSOR_QOS,
+        )
+        executor = make_executor(ctx, sim, fps, cmt, probe)
+        try:
+            assert spin_until(executor, lambda: len(out) >= 30, timeout=8.0)
+        finally:
+            executor.shutdown()
+            for node in (sim, fps, cmt, probe):
+                node.destroy_node()
+    motion = VehicleMotion.paper()
+    checked = 0
+    for msg in out:
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp not in targets:
+            continue
+        s = motion.sample([sim.scenario_time(stamp)])
+        expected = correct(targets[stamp], s.position[0], s.rotation()[0])
+        np.testing.assert_allclose(_position(msg), expected, rtol=0, atol=2e-4)
+        checked += 1
+    assert checked >= 20

@@ -177,8 +177,8 @@ def test_out_of_order_duplicate_stale_future_and_invalid_commands_are_refused() 
     assert plant.command(1.01, [math.nan, 0.0, 0.0]) is CommandResult.INVALID
     assert plant.command(1.01, [0.0, 0.0]) is CommandResult.INVALID
     assert plant.command(2.5, [0.0, 0.0, 0.0]) is CommandResult.FUTURE
-    plant.advance_to(2.0)
-    assert plant.command(1.5, [0.0, 0.0, 0.0]) is CommandResult.STALE
+    plant.advance_to(2.6)
+    assert plant.command(1.5, [0.0, 0.0, 0.0]) is CommandResult.STALE  # more than max_age behind
     assert plant.accepted == 1
     assert plant.refused[CommandResult.OUT_OF_ORDER] == 2
     assert plant.refused[CommandResult.INVALID] == 2
@@ -284,3 +284,28 @@ def test_pose_history_slerps_and_extrapolates_the_rotation() -> None:
             matrix_from_quaternion(quaternion_from_angles(0.0, 2.0 * t, 0.0)),
             atol=1e-12,
         )
+
+
+def test_late_commands_within_max_age_are_kept_and_the_stream_resumes() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, command_timeout=0.1, max_age=1.0)
+    rate = np.array([0.2, -0.1, 0.3])
+    run_stream(plant, lambda t: rate * t, 1.0)
+    plant.advance_to(1.25)  # the commands of (1.0, 1.25] are 250 ms late: the plant holds meanwhile
+    assert plant.holding
+    for k in range(1, 251):
+        assert plant.command(1.0 + k * H, rate * (1.0 + k * H)).accepted
+    errors = run_stream_from(plant, lambda t: rate * t, 1.25, 0.5)
+    assert not plant.holding
+    # The held reference lagged the stream by about rate * 0.15 s; the loop (20 rad/s) has caught up.
+    assert max(errors) < 0.3 * 0.25
+    assert errors[-1] < 1e-4
+
+
+def run_stream_from(plant: ArmPlant, q_of_t: object, start: float, duration: float) -> list[float]:
+    errors = []
+    for k in range(1, round(duration / H) + 1):
+        t = start + k * H
+        assert plant.command(t, q_of_t(t)).accepted  # type: ignore[operator]
+        plant.advance_to(t)
+        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))  # type: ignore[operator]
+    return errors

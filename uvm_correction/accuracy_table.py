@@ -41,8 +41,6 @@ def format_table(rows: list[AccuracyRow], comparisons: list[tuple[str, str]]) ->
         lines.append("")
     for without, with_ in comparisons:
         a, b = by_label[without], by_label[with_]
-        lines.append(
-            f"ratio eps_max({without}) / eps_max({with_}): to P(t) {_ratio(a.point.maximum, b.point.maximum)}, "
-            f"to path {_ratio(a.path.maximum, b.path.maximum)}"
-        )
+        point, path = _ratio(a.point.maximum, b.point.maximum), _ratio(a.path.maximum, b.path.maximum)
+        lines.append(f"ratio eps_max({without}) / eps_max({with_}): to P(t) {point}, to path {path}")
     return "\n".join(lines)

@@ -419,6 +419,107 @@ class ArmModel:
             prev = q
         return out
 
+    MAX_BRANCH_SEGMENTS = 64
+    """Most branch-consistent segments :meth:`inverse_many_vectorised` solves before stepping."""
+
+    def inverse_many_vectorised(self, P: ArrayLike, q_initial: ArrayLike | None = None) -> FloatArray:
+        """:meth:`inverse_many` with the per-sample branch choice done on whole arrays.
+
+        All four closed-form branches are computed for every sample at once.
+        A run of samples is assumed to stay on one branch, unwrapped by
+        multiples of 2 pi; then every sample's choice is redone exactly as
+        :meth:`inverse` would make it given the sample before, and the run is
+        kept up to the first sample where that choice differs, from which a
+        new run starts. Samples outside the shell or on the waist axis, and
+        runs that keep breaking, are left to :meth:`inverse_many` (same
+        results and errors).
+        """
+        Pa = np.asarray(P, dtype=float).reshape(-1, 3)
+        candidates = self._candidates_many(Pa)
+        if candidates is None or Pa.shape[0] < 2:
+            return self.inverse_many(Pa, q_initial)
+        out = np.empty_like(Pa)
+        out[0] = self.inverse(Pa[0], q_initial)
+        start = 0
+        for _ in range(self.MAX_BRANCH_SEGMENTS):
+            start = self._extend_branch(candidates, out, start)
+            if start < 0:  # no branch within the limits there: let inverse() raise
+                start = -start - 1
+                break
+            if start >= Pa.shape[0] - 1:
+                return out
+        out[start + 1 :] = self.inverse_many(Pa[start + 1 :], out[start])
+        return out
+
+    def _candidates_many(self, P: FloatArray) -> FloatArray | None:
+        """(N, 4, 3): :meth:`_candidates` for every sample, or None if one is unreachable or on the axis."""
+        l1, l2, l3 = self._l
+        d = P - self.mount_position
+        s = d[:, 2] - l1
+        rho = np.hypot(d[:, 0], d[:, 1])
+        dist = np.hypot(rho, s)
+        if np.any((dist > self.outer_radius) | (dist < self.inner_radius) | (rho < WAIST_AXIS_TOLERANCE)):
+            return None
+        c3 = (rho * rho + s * s - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
+        a3 = np.arccos(np.minimum(1.0, np.maximum(-1.0, c3)))
+        q1_facing = np.arctan2(-d[:, 0], d[:, 1])
+        out = np.empty((P.shape[0], 4, 3))
+        for half, (q1, r, first) in enumerate(((q1_facing, rho, -a3), (q1_facing + math.pi, -rho, a3))):
+            phi = np.arctan2(s, r)
+            for k, q3 in enumerate((first, -first)):
+                column = 2 * half + k
+                out[:, column, 0] = q1
+                out[:, column, 1] = phi - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
+                out[:, column, 2] = q3
+        return out
+
+    def _extend_branch(self, candidates: FloatArray, out: FloatArray, start: int) -> int:
+        """Fill ``out`` after ``start`` along the branch of ``out[start]``; return the last index known right.
+
+        Returns ``-(index)`` instead when no branch respects the limits at ``index``.
+        """
+        raw = candidates[start:]
+        wrapped = np.abs(np.remainder(raw[0] - out[start] + math.pi, _TWO_PI) - math.pi)
+        branch = int(np.argmin(np.sum(wrapped * wrapped, axis=1)))
+        path = raw[1:, branch]
+        turns = np.round((out[start] - path[0]) / _TWO_PI) + np.concatenate(
+            [np.zeros((1, 3)), np.cumsum(np.round((path[:-1] - path[1:]) / _TWO_PI), axis=0)]
+        )
+        guess = self._fit_angles(path, turns)[0]
+        previous = np.concatenate([out[start : start + 1], guess[:-1]])
+        chosen, valid = self._select_many(raw[1:], previous)
+        wrong = np.flatnonzero(~valid | np.any(chosen != guess, axis=1))
+        end = len(guess) if wrong.size == 0 else int(wrong[0])
+        out[start + 1 : start + 1 + end] = guess[:end]
+        if end == len(guess):
+            return start + end
+        if not valid[end]:
+            return -(start + 1 + end)
+        out[start + 1 + end] = chosen[end]
+        return start + 1 + end
+
+    def _fit_angles(self, angles: FloatArray, turns: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Vectorised :func:`_fit_angle` given the whole turns ``round((reference - angle) / 2 pi)``."""
+        lower, upper = self.limits.lower, self.limits.upper
+        a = angles + _TWO_PI * turns
+        a = np.where(
+            a > upper + _LIMIT_SLACK, a - _TWO_PI, np.where(a < lower - _LIMIT_SLACK, a + _TWO_PI, a)
+        )
+        valid = ~((a > upper + _LIMIT_SLACK) | (a < lower - _LIMIT_SLACK))
+        return np.minimum(np.maximum(a, lower), upper), valid
+
+    def _select_many(
+        self, candidates: FloatArray, previous: FloatArray
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Vectorised :meth:`_select` given the previous configurations: (chosen (N, 3), any valid (N,))."""
+        reference = previous[:, None, :]
+        fitted, valid = self._fit_angles(candidates, np.round((reference - candidates) / _TWO_PI))
+        ok = np.all(valid, axis=2)
+        gap = fitted - reference
+        cost = np.where(ok, gap[..., 0] ** 2 + gap[..., 1] ** 2 + gap[..., 2] ** 2, np.inf)
+        best = np.argmin(cost, axis=1)
+        return fitted[np.arange(len(best)), best], np.any(ok, axis=1)
+
     # ------------------------------------------------------------------ numeric inverse kinematics
 
     def inverse_numeric(

@@ -298,3 +298,55 @@ class ReferenceEstimator:
         if not all(np.all(np.isfinite(v)) for v in (position, velocity, acceleration)):
             return Reference.hold(latest)
         return Reference(position, velocity, acceleration)
+
+    UNIFORM_TOLERANCE = 1e-9
+    """Relative spread of the sample steps below which :meth:`reference_series` uses a fixed filter."""
+
+    def reference_series(
+        self, times: ArrayLike, positions: ArrayLike
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(q*, q*', q*'')`` (each (N, joints)) as a fresh estimator gives them sample by sample.
+
+        Row k is what :meth:`reference` returns at ``times[k]`` right after
+        :meth:`add` of sample k, starting from an empty window; this estimator
+        is neither used nor changed. With (to rounding) uniformly spaced
+        samples the least-squares fit over a full window is a fixed linear
+        filter of the window's samples, so all those rows are one sliding
+        product; the first rows, and irregular samples, are streamed.
+        """
+        t = np.asarray(times, dtype=float).reshape(-1)
+        q = np.asarray(positions, dtype=float).reshape(t.size, self.joints)
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+            raise ValueError("sample times and positions must be finite")
+        steps = np.diff(t)
+        uniform = steps.size >= self.window and bool(
+            np.all(steps > 0.0) and np.ptp(steps) <= self.UNIFORM_TOLERANCE * float(np.mean(steps))
+        )
+        head = t.size if not uniform else self.window - 1
+        position, velocity, acceleration = (np.empty((t.size, self.joints)) for _ in range(3))
+        streamed = ReferenceEstimator(self.joints, self.window, self.degree, self.max_extrapolation)
+        for k in range(head):
+            streamed.add(float(t[k]), q[k])
+            reference = streamed.reference(float(t[k]))
+            position[k], velocity[k], acceleration[k] = (
+                reference.position,
+                reference.velocity,
+                reference.acceleration,
+            )
+        if uniform:
+            span = (self.window - 1) * float(np.mean(steps))
+            weights = self._window_filter()
+            windows = np.lib.stride_tricks.sliding_window_view(q, self.window, axis=0)
+            coefficients = windows @ weights.T  # (N - window + 1, joints, degree + 1)
+            position[head:] = coefficients[..., 0]
+            velocity[head:] = coefficients[..., 1] / span
+            acceleration[head:] = 2.0 * coefficients[..., 2] / (span * span)
+        return position, velocity, acceleration
+
+    def _window_filter(self) -> FloatArray:
+        """(degree + 1, window): the least-squares coefficients' weights for equally spaced samples."""
+        tau = np.arange(1 - self.window, 1, dtype=float) / (self.window - 1)
+        vandermonde = np.vander(tau, self.degree + 1, increasing=True)
+        weights, *_ = np.linalg.lstsq(vandermonde, np.eye(self.window), rcond=None)
+        result: FloatArray = np.asarray(weights, dtype=float)
+        return result

@@ -34,9 +34,10 @@ Commands
 
     Refused (the reason is returned as a :class:`CommandResult`): wrong shape
     or non-finite values; a stamp not later than the latest accepted one
-    (out of order or duplicate); a stamp older than ``t - command_timeout``
-    (stale: it would be held at once); a stamp more than ``max_lead`` ahead of
-    the plant's time (another clock).
+    (out of order or duplicate); a stamp more than ``max_age`` behind the
+    plant's time (stale) or more than ``max_lead`` ahead of it (another
+    clock). A command later than ``command_timeout`` but within ``max_age`` is
+    kept: it still tells the estimator where the stream is going.
 
 Hold
     Before the first command, and whenever the plant's time passes the latest
@@ -44,7 +45,11 @@ Hold
     the position it had (no jump) with zero velocity and acceleration; the arm
     comes to rest there. With no initial position the plant has no state until
     the first accepted command, which becomes the initial state, at rest. A
-    command after a hold restarts the estimator from that command.
+    command after a hold joins the estimator's window, so a stream that was
+    only late goes on from its fit (the reference moves from the held position
+    to the fit's value: by about the distance the stream moved during the
+    hold); after a gap longer than ``max_age`` the estimator restarts from that
+    command.
 
 Joint limits
     The reference is clipped to the position limits (its velocity and
@@ -91,7 +96,7 @@ class CommandResult(enum.Enum):
     ACCEPTED = "accepted"
     INVALID = "invalid (wrong shape or not finite)"
     OUT_OF_ORDER = "out of order (stamp not after the latest accepted)"
-    STALE = "stale (stamp older than the command timeout)"
+    STALE = "stale (stamp older than the plant's time by more than max_age)"
     FUTURE = "too far ahead of the plant's time"
 
     @property
@@ -179,7 +184,8 @@ class ArmPlant:
         joints: int = 3,
         initial_position: ArrayLike | None = None,
         start_time: float | None = None,
-        command_timeout: float = 0.05,
+        command_timeout: float = 0.1,
+        max_age: float = 1.0,
         max_lead: float = 1.0,
         estimator_window: int = 5,
     ) -> None:
@@ -189,6 +195,8 @@ class ArmPlant:
             raise ValueError(f"command_timeout must be finite and > 0, got {command_timeout!r}")
         if not (math.isfinite(max_lead) and max_lead >= 0.0):
             raise ValueError(f"max_lead must be finite and >= 0, got {max_lead!r}")
+        if not (math.isfinite(max_age) and max_age >= command_timeout):
+            raise ValueError(f"max_age must be finite and >= command_timeout, got {max_age!r}")
         self.controller = controller
         self.period = float(period)
         self.params = actuator if actuator is not None else ActuatorParameters()
@@ -198,6 +206,7 @@ class ArmPlant:
             raise ValueError(f"limits are for {self.limits.joints} joints, the plant has {self.joints}")
         self.command_timeout = float(command_timeout)
         self.max_lead = float(max_lead)
+        self.max_age = float(max_age)
         self.actuator = DiscreteActuator(self.params, self.period, joints=self.joints)
         self.estimator = ReferenceEstimator(
             joints=self.joints, window=estimator_window, max_extrapolation=self.command_timeout
@@ -283,7 +292,7 @@ class ArmPlant:
         """Re-base the grid at ``time`` (a clock that went back); keep the joints, at rest, holding.
 
         Pending commands and the estimator are dropped; the next command must
-        only be later than ``time - command_timeout``.
+        only be later than ``time - max_age``.
         """
         self._t0 = float(time)
         self._k = 0
@@ -326,7 +335,7 @@ class ArmPlant:
             return CommandResult.OUT_OF_ORDER
         if self._t0 is not None:
             now = self.time
-            if t < now - self.command_timeout:
+            if t < now - self.max_age:
                 return CommandResult.STALE
             if t > now + self.max_lead:
                 return CommandResult.FUTURE
@@ -388,7 +397,8 @@ class ArmPlant:
         while self._queue and self._queue[0][0] <= now:
             stamp, q = self._queue.popleft()
             if self._hold_position is not None:
-                self.estimator.reset()
+                if stamp > self._applied_stamp + self.max_age:
+                    self.estimator.reset()
                 self._hold_position = None
             self.estimator.add(stamp, q)
             self._applied_stamp = stamp

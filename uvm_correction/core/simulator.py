@@ -19,6 +19,15 @@ run at once (vectorised over time); only stage 5 is stepped. The run starts
 that at t = 0 the arm is already holding that point on the drifting vehicle
 (with correction) or holding it as if the vehicle were still (without); the
 accuracy window is [0, duration].
+
+Two code paths give the same run. :func:`simulate` is the fast one: eq. (1)
+solved through its arc length, the IK's branch choice on whole arrays, the
+reference estimator as a fixed filter, the control loop on plain floats per
+joint (the joints are decoupled) and the torques' water forces for all
+samples at once. :func:`simulate_reference` steps the library objects
+(``ReferenceEstimator``, the controller, ``DiscreteActuator``,
+``inverse_dynamics``) tick by tick, as the ROS nodes do; it is kept to check
+the fast path against (same effector to ~1e-15 m).
 """
 
 from __future__ import annotations
@@ -28,19 +37,32 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
 
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
 from uvm_correction.core.arm import ArmModel
 from uvm_correction.core.control import (
     FeedforwardControl,
     ProportionalControl,
+    Reference,
     ReferenceEstimator,
 )
 from uvm_correction.core.correction import correct, uncorrect
-from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
+from uvm_correction.core.dynamics import (
+    BaseMotion,
+    WaterProperties,
+    _Links,
+    _skews,
+    _water_forces,
+    floating_arm,
+    inverse_dynamics,
+)
 from uvm_correction.core.metrics import ErrorSummary, point_deviation, summarize
 from uvm_correction.core.rotation import rotation_matrix
 from uvm_correction.core.scenario import Scenario, measurement_rng
+from uvm_correction.core.trajectory import TrajectorySamples
+from uvm_correction.core.vehicle_motion import VehicleSamples
 
 FloatArray = np.ndarray
 ProgressCallback = Callable[[int, int], None]
@@ -109,6 +131,120 @@ def measured_vehicle(scenario: Scenario, times: FloatArray) -> tuple[FloatArray,
     return position, rotation_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
 
 
+@dataclass(frozen=True)
+class _Inputs:
+    """Stages 1-4 of one run: everything that does not depend on the arm's state."""
+
+    times: FloatArray
+    program: TrajectorySamples
+    truth: VehicleSamples
+    true_rotation: FloatArray  # (N, 3, 3)
+    body_rates: FloatArray  # (N, 3) [rad/s], body frame
+    body_accelerations: FloatArray  # (N, 3) [rad/s^2], body frame
+    target_body: FloatArray
+    joint_targets: FloatArray
+
+
+@dataclass(frozen=True)
+class LoopRecord:
+    """Stage 5 per tick: joint state at the tick, the voltage held after it, whether it clipped."""
+
+    positions: FloatArray  # (N, joints) [rad]
+    velocities: FloatArray  # (N, joints) [rad/s]
+    voltages: FloatArray  # (N, joints) [V], clipped
+    saturated: NDArray[np.bool_]  # (N,) any joint clipped
+
+
+def _inputs(scenario: Scenario, corrected: bool, arm: ArmModel, fast: bool) -> _Inputs:
+    """P(t), the vehicle's motion, P* and q* for the whole run (with its lead-in)."""
+    period = scenario.control_period
+    lead_ticks = round(LEAD_IN / period)
+    run_ticks = round(scenario.duration / period)
+    times = (np.arange(-lead_ticks, run_ticks + 1)) * period
+    trajectory = scenario.trajectory()
+    program = trajectory.sample_by_arc_length(times) if fast else trajectory.sample(times)
+    truth = scenario.vehicle_motion.sample(times)
+    if corrected:
+        measured_position, measured_rotation = measured_vehicle(scenario, times)
+        target_body = correct(program.position, measured_position, measured_rotation)
+    else:
+        target_body = program.position.copy()
+    joint_targets = arm.inverse_many_vectorised(target_body) if fast else arm.inverse_many(target_body)
+    return _Inputs(
+        times,
+        program,
+        truth,
+        truth.rotation(),
+        truth.angular_velocity_body(),
+        truth.angular_acceleration_body(),
+        target_body,
+        joint_targets,
+    )
+
+
+def _torque_rows(scenario: Scenario, times: FloatArray) -> NDArray[np.intp]:
+    """The ticks at which the joint torques are reported: every torque period from t = 0."""
+    stride = max(1, round(scenario.torque_period / scenario.control_period))
+    ticks = np.arange(len(times))
+    rows: NDArray[np.intp] = ticks[(ticks % stride == 0) & (times >= 0.0)]
+    return rows
+
+
+def _base_motion(inputs: _Inputs, k: int) -> BaseMotion:
+    truth = inputs.truth
+    return BaseMotion(
+        rotation=inputs.true_rotation[k],
+        angular_velocity=inputs.body_rates[k],
+        angular_acceleration=inputs.body_accelerations[k],
+        linear_velocity=truth.velocity[k],
+        linear_acceleration=truth.acceleration[k],
+    )
+
+
+def _result(
+    scenario: Scenario,
+    corrected: bool,
+    arm: ArmModel,
+    inputs: _Inputs,
+    loop: LoopRecord,
+    torques: FloatArray,
+    started: float,
+    fast: bool,
+) -> RunResult:
+    """Effector, deviations and the run's record over the accuracy window."""
+    times, program, truth = inputs.times, inputs.program, inputs.truth
+    keep = times >= 0.0
+    rows = _torque_rows(scenario, times)
+    arm_positions = loop.positions[keep]
+    effector = uncorrect(arm.forward_many(arm_positions), truth.position[keep], inputs.true_rotation[keep])
+    trajectory = scenario.trajectory()
+    distance = trajectory.distance_to_path_fast if fast else trajectory.distance_to_path
+    path_error, _ = distance(effector, program.y[keep])
+    return RunResult(
+        scenario=scenario.name,
+        corrected=corrected,
+        control_law=scenario.control_law,
+        times=times[keep],
+        desired=program.position[keep],
+        effector=effector,
+        target_body=inputs.target_body[keep],
+        joint_targets=inputs.joint_targets[keep],
+        joint_positions=arm_positions,
+        voltages=loop.voltages[keep],
+        point_error=point_deviation(effector, program.position[keep]),
+        path_error=path_error,
+        torque_times=times[rows] if len(rows) else np.zeros(0),
+        torques=torques if len(rows) else np.zeros((0, 3)),
+        saturated_ticks=int(np.count_nonzero(loop.saturated)),
+        wall_time=time.perf_counter() - started,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The fast path.
+# --------------------------------------------------------------------------------------------
+
+
 def simulate(
     scenario: Scenario,
     *,
@@ -116,25 +252,250 @@ def simulate(
     arm: ArmModel | None = None,
     progress: ProgressCallback | None = None,
 ) -> RunResult:
-    """Run one scenario offline, with or without the correction."""
+    """Run one scenario offline, with or without the correction (the fast path, see the module text)."""
     started = time.perf_counter()
     arm = arm if arm is not None else load_arm(scenario)
-    period = scenario.control_period
-    lead_ticks = round(LEAD_IN / period)
-    run_ticks = round(scenario.duration / period)
-    times = (np.arange(-lead_ticks, run_ticks + 1)) * period
+    inputs = _inputs(scenario, corrected, arm, fast=True)
+    if progress is not None:
+        progress(0, len(inputs.times))
+    actuator = ActuatorParameters(voltage_limit=scenario.voltage_limit)
+    plant = DiscreteActuator(actuator, scenario.control_period, joints=3)
+    controller = make_controller(scenario, actuator)
+    estimator = ReferenceEstimator(joints=3)
+    reference = estimator.reference_series(inputs.times, inputs.joint_targets)
+    loop = track(controller, plant, reference, inputs.joint_targets[0], np.zeros(3))
+    rows = _torque_rows(scenario, inputs.times)
+    qdd = (actuator.gain * loop.voltages[rows] - loop.velocities[rows]) / actuator.time_constant
+    torques = inverse_dynamics_series(
+        arm, loop.positions[rows], loop.velocities[rows], qdd, inputs, rows, WaterProperties()
+    )
+    result = _result(scenario, corrected, arm, inputs, loop, torques, started, fast=True)
+    if progress is not None:
+        progress(len(inputs.times), len(inputs.times))
+    return result
 
-    program = scenario.trajectory().sample(times)
-    truth = scenario.vehicle_motion.sample(times)
-    true_rotation = truth.rotation()
-    body_rates, body_accelerations = truth.angular_velocity_body(), truth.angular_acceleration_body()
-    if corrected:
-        measured_position, measured_rotation = measured_vehicle(scenario, times)
-        target_body = correct(program.position, measured_position, measured_rotation)
+
+def _loop_gains(controller: object) -> tuple[float, float, float] | None:
+    """(Kp, Kd, feedforward acceleration gain) of a known linear control law, else None."""
+    if isinstance(controller, FeedforwardControl):
+        return controller.position_gain, controller.velocity_gain, controller.feedforward_acceleration_gain
+    if isinstance(controller, ProportionalControl):
+        return controller.gain, 0.0, 0.0
+    return None
+
+
+def track(
+    controller: ProportionalControl | FeedforwardControl,
+    plant: DiscreteActuator,
+    reference: tuple[FloatArray, FloatArray, FloatArray],
+    position: FloatArray,
+    velocity: FloatArray,
+) -> LoopRecord:
+    """Close the loop over a whole reference series ``(q*, q*', q*'')`` (each (N, joints)).
+
+    The same arithmetic, in the same order, as ``controller.voltage`` followed
+    by ``plant.step`` at every tick, but on Python floats, one joint at a
+    time (the joints are decoupled and the laws are per joint), without the
+    per-call checks. The feedforward part does not depend on the state and is
+    computed for all ticks at once. For proportional control Kd and the
+    feedforward are 0 and add exact zeros.
+    """
+    gains = _loop_gains(controller)
+    if gains is None:
+        return track_stepwise(controller, plant, reference, position, velocity)
+    kp, kd, acceleration_gain = gains
+    ref_q, ref_w, ref_a = reference
+    if kd == 0.0:
+        feedforward = np.zeros_like(ref_q)
     else:
-        target_body = program.position.copy()
-    joint_targets = arm.inverse_many(target_body)
+        feedforward = (ref_w + acceleration_gain * ref_a) / controller.params.gain
+    limit = min(controller.params.voltage_limit, plant.params.voltage_limit)
+    count, joints = ref_q.shape
+    positions, velocities, voltages = (np.empty((count, joints)) for _ in range(3))
+    clipped = np.zeros((count, joints), dtype=bool)
+    coefficients = (
+        float(plant.A[0, 0]),
+        float(plant.A[0, 1]),
+        float(plant.A[1, 1]),
+        float(plant.B[0]),
+        float(plant.B[1]),
+    )
+    for j in range(joints):
+        columns = _track_joint(
+            feedforward[:, j].tolist(),
+            ref_q[:, j].tolist(),
+            ref_w[:, j].tolist(),
+            (kp, kd, limit),
+            coefficients,
+            float(position[j]),
+            float(velocity[j]),
+        )
+        positions[:, j], velocities[:, j], voltages[:, j], clipped[:, j] = columns
+    return LoopRecord(positions, velocities, voltages, np.any(clipped, axis=1))
 
+
+def _track_joint(
+    feedforward: list[float],
+    ref_q: list[float],
+    ref_w: list[float],
+    law: tuple[float, float, float],
+    zoh: tuple[float, float, float, float, float],
+    q: float,
+    w: float,
+) -> tuple[list[float], list[float], list[float], list[bool]]:
+    """One joint's loop: ``u = ff + Kp (q* - q) + Kd (q*' - q')`` clipped, then the exact ZOH step."""
+    kp, kd, limit = law
+    a00, a01, a11, b0, b1 = zoh
+    count = len(ref_q)
+    qs, ws, us = [0.0] * count, [0.0] * count, [0.0] * count
+    clipped = [False] * count
+    for k in range(count):
+        qs[k] = q
+        ws[k] = w
+        u = feedforward[k] + kp * (ref_q[k] - q) + kd * (ref_w[k] - w)
+        if u > limit:
+            u, clipped[k] = limit, True
+        elif u < -limit:
+            u, clipped[k] = -limit, True
+        us[k] = u
+        q, w = a00 * q + a01 * w + b0 * u, a11 * w + b1 * u
+    return qs, ws, us, clipped
+
+
+def track_stepwise(
+    controller: ProportionalControl | FeedforwardControl,
+    plant: DiscreteActuator,
+    reference: tuple[FloatArray, FloatArray, FloatArray],
+    position: FloatArray,
+    velocity: FloatArray,
+) -> LoopRecord:
+    """:func:`track` by ``controller.voltage`` and ``plant.step`` at every tick (the reference)."""
+    ref_q, ref_w, ref_a = reference
+    count = ref_q.shape[0]
+    positions, velocities, voltages = (np.empty_like(ref_q) for _ in range(3))
+    saturated = np.zeros(count, dtype=bool)
+    q, qd = np.array(position, dtype=float), np.array(velocity, dtype=float)
+    for k in range(count):
+        positions[k], velocities[k] = q, qd
+        u = controller.voltage(Reference(ref_q[k], ref_w[k], ref_a[k]), q, qd)
+        saturated[k] = bool(np.any(controller.saturated))
+        voltages[k] = u
+        q, qd = plant.step(q, qd, u)
+    return LoopRecord(positions, velocities, voltages, saturated)
+
+
+def inverse_dynamics_series(
+    arm: ArmModel,
+    q: FloatArray,
+    qd: FloatArray,
+    qdd: FloatArray,
+    inputs: _Inputs,
+    rows: NDArray[np.intp],
+    water: WaterProperties,
+) -> FloatArray:
+    """:func:`inverse_dynamics` in water at the ticks ``rows`` (M, 3), the water forces computed at once.
+
+    Per sample only Pinocchio runs (kinematics, then RNEA with the external
+    forces); the free-flyer state and the water forces of every link of
+    every sample are numpy arrays, the forces by the same
+    ``_water_forces`` on the links repeated M times.
+    """
+    count = len(rows)
+    if count == 0:
+        return np.zeros((0, 3))
+    fa = floating_arm(arm)
+    model, data, ids = fa.model, fa.data, fa.links.joint_ids
+    q_full, v_full, a_full = _free_flyer_states(
+        fa.model.nq, fa.model.nv, fa.idx_q, fa.idx_v, q, qd, qdd, inputs, rows
+    )
+    gravity = np.array([0.0, 0.0, -water.gravity])
+    model.gravity = pin.Motion(gravity, np.zeros(3))
+    v_links, a_links, r_links = (np.empty((count, len(ids), *shape)) for shape in ((6,), (6,), (3, 3)))
+    for i in range(count):
+        pin.forwardKinematics(model, data, q_full[i], v_full[i], a_full[i])
+        for n, j in enumerate(ids):
+            v_links[i, n], a_links[i, n], r_links[i, n] = (
+                data.v[j].vector,
+                data.a[j].vector,
+                data.oMi[j].rotation,
+            )
+    links = _repeated_links(fa.links, count)
+    added_mass = np.tile(fa.added_mass(water), (count, 1, 1))
+    forces = _water_forces(
+        links,
+        added_mass,
+        v_links.reshape(-1, 6),
+        a_links.reshape(-1, 6),
+        r_links.reshape(-1, 3, 3),
+        water,
+        gravity,
+    ).reshape(count, len(ids), 6)
+    torques = np.empty((count, 3))
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for i in range(count):
+        for n, j in enumerate(ids):
+            fext[j] = pin.Force(forces[i, n])
+        torques[i] = pin.rnea(model, data, q_full[i], v_full[i], a_full[i], fext)[fa.idx_v]
+    return torques
+
+
+def _free_flyer_states(
+    nq: int,
+    nv: int,
+    idx_q: list[int],
+    idx_v: list[int],
+    q: FloatArray,
+    qd: FloatArray,
+    qdd: FloatArray,
+    inputs: _Inputs,
+    rows: NDArray[np.intp],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The vehicle + arm model's q, v and a at ``rows``, built as ``inverse_dynamics`` builds them."""
+    truth = inputs.truth
+    rotation = inputs.true_rotation[rows]
+    omega = inputs.body_rates[rows]
+    v_body = np.einsum("nji,nj->ni", rotation, truth.velocity[rows])
+    q_full, v_full, a_full = np.zeros((len(rows), nq)), np.zeros((len(rows), nv)), np.zeros((len(rows), nv))
+    q_full[:, 3:7] = [pin.Quaternion(r).coeffs() for r in rotation]
+    v_full[:, :3], v_full[:, 3:6] = v_body, omega
+    a_full[:, :3] = np.einsum("nji,nj->ni", rotation, truth.acceleration[rows]) - np.einsum(
+        "nij,nj->ni", _skews(omega), v_body
+    )
+    a_full[:, 3:6] = inputs.body_accelerations[rows]
+    q_full[:, idx_q], v_full[:, idx_v], a_full[:, idx_v] = q, qd, qdd
+    return q_full, v_full, a_full
+
+
+def _repeated_links(links: _Links, count: int) -> _Links:
+    """The links' cylinders repeated ``count`` times, for one vectorised water-force call."""
+    return _Links(
+        joint_ids=links.joint_ids * count,
+        mass=np.tile(links.mass, count),
+        centre=np.tile(links.centre, (count, 1)),
+        axis=np.tile(links.axis, (count, 1)),
+        radius=np.tile(links.radius, count),
+        length=np.tile(links.length, count),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The reference path.
+# --------------------------------------------------------------------------------------------
+
+
+def simulate_reference(
+    scenario: Scenario,
+    *,
+    corrected: bool = True,
+    arm: ArmModel | None = None,
+    progress: ProgressCallback | None = None,
+) -> RunResult:
+    """:func:`simulate` by stepping the library objects tick by tick (slow; the check of the fast path)."""
+    started = time.perf_counter()
+    arm = arm if arm is not None else load_arm(scenario)
+    inputs = _inputs(scenario, corrected, arm, fast=False)
+    times, joint_targets = inputs.times, inputs.joint_targets
+    period = scenario.control_period
     actuator = ActuatorParameters(voltage_limit=scenario.voltage_limit)
     plant = DiscreteActuator(actuator, period, joints=3)
     controller = make_controller(scenario, actuator)
@@ -142,57 +503,28 @@ def simulate(
 
     count = len(times)
     positions = np.empty((count, 3))
+    velocities = np.empty((count, 3))
     voltages = np.zeros((count, 3))
+    saturated = np.zeros(count, dtype=bool)
     q = joint_targets[0].copy()
     qd = np.zeros(3)
-    torque_stride = max(1, round(scenario.torque_period / period))
-    torque_rows: list[int] = []
+    torque_rows = set(_torque_rows(scenario, times).tolist())
     torques: list[FloatArray] = []
     water = WaterProperties()
-    saturated = 0
     report_every = max(1, count // 100)
     for k in range(count):
-        positions[k] = q
+        positions[k], velocities[k] = q, qd
         estimator.add(float(times[k]), joint_targets[k])
         reference = estimator.reference(float(times[k]))
         u = controller.voltage(reference, q, qd)
-        saturated += bool(np.any(controller.saturated))
+        saturated[k] = bool(np.any(controller.saturated))
         voltages[k] = u
-        if k % torque_stride == 0 and times[k] >= 0.0:
+        if k in torque_rows:
             qdd = (actuator.gain * u - qd) / actuator.time_constant
-            base = BaseMotion(
-                rotation=true_rotation[k],
-                angular_velocity=body_rates[k],
-                angular_acceleration=body_accelerations[k],
-                linear_velocity=truth.velocity[k],
-                linear_acceleration=truth.acceleration[k],
-            )
-            torque_rows.append(k)
-            torques.append(inverse_dynamics(arm, q, qd, qdd, base, water))
+            torques.append(inverse_dynamics(arm, q, qd, qdd, _base_motion(inputs, k), water))
         q, qd = plant.step(q, qd, u)
         if progress is not None and (k % report_every == 0 or k == count - 1):
             progress(k + 1, count)
-
-    effector = uncorrect(arm.forward_many(positions), truth.position, true_rotation)
-    point_error = point_deviation(effector, program.position)
-    path_error, _ = scenario.trajectory().distance_to_path(effector, program.y)
-    keep = times >= 0.0
-    rows = np.asarray(torque_rows, dtype=int)
-    return RunResult(
-        scenario=scenario.name,
-        corrected=corrected,
-        control_law=scenario.control_law,
-        times=times[keep],
-        desired=program.position[keep],
-        effector=effector[keep],
-        target_body=target_body[keep],
-        joint_targets=joint_targets[keep],
-        joint_positions=positions[keep],
-        voltages=voltages[keep],
-        point_error=point_error[keep],
-        path_error=path_error[keep],
-        torque_times=times[rows] if len(rows) else np.zeros(0),
-        torques=np.asarray(torques) if torques else np.zeros((0, 3)),
-        saturated_ticks=saturated,
-        wall_time=time.perf_counter() - started,
-    )
+    loop = LoopRecord(positions, velocities, voltages, saturated)
+    torque_array = np.asarray(torques) if torques else np.zeros((0, 3))
+    return _result(scenario, corrected, arm, inputs, loop, torque_array, started, fast=False)

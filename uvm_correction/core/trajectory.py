@@ -26,6 +26,7 @@ numerically, by classical RK4 with a step of at most ``max_step``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -118,6 +119,27 @@ class SpeedProfile:
         u = min(max(t / self.ramp_time, 0.0), 1.0)
         return self.speed * u**3 * (10.0 + u * (-15.0 + 6.0 * u))
 
+    def travelled(self, times: FloatArray, max_step: float = DEFAULT_MAX_STEP) -> FloatArray:
+        """``s(t) = int_{times[0]}^{t} v dt`` [m] at each of the increasing ``times``.
+
+        The ramp has a closed-form antiderivative; an expression is integrated
+        by Gauss-Legendre quadrature on pieces of at most ``max_step`` between
+        consecutive times, then summed. This is the arc length that eq. (1)
+        turns into ``y`` through :meth:`ProgramTrajectory.arc_length_inverse`.
+        """
+        if self._expression is None:
+            antiderivative = self._ramp_antiderivative(times)
+            return antiderivative - antiderivative[0]
+        return np.concatenate([[0.0], np.cumsum(_interval_integrals(self.value, times, max_step))])
+
+    def _ramp_antiderivative(self, t: FloatArray) -> FloatArray:
+        """An antiderivative of the ramp's v(t): 0 for t <= 0."""
+        if self.ramp_time == 0.0:
+            return self.speed * t
+        u = np.clip(t / self.ramp_time, 0.0, 1.0)
+        ramp = self.speed * self.ramp_time * u**4 * (2.5 + u * (-3.0 + u))
+        return ramp + self.speed * np.maximum(t - self.ramp_time, 0.0)
+
 
 # --------------------------------------------------------------------------------------------
 # The trajectory.
@@ -149,6 +171,41 @@ def _check_times(times: ArrayLike) -> FloatArray:
             f"is followed by times[{i + 1}] = {ta[i + 1]}"
         )
     return ta
+
+
+QUADRATURE_POINTS = 6
+"""Gauss-Legendre points per piece in the arc-length integrals (exact for degree 11)."""
+_QUAD_X, _QUAD_W = np.polynomial.legendre.leggauss(QUADRATURE_POINTS)
+
+ARC_CELL = 1e-3
+"""[m] width of the y cells on which ``S(y) = int Phi dy`` is tabulated."""
+
+
+def _interval_integrals(
+    function: Callable[[FloatArray], FloatArray], knots: FloatArray, max_step: float
+) -> FloatArray:
+    """``int_{knots[i]}^{knots[i+1]} function`` for every i, by Gauss-Legendre on pieces <= ``max_step``."""
+    spans = np.diff(knots)
+    pieces = np.maximum(1, np.ceil(spans / max_step)).astype(int)
+    owner = np.repeat(np.arange(spans.size), pieces)
+    first = np.cumsum(pieces) - pieces
+    index = np.arange(owner.size) - first[owner]
+    width = spans[owner] / pieces[owner]
+    start = knots[:-1][owner] + index * width
+    nodes = start[:, None] + 0.5 * width[:, None] * (_QUAD_X + 1.0)
+    piece_integrals = 0.5 * width * (function(nodes) @ _QUAD_W)
+    sums: FloatArray = np.bincount(owner, weights=piece_integrals, minlength=spans.size).astype(float)
+    return sums
+
+
+def _partial_integrals(
+    function: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray
+) -> FloatArray:
+    """``int_a^b function`` elementwise, one Gauss-Legendre piece each (for short spans)."""
+    half = 0.5 * (b - a)
+    nodes = (0.5 * (a + b))[:, None] + half[:, None] * _QUAD_X
+    result: FloatArray = half * (function(nodes) @ _QUAD_W)
+    return result
 
 
 class ProgramTrajectory:
@@ -281,6 +338,59 @@ class ProgramTrajectory:
         position, velocity, acceleration = self.kinematics(ta, ys)
         return TrajectorySamples(ta, ys, position, velocity, acceleration)
 
+    ARC_NEWTON_ITERATIONS = 12
+    """Most Newton iterations in :meth:`arc_length_inverse` (it needs 2-4)."""
+
+    def sample_by_arc_length(self, times: ArrayLike, max_step: float = DEFAULT_MAX_STEP) -> TrajectorySamples:
+        """:meth:`sample` without step-by-step integration: same trajectory, vectorised.
+
+        Eq. (1) is separable, ``Phi(y) dy = v(t) dt``, so ``S(y(t)) = s(t)``
+        with ``S(y) = int_{y0}^{y} Phi`` and ``s(t) = int_{t0}^{t} v``: y is
+        ``S^-1(s(t))``, solved to rounding by :meth:`arc_length_inverse`. This
+        is the exact solution that RK4 approximates (they agree to ~1e-12 m at
+        1 ms steps). Falls back to :meth:`sample` if anything is not finite.
+        """
+        ta = _check_times(times)
+        with np.errstate(all="ignore"):
+            ys = self.arc_length_inverse(self._speed.travelled(ta, max_step))
+        if not np.all(np.isfinite(ys)):
+            return self.sample(ta, max_step)
+        position, velocity, acceleration = self.kinematics(ta, ys)
+        return TrajectorySamples(ta, ys, position, velocity, acceleration)
+
+    def arc_length_inverse(self, arc: FloatArray) -> FloatArray:
+        """The y with ``int_{y0}^{y} Phi = arc`` [m] for each arc length (signed).
+
+        ``S`` is tabulated on cells of :data:`ARC_CELL` around the range that
+        ``arc`` can reach (``Phi >= 1``, so ``|y - y0| <= |arc|``); each y
+        starts from the cell's linear interpolation and is refined by Newton,
+        ``y <- y - (S(y) - arc) / Phi(y)``, with ``S(y)`` = the table at the
+        cell's left end plus one quadrature piece.
+        """
+        s = np.asarray(arc, dtype=float)
+        low, high = self._y0 + min(0.0, float(np.min(s))), self._y0 + max(0.0, float(np.max(s)))
+        if high == low:
+            return np.full(s.shape, self._y0)
+        grid = self._arc_grid(low, high)
+        table = np.concatenate([[0.0], np.cumsum(_interval_integrals(self.phi, grid, ARC_CELL))])
+        table -= table[int(np.searchsorted(grid, self._y0))]
+        cell = np.clip(np.searchsorted(table, s, side="right") - 1, 0, grid.size - 2)
+        left, fraction = grid[cell], (s - table[cell]) / (table[cell + 1] - table[cell])
+        y = left + fraction * (grid[cell + 1] - left)
+        for _ in range(self.ARC_NEWTON_ITERATIONS):
+            step = (table[cell] + _partial_integrals(self.phi, left, y) - s) / self.phi(y)
+            y = y - step
+            if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(y))):
+                break
+        return y
+
+    def _arc_grid(self, low: float, high: float) -> FloatArray:
+        """Cell boundaries over [low, high] of width <= ARC_CELL, with y0 one of them."""
+        below = np.linspace(low, self._y0, max(1, math.ceil((self._y0 - low) / ARC_CELL)) + 1)
+        above = np.linspace(self._y0, high, max(1, math.ceil((high - self._y0) / ARC_CELL)) + 1)
+        parts = [part for part in (below, above) if part[-1] > part[0]]
+        return np.concatenate([parts[0]] + [part[1:] for part in parts[1:]])
+
     # -- distance ----------------------------------------------------------------------------
 
     def distance_to_path(self, points: ArrayLike, y_hint: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -295,6 +405,26 @@ class ProgramTrajectory:
         the global minimum unless a closer minimum is narrower than the
         bracket's sampling (``BRACKET_SAMPLES`` points over width 2d).
         """
+        return self._distance(points, y_hint, self._newton)
+
+    def distance_to_path_fast(self, points: ArrayLike, y_hint: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`distance_to_path` iterating only on the points not yet converged.
+
+        Same search, same steps; a point leaves the Newton loop once a step no
+        longer lowers its distance (its step is below rounding, its line search
+        fails, or it only moves along the flat minimum), instead of iterating
+        until every point has converged. The distances agree with
+        :meth:`distance_to_path` to rounding (the parameters to ~1e-9 m at
+        flat minima, where the distance does not resolve them).
+        """
+        return self._distance(points, y_hint, self._newton_active)
+
+    def _distance(
+        self,
+        points: ArrayLike,
+        y_hint: ArrayLike,
+        newton: Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray]],
+    ) -> tuple[FloatArray, FloatArray]:
         p = np.asarray(points, dtype=float)
         single = p.ndim == 1
         p = np.atleast_2d(p)
@@ -302,7 +432,7 @@ class ProgramTrajectory:
             raise ValueError(f"points must have shape (N, 3), got {np.shape(points)}")
         y = np.array(np.broadcast_to(np.asarray(y_hint, dtype=float), p.shape[:1]))
         with np.errstate(all="ignore"):
-            y, d2 = self._newton(p, y)
+            y, d2 = newton(p, y)
             d = np.sqrt(d2)
             # Bracketed check around p_y: |y* - p_y| <= |p - point(y*)| <= d.
             offsets = np.linspace(-1.0, 1.0, self.BRACKET_SAMPLES)
@@ -313,7 +443,7 @@ class ProgramTrajectory:
             best_d2 = cd2[np.arange(p.shape[0]), best]
             retry = best_d2 < d2 * (1.0 - 1e-9)
             if np.any(retry):
-                y_retry, d2_retry = self._newton(p[retry], candidates[retry, best[retry]])
+                y_retry, d2_retry = newton(p[retry], candidates[retry, best[retry]])
                 better = d2_retry < d2[retry]
                 idx = np.flatnonzero(retry)[better]
                 y[idx], d2[idx] = y_retry[better], d2_retry[better]
@@ -352,6 +482,51 @@ class ProgramTrajectory:
             r = p - c
             d2 = np.sum(r * r, -1)
         return y, d2
+
+    def _newton_active(self, p: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`_newton` on the shrinking set of points that still move."""
+        y = y.copy()
+        d2 = np.sum((p - self.point(y)) ** 2, -1)
+        todo = np.arange(y.size)
+        for _ in range(self.NEWTON_ITERATIONS):
+            if todo.size == 0:
+                break
+            moved = self._newton_step(p[todo], y, d2, todo)
+            todo = todo[moved]
+        return y, d2
+
+    def _newton_step(
+        self, p: FloatArray, y_all: FloatArray, d2_all: FloatArray, todo: NDArray[np.intp]
+    ) -> NDArray[np.bool_]:
+        """One safeguarded Newton step on ``y_all[todo]`` in place; True where it lowered the distance.
+
+        A point whose step no longer lowers the distance is done: later steps
+        only move it along a flat minimum at rounding level.
+        """
+        y = y_all[todo]
+        c, c1, c2 = self._curve_jets(y)
+        r = p - c
+        d2 = np.sum(r * r, -1)
+        grad = -np.sum(r * c1, -1)
+        gauss = np.sum(c1 * c1, -1)
+        hess = gauss - np.sum(r * c2, -1)
+        step = -grad / np.where(hess > 0.0, hess, gauss)
+        step = np.where(np.isfinite(step), step, 0.0)
+        active = np.abs(step) > 1e-15 * (1.0 + np.abs(y))
+        improved = np.zeros(y.shape, dtype=bool)
+        for _ in range(30):
+            trial = y + np.where(active, step, 0.0)
+            trial_d2 = np.sum((p - self.point(trial)) ** 2, -1)
+            accept = active & (trial_d2 <= d2)
+            improved |= accept & (trial_d2 < d2)
+            y = np.where(accept, trial, y)
+            d2 = np.where(accept, trial_d2, d2)
+            active &= ~accept
+            if not np.any(active):
+                break
+            step = 0.5 * step
+        y_all[todo], d2_all[todo] = y, d2
+        return improved
 
 
 class TrajectoryIntegrator:

@@ -100,6 +100,8 @@ FloatArray = NDArray[np.float64]
 CONTROL_LAWS = ("feedforward", "proportional")
 CLOCK_JUMP_BACK = 0.5
 """[s] a clock going back by more than this restarts the plant."""
+MAX_COMMAND_AGE = 1.0
+"""[s] a command stamped further behind the plant's time is refused as stale."""
 MAX_CATCH_UP = 1.0
 """[s] of physics one timer callback integrates at most; the rest of a longer stall is skipped at rest."""
 WARN_THROTTLE = 1.0
@@ -164,10 +166,18 @@ PARAMETERS = (
     ),
     ParameterSpec(
         "command_timeout",
-        0.05,
+        0.1,
         "reference extrapolation bound past the newest command; beyond it the arm holds [s]",
         minimum=1e-3,
         maximum=1.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "reference_window",
+        5,
+        "joint commands in the reference estimator's least-squares fit of q*, q*', q*'' [-]",
+        minimum=3,
+        maximum=100,
         read_only=True,
     ),
     ParameterSpec(
@@ -226,6 +236,8 @@ class ArmPlantNode(Node):
             joints=len(self.joint_names),
             initial_position=initial or None,
             command_timeout=float(p["command_timeout"]),  # type: ignore[arg-type]
+            max_age=max(MAX_COMMAND_AGE, float(p["command_timeout"])),  # type: ignore[arg-type]
+            estimator_window=int(p["reference_window"]),  # type: ignore[call-overload]
         )
         self.max_catch_up_steps = max(1, round(MAX_CATCH_UP / period))
         extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]

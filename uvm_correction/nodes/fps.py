@@ -16,7 +16,8 @@ at ``y0`` is a start-up failure naming the parameter (exit code 2).
 Time: ``t = stamp - start_time`` with ``start_time`` [s] of ROS time (0: the
 node's start). Before t = 0 the first point (y = y0) is held. Each stamp is
 the node clock's time of the timer event; if the clock goes back (a restarted
-simulation), the integration restarts from y0 at t = 0.
+simulation), the integration restarts from y0 at t = 0. A ``start_time`` far
+in the past is caught up at the first tick (RK4 from t = 0), which takes time.
 """
 
 from __future__ import annotations

@@ -83,7 +83,12 @@ PARAMETERS = (
         read_only=True,
     ),
     ParameterSpec("body_frame", "body", "frame id expected on cmt/target [-]", read_only=True),
-    ParameterSpec("world_frame", "world", "world frame id (not used by ipk; kept for one launch table) [-]"),
+    ParameterSpec(
+        "world_frame",
+        "world",
+        "world frame id (not used by ipk; kept for one launch table) [-]",
+        read_only=True,
+    ),
 )
 
 WARN_THROTTLE = 1.0

@@ -197,7 +197,7 @@ def motion_from_parameters(values: Mapping[str, object]) -> VehicleMotion:
 
 def specific_force_body(rotation: FloatArray, acceleration_world: FloatArray, gravity: float) -> FloatArray:
     """Accelerometer reading ``R^T (a - g)``, ``g = (0, 0, -gravity)`` [m/s^2], in the body frame."""
-    return np.asarray(rotation).T @ (np.asarray(acceleration_world) + np.array([0.0, 0.0, -gravity]))
+    return np.asarray(rotation).T @ (np.asarray(acceleration_world) + np.array([0.0, 0.0, gravity]))
 
 
 def diagonal_covariance(std: float) -> FloatArray:
