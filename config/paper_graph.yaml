@@ -8,15 +8,15 @@
 nav_gyro_sim:
   ros__parameters:
     nav_rate: 50.0        # [Hz] navigation fixes (position of C)
-    gyro_rate: 200.0      # [Hz] attitude and rates
-    truth_rate: 200.0     # [Hz] ground truth for the plant
+    gyro_rate: 100.0      # [Hz] attitude and rates
+    truth_rate: 100.0     # [Hz] ground truth for the plant
     position_noise: 0.0   # [m]
     attitude_noise: 0.0   # [rad]
     latency: 0.0          # [s]
 
 fps:
   ros__parameters:
-    rate: 200.0           # [Hz]
+    rate: 100.0           # [Hz] program points (each one is corrected, solved and tracked)
     gx: "0.3*sin(7*y) + 0.1"
     gz: "1.0"
     y0: 0.0               # [m]
@@ -25,9 +25,10 @@ fps:
 
 cmt:
   ros__parameters:
-    correction_enabled: true
+    # correction_enabled (default true) is left out on purpose: a node-specific value in a
+    # params file outranks `-p correction_enabled:=false` on the command line.
     sensor_timeout: 0.2   # [s]
-    max_extrapolation: 0.05   # [s]
+    max_extrapolation: 0.1   # [s] bridges scheduling stalls on a loaded machine
 
 ipk:
   ros__parameters:
@@ -37,7 +38,9 @@ ipk:
 arm_plant:
   ros__parameters:
     period: 0.001         # [s] CS and actuator period
-    publish_rate: 200.0   # [Hz]
+    publish_rate: 100.0   # [Hz]
+    command_timeout: 0.25 # [s] hold only after this long without a command
+    reference_window: 5   # [samples] reference estimator
     control_law: feedforward
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]

@@ -1,11 +1,16 @@
 """``report``: the accuracy table and Fig. 5/6 plots from recorded bags.
 
-Reads ``arm/effector_pose`` (Pk, world) and ``fps/target`` (P(t), world) from
-one bag or two (with and without correction), with rosbags only (no ROS
-needed). P(t) is interpolated linearly to each effector stamp (the program is
-sampled at 200 Hz; the interpolation error is below 1 um on the paper's path).
+Reads one bag or two (with and without correction) with rosbags only (no ROS
+needed). The effector's world position Pk is rebuilt from the recorded joint
+states (``joint_states``, the plant's q) and the recorded ground truth
+(``truth/vehicle_pose``) by the arm's direct kinematics: the truth is
+interpolated between the two samples around each joint-state stamp, never
+extrapolated, so Pk is what the arm really did. The plant's live
+``arm/effector_pose`` has to extrapolate the truth to its publish time; its
+eps is printed as a cross-check. P(t) (``fps/target``) is interpolated
+linearly to each stamp (below 1 um of error on the paper's path at 100 Hz).
 eps is computed with the offline simulator's metrics: the distance to P(t) and
-the distance to the path curve (the curve from ``--scenario``).
+the distance to the path curve (the curve and the arm from ``--scenario``).
 
 The window starts where the program starts moving in the bag (the first
 ``fps/target`` more than 1 um from the first one; before that the arm holds
@@ -22,13 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from uvm_correction.accuracy_table import AccuracyRow, format_table
-from uvm_correction.bag_io import pose_series, read_bag
+from uvm_correction.bag_io import joint_series, pose_series, read_bag
+from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.metrics import point_deviation, summarize
+from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import ScenarioError, load_scenario
+from uvm_correction.core.simulator import load_arm
 from uvm_correction.plots import plot_deviation_comparison, plot_effector
 
 EFFECTOR_TOPIC = "arm/effector_pose"
 TARGET_TOPIC = "fps/target"
+JOINTS_TOPIC = "joint_states"
+TRUTH_TOPIC = "truth/vehicle_pose"
 MOVE_THRESHOLD = 1e-6
 """[m] the program has started once P(t) is this far from its first point."""
 
@@ -47,6 +57,7 @@ class BagRun:
     desired: np.ndarray  # (N, 3) [m]
     point_error: np.ndarray  # (N,) [m]
     path_error: np.ndarray  # (N,) [m]
+    live_point_error_max: float  # [m] eps_max of the plant's live arm/effector_pose
 
     def row(self, duration: float | None) -> AccuracyRow:
         window = (0.0, float(self.times[-1]) if duration is None else duration)
@@ -61,34 +72,82 @@ def _topic(namespace: str, name: str) -> str:
     return f"/{namespace.strip('/')}/{name}" if namespace.strip("/") else f"/{name}"
 
 
+def _interpolate(times: np.ndarray, sample_times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(times, sample_times, values[:, i]) for i in range(values.shape[1])], -1)
+
+
+def _sorted_pose(series: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    stamps, positions, quaternions = pose_series(series)  # type: ignore[arg-type]
+    order = np.argsort(stamps, kind="stable")
+    return stamps[order], positions[order], quaternions[order]
+
+
+def rebuilt_effector(
+    joints: object, truth: object, scenario_path: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps [ns], Pk (N, 3)) from joint states and the bracketing ground-truth poses."""
+    joint_ns, _, positions, _, _ = joint_series(joints)  # type: ignore[arg-type]
+    truth_ns, truth_position, truth_quaternion = _sorted_pose(truth)
+    keep = (joint_ns >= truth_ns[0]) & (joint_ns <= truth_ns[-1])
+    joint_ns, positions = joint_ns[keep], positions[keep]
+    # Signs of successive quaternions aligned so that component-wise interpolation is the short way.
+    aligned = truth_quaternion.copy()
+    for i in range(1, len(aligned)):
+        if np.dot(aligned[i], aligned[i - 1]) < 0.0:
+            aligned[i] = -aligned[i]
+    quaternion = _interpolate(joint_ns.astype(float), truth_ns.astype(float), aligned)
+    quaternion /= np.linalg.norm(quaternion, axis=1, keepdims=True)
+    vehicle = _interpolate(joint_ns.astype(float), truth_ns.astype(float), truth_position)
+    arm = load_arm(load_scenario(scenario_path))
+    effector = uncorrect(arm.forward_many(positions), vehicle, matrix_from_quaternion(quaternion))
+    return joint_ns, effector
+
+
 def load_run(bag: Path, label: str, *, scenario_path: str | None, namespace: str = "") -> BagRun:
     """Effector and program series of a bag, with both eps definitions."""
-    effector_topic, target_topic = _topic(namespace, EFFECTOR_TOPIC), _topic(namespace, TARGET_TOPIC)
+    names = (EFFECTOR_TOPIC, TARGET_TOPIC, JOINTS_TOPIC, TRUTH_TOPIC)
+    topics = {name: _topic(namespace, name) for name in names}
     if not (bag / "metadata.yaml").is_file():
         raise ReportError(f"{bag}: not a rosbag2 folder (no metadata.yaml)")
-    series = read_bag(bag, [effector_topic, target_topic])
-    for topic in (effector_topic, target_topic):
+    series = read_bag(bag, list(topics.values()))
+    for topic in topics.values():
         if topic not in series or len(series[topic]) < 2:
             raise ReportError(f"{bag}: topic {topic} missing or has fewer than 2 messages")
-    effector_ns, effector, _ = pose_series(series[effector_topic])
-    target_ns, desired, _ = pose_series(series[target_topic])
-    order = np.argsort(target_ns, kind="stable")
-    target_ns, desired = target_ns[order], desired[order]
+    target_ns, desired, _ = _sorted_pose(series[topics[TARGET_TOPIC]])
     moved = np.flatnonzero(np.linalg.norm(desired - desired[0], axis=1) > MOVE_THRESHOLD)
     if moved.size == 0:
-        raise ReportError(f"{bag}: the program on {target_topic} never moves")
+        raise ReportError(f"{bag}: the program on {topics[TARGET_TOPIC]} never moves")
     start_ns = int(target_ns[moved[0]])
-    inside = (effector_ns >= target_ns[0]) & (effector_ns <= target_ns[-1]) & (effector_ns >= start_ns)
-    effector_ns, effector = effector_ns[inside], effector[inside]
-    relative = (effector_ns - start_ns) * 1e-9
     target_t = (target_ns - start_ns) * 1e-9
-    desired_at = np.stack([np.interp(relative, target_t, desired[:, axis]) for axis in range(3)], -1)
     try:
-        trajectory = load_scenario(scenario_path).trajectory()
+        scenario = load_scenario(scenario_path)
+        effector_ns, effector = rebuilt_effector(
+            series[topics[JOINTS_TOPIC]], series[topics[TRUTH_TOPIC]], scenario_path
+        )
     except ScenarioError as error:
         raise ReportError(str(error)) from None
-    path_error, _ = trajectory.distance_to_path(effector, desired_at[:, 1])
-    return BagRun(label, relative, effector, desired_at, point_deviation(effector, desired_at), path_error)
+
+    def on_program(stamps: np.ndarray) -> np.ndarray:
+        return (stamps >= target_ns[0]) & (stamps <= target_ns[-1]) & (stamps >= start_ns)
+
+    inside = on_program(effector_ns)
+    relative = (effector_ns[inside] - start_ns) * 1e-9
+    effector = effector[inside]
+    desired_at = _interpolate(relative, target_t, desired)
+    path_error, _ = scenario.trajectory().distance_to_path(effector, desired_at[:, 1])
+    live_ns, live_effector, _ = _sorted_pose(series[topics[EFFECTOR_TOPIC]])
+    live_inside = on_program(live_ns)
+    live_t = (live_ns[live_inside] - start_ns) * 1e-9
+    live_error = point_deviation(live_effector[live_inside], _interpolate(live_t, target_t, desired))
+    return BagRun(
+        label,
+        relative,
+        effector,
+        desired_at,
+        point_deviation(effector, desired_at),
+        path_error,
+        float(live_error.max()) if live_error.size else float("nan"),
+    )
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -128,6 +187,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     comparisons = [(rows[1].label, rows[0].label)] if len(rows) == 2 else []
     print(format_table(rows, comparisons))
+    for run in runs:
+        print(
+            f"{run.label}: eps_max of the plant's live arm/effector_pose "
+            f"(truth extrapolated to its publish time) {run.live_point_error_max * 1000:.4f} mm"
+        )
     if not args.no_plots:
         written = [
             plot_effector(

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import NoReturn
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -60,6 +61,11 @@ def run_node(
             exe.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except RCLError:
+            # A callback that was running when SIGINT/SIGTERM shut the context
+            # down fails to publish; that is the shutdown, not a fault.
+            if rclpy.ok():
+                raise
         finally:
             exe.shutdown(timeout_sec=1.0)
     except KeyboardInterrupt:
