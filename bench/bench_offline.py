@@ -33,7 +33,7 @@ def variants(scenario: Scenario) -> list[Scenario]:
         scenario.with_changes(measurement=MeasurementModel(latency=0.005)),
         scenario.with_changes(measurement=MeasurementModel(latency=0.02)),
         scenario.with_changes(speed=0.05),
-        scenario.with_changes(speed=0.15),
+        scenario.with_changes(speed=0.08),
         scenario.with_changes(control_law="proportional"),
     ]
 

@@ -136,3 +136,69 @@ def test_installed_report_and_offline_sim_answer_help(install_prefix: Path) -> N
         else:
             assert result.returncode == 0, result.stderr
             assert "usage" in result.stdout
+
+
+EXPECTED_TYPES = {
+    "/nav/pose": "geometry_msgs/msg/PoseStamped",
+    "/gyro/imu": "sensor_msgs/msg/Imu",
+    "/truth/vehicle_pose": "geometry_msgs/msg/PoseStamped",
+    "/truth/imu": "sensor_msgs/msg/Imu",
+    "/fps/target": "geometry_msgs/msg/PoseStamped",
+    "/cmt/target": "geometry_msgs/msg/PoseStamped",
+    "/ipk/joint_command": "sensor_msgs/msg/JointState",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/arm/effector_pose": "geometry_msgs/msg/PoseStamped",
+    "/arm/deviation": "geometry_msgs/msg/Vector3Stamped",
+    "/status": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def test_whole_graph_as_processes_records_a_readable_bag(install_prefix: Path, tmp_path: Path) -> None:
+    """Every node its own installed process; SIGINT; exit 0; the bag read by two independent readers."""
+    bag = tmp_path / "run"
+    script = (
+        "import sys; from pathlib import Path; from uvm_correction.graph_run import run_once; "
+        f"codes = run_once(corrected=True, params_file=Path({str(PARAMS)!r}), bag_path=Path({str(bag)!r}), "
+        f"duration=3.0, log_dir=Path({str(tmp_path / 'logs')!r})); print(codes)"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        env=installed_env(install_prefix),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert (bag / "metadata.yaml").is_file()
+
+    from uvm_correction.bag_io import bag_summary
+
+    summary = bag_summary(bag)
+    for topic, msgtype in EXPECTED_TYPES.items():
+        assert topic in summary, f"{topic} not recorded: {summary}"
+        assert summary[topic][0] == msgtype
+        assert summary[topic][1] > 0
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    counts: dict[str, int] = {}
+    (mcap_file,) = bag.glob("*.mcap")
+    with mcap_file.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for schema, channel, _, decoded in reader.iter_decoded_messages():
+            assert schema is not None and schema.name == EXPECTED_TYPES.get(channel.topic, schema.name)
+            assert decoded is not None
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts == {topic: count for topic, (_, count) in summary.items()}
+
+    report = subprocess.run(
+        [str(install_prefix / "lib" / "uvm_correction" / "report"), "--corrected", str(bag), "--no-plots"],
+        env=installed_env(install_prefix),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert report.returncode == 0, report.stderr
+    assert "| graph, corrected |" in report.stdout

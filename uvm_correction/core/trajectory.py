@@ -437,8 +437,7 @@ class ProgramTrajectory:
             # Bracketed check around p_y: |y* - p_y| <= |p - point(y*)| <= d.
             offsets = np.linspace(-1.0, 1.0, self.BRACKET_SAMPLES)
             candidates = p[:, 1:2] + d[:, None] * offsets[None, :]
-            c = self.point(candidates)
-            cd2 = np.sum((p[:, None, :] - c) ** 2, axis=-1)
+            cd2 = self._squared_distance(p[:, None, :], candidates)
             best = np.argmin(cd2, axis=1)
             best_d2 = cd2[np.arange(p.shape[0]), best]
             retry = best_d2 < d2 * (1.0 - 1e-9)
@@ -483,6 +482,14 @@ class ProgramTrajectory:
             d2 = np.sum(r * r, -1)
         return y, d2
 
+    def _squared_distance(self, p: FloatArray, y: FloatArray) -> FloatArray:
+        """``|p - point(y)|^2`` summed per coordinate (the same sum, without stacking the points)."""
+        dx = p[..., 0] - self._gx(y)
+        dy = p[..., 1] - y
+        dz = p[..., 2] - self._gz(y)
+        result: FloatArray = dx * dx + dy * dy + dz * dz
+        return result
+
     def _newton_active(self, p: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
         """:meth:`_newton` on the shrinking set of points that still move."""
         y = y.copy()
@@ -516,7 +523,7 @@ class ProgramTrajectory:
         improved = np.zeros(y.shape, dtype=bool)
         for _ in range(30):
             trial = y + np.where(active, step, 0.0)
-            trial_d2 = np.sum((p - self.point(trial)) ** 2, -1)
+            trial_d2 = self._squared_distance(p, trial)
             accept = active & (trial_d2 <= d2)
             improved |= accept & (trial_d2 < d2)
             y = np.where(accept, trial, y)

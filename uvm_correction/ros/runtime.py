@@ -11,12 +11,13 @@
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import NoReturn
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -25,6 +26,8 @@ from uvm_correction.ros.params import ParameterError
 
 EXIT_OK = 0
 EXIT_PARAMETER_ERROR = 2
+SPIN_PERIOD = 0.05
+"""[s] longest wait in the spin loop: how soon a stop request is seen."""
 
 
 def run_node(
@@ -42,11 +45,13 @@ def run_node(
     """
     if executor not in ("single", "multi"):
         raise ValueError(f"executor must be 'single' or 'multi', got {executor!r}")
-    # rclpy's own (C-level) handlers for SIGINT *and* SIGTERM: both shut the
-    # context down, which wakes the executor (ExternalShutdownException). A
-    # Python-level SIGTERM handler would only run once the executor's wait
-    # returns, i.e. possibly never, so none is installed here.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    # SIGINT and SIGTERM only set a flag; the spin loop below sees it within
+    # SPIN_PERIOD and leaves between callbacks. rclpy's own handlers would shut
+    # the context down asynchronously, possibly in the middle of a callback
+    # that is using it (a publish, a graph query), which can crash the process.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None
     code = EXIT_OK
     try:
@@ -58,19 +63,17 @@ def run_node(
         exe = SingleThreadedExecutor() if executor == "single" else MultiThreadedExecutor()
         exe.add_node(node)
         try:
-            exe.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
+            while not stop.is_set() and node.context.ok():
+                exe.spin_once(timeout_sec=SPIN_PERIOD)
+        except ExternalShutdownException:
             pass
-        except RCLError:
-            # A callback that was running when SIGINT/SIGTERM shut the context
-            # down fails to publish; that is the shutdown, not a fault.
-            if rclpy.ok():
-                raise
         finally:
             exe.shutdown(timeout_sec=1.0)
     except KeyboardInterrupt:
         pass
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if node is not None:
             try:
                 node.destroy_node()
