@@ -80,9 +80,10 @@ from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
 from uvm_correction.core.plant import ArmPlant, PlantLimits, PointHistory, PoseHistory
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
-from uvm_correction.nodes.ipk import DEFAULT_MOUNT_POSITION, StatusReporter, bad_fields_text, load_arm
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     NS_PER_S,
+    bad_fields_text,
     imu_from_msg,
     joint_state_from_msg,
     joint_state_to_msg,
@@ -94,6 +95,7 @@ from uvm_correction.ros.conversions import (
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.status import StatusReporter
 
 FloatArray = NDArray[np.float64]
 
@@ -144,17 +146,7 @@ PARAMETERS = (
     ParameterSpec(
         "voltage_limit", 48.0, "motor voltage limit [V]", minimum=0.1, maximum=1000.0, read_only=True
     ),
-    ParameterSpec(
-        "urdf", "", "arm description [path]; empty = the package's config/puma3.urdf", read_only=True
-    ),
-    ParameterSpec(
-        "mount_position",
-        list(DEFAULT_MOUNT_POSITION),
-        "mount point O of the arm in the body frame, origin C [m]",
-        minimum=-10.0,
-        maximum=10.0,
-        read_only=True,
-    ),
+    *ARM_PARAMETERS,
     ParameterSpec(
         "initial_positions",
         [],
@@ -206,10 +198,7 @@ class ArmPlantNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("arm_plant", **node_kwargs)
         p = declare_parameters(self, PARAMETERS)
-        mount = [float(v) for v in p["mount_position"]]  # type: ignore[attr-defined]
-        if len(mount) != 3:
-            raise ParameterError(f"parameter 'mount_position' = {mount}: expected 3 values [m]")
-        self.arm = load_arm(str(p["urdf"]), mount)
+        self.arm = arm_from_parameters(p)
         self.joint_names = list(self.arm.joint_names)
         self.world_frame = str(p["world_frame"])
         self.body_frame = str(p["body_frame"])

@@ -50,11 +50,17 @@ from sensor_msgs.msg import Imu
 
 from uvm_correction.core.correction import correct
 from uvm_correction.core.sensor_sync import ChannelResult, Failure, SensorSync, check_quaternion
-from uvm_correction.nodes.nav_gyro_sim import IDENTITY_QUATERNION, StatusReporter
-from uvm_correction.ros.conversions import NS_PER_S, imu_from_msg, pose_from_msg, pose_to_msg
+from uvm_correction.ros.conversions import (
+    IDENTITY_QUATERNION,
+    NS_PER_S,
+    imu_from_msg,
+    pose_from_msg,
+    pose_to_msg,
+)
 from uvm_correction.ros.params import ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS
 from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.status import StatusReporter
 
 THROTTLE_S = 1.0
 """Least interval [s] between two warnings of the same kind."""

@@ -37,11 +37,11 @@ from uvm_correction.core.trajectory import (
     SpeedProfile,
     TrajectoryIntegrator,
 )
-from uvm_correction.nodes.nav_gyro_sim import IDENTITY_QUATERNION, StatusReporter, time_origin_ns
-from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg
+from uvm_correction.ros.conversions import IDENTITY_QUATERNION, NS_PER_S, pose_to_msg, time_origin_ns
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import SENSOR_QOS
 from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.status import StatusReporter
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(

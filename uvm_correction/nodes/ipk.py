@@ -25,42 +25,28 @@ Parameters (read-only): see :data:`PARAMETERS`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
 from uvm_correction.core.ik_stage import SOLVERS, IkStage
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     NS_PER_S,
+    bad_fields_text,
     joint_state_to_msg,
-    msg_fields,
-    non_finite_fields,
     pose_from_msg,
 )
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
-from uvm_correction.ros.qos import COMMAND_QOS, STATE_QOS
+from uvm_correction.ros.params import ParameterSpec, declare_parameters
+from uvm_correction.ros.qos import COMMAND_QOS
 from uvm_correction.ros.runtime import main_entry
-
-DEFAULT_MOUNT_POSITION = [0.1, -0.2, 0.6]
+from uvm_correction.ros.status import StatusReporter
 
 PARAMETERS = (
-    ParameterSpec(
-        "urdf", "", "arm description [path]; empty = the package's config/puma3.urdf", read_only=True
-    ),
-    ParameterSpec(
-        "mount_position",
-        list(DEFAULT_MOUNT_POSITION),
-        "mount point O of the arm in the body frame, origin C [m]",
-        minimum=-10.0,
-        maximum=10.0,
-        read_only=True,
-    ),
+    *ARM_PARAMETERS,
     ParameterSpec(
         "solver",
         "closed_form",
@@ -95,59 +81,13 @@ WARN_THROTTLE = 1.0
 """[s] between two repeated warnings of one kind."""
 
 
-class StatusReporter:
-    """One DiagnosticStatus (name = node name) on ``status``: every ``period`` s and on change."""
-
-    def __init__(self, node: Node, values: Callable[[], dict[str, str]], period: float = 1.0) -> None:
-        self._node = node
-        self._values = values
-        self._publisher = node.create_publisher(DiagnosticArray, "status", STATE_QOS)
-        self.level: bytes = DiagnosticStatus.STALE
-        self.message = "starting"
-        self._last: tuple[bytes, str] | None = None
-        self._timer = node.create_timer(period, self.publish)
-
-    def update(self, level: bytes, message: str) -> None:
-        """Set the status; publish at once if the level or the message changed."""
-        self.level, self.message = level, message
-        if (level, message) != self._last:
-            self.publish()
-
-    def publish(self) -> None:
-        status = DiagnosticStatus(level=self.level, name=self._node.get_name(), message=self.message)
-        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
-        array = DiagnosticArray()
-        array.header.stamp = self._node.get_clock().now().to_msg()
-        array.status = [status]
-        self._publisher.publish(array)
-        self._last = (self.level, self.message)
-
-
-def bad_fields_text(msg: object) -> str:
-    """``"field=value, ..."`` for every non-finite numeric field of ``msg`` ("" if none)."""
-    fields = msg_fields(msg)
-    return ", ".join(f"{name}={fields[name]}" for name in non_finite_fields(fields))
-
-
-def load_arm(urdf: str, mount_position: list[float]) -> ArmModel:
-    """The arm of the ``urdf``/``mount_position`` parameters; a bad file is a :class:`ParameterError`."""
-    path = Path(urdf) if urdf else default_urdf_path()
-    try:
-        return ArmModel.from_urdf(path, mount_position)
-    except (OSError, ValueError, RuntimeError) as exc:
-        raise ParameterError(f"parameter 'urdf' = {str(path)!r}: cannot load the arm: {exc}") from None
-
-
 class Ipk(Node):
     """Solves each cmt/target and publishes the joint command with the same stamp."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("ipk", **node_kwargs)
         p = declare_parameters(self, PARAMETERS)
-        mount = [float(v) for v in p["mount_position"]]  # type: ignore[attr-defined]
-        if len(mount) != 3:
-            raise ParameterError(f"parameter 'mount_position' = {mount}: expected 3 values [m]")
-        self.arm = load_arm(str(p["urdf"]), mount)
+        self.arm = arm_from_parameters(p)
         self.stage = IkStage(
             self.arm,
             solver=str(p["solver"]),
@@ -163,7 +103,7 @@ class Ipk(Node):
         self.status = StatusReporter(self, self._status_values)
         self.status.update(DiagnosticStatus.WARN, "waiting for cmt/target")
         self.get_logger().info(
-            f"{self.stage.solver} IK of {self.arm.urdf_path} mounted at {mount} m; "
+            f"{self.stage.solver} IK of {self.arm.urdf_path} mounted at {list(self.arm.mount_position)} m; "
             f"joints {list(self.arm.joint_names)}"
         )
 

@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from numpy.typing import NDArray
 from rclpy.node import Node
@@ -49,17 +49,22 @@ from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import quaternion_from_angles
 from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion, VehicleSamples
-from uvm_correction.ros.conversions import NS_PER_S, imu_to_msg, pose_to_msg
+from uvm_correction.ros.conversions import (
+    IDENTITY_QUATERNION,
+    NS_PER_S,
+    imu_to_msg,
+    pose_to_msg,
+    time_origin_ns,
+)
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
-from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
+from uvm_correction.ros.qos import SENSOR_QOS
 from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.status import StatusReporter
 
 FloatArray = NDArray[np.float64]
 
 EXACT_VARIANCE = 1e-12
 """Diagonal variance published for a noise-free quantity (all zeros would mean "unknown")."""
-
-IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 
 _AXIS_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
 
@@ -206,45 +211,9 @@ def diagonal_covariance(std: float) -> FloatArray:
     return np.diag([variance] * 3).reshape(-1)
 
 
-def time_origin_ns(start_time: float, now_ns: int) -> int | None:
-    """Stamp [ns] of t = 0: ``start_time`` if set, else ``now_ns`` if the clock runs, else None."""
-    if start_time > 0.0:
-        return round(start_time * NS_PER_S)
-    return now_ns if now_ns > 0 else None
-
-
 # --------------------------------------------------------------------------------------------
 # The node.
 # --------------------------------------------------------------------------------------------
-
-
-class StatusReporter:
-    """One DiagnosticStatus (name = node name) on ``status``: every ``period`` s and on change."""
-
-    def __init__(self, node: Node, values: Callable[[], dict[str, str]], period: float = 1.0) -> None:
-        self._node = node
-        self._values = values
-        self._publisher = node.create_publisher(DiagnosticArray, "status", STATE_QOS)
-        self.level: bytes = DiagnosticStatus.STALE
-        self.message = "starting"
-        self._last: tuple[bytes, str] | None = None
-        self._timer = node.create_timer(period, self.publish)
-
-    def update(self, level: bytes, message: str) -> None:
-        """Set the status; publish at once if level or message changed."""
-        self.level, self.message = level, message
-        if (level, message) != self._last:
-            self.publish()
-
-    def publish(self) -> None:
-        """Publish the current status now."""
-        status = DiagnosticStatus(level=self.level, name=self._node.get_name(), message=self.message)
-        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
-        array = DiagnosticArray()
-        array.header.stamp = self._node.get_clock().now().to_msg()
-        array.status = [status]
-        self._publisher.publish(array)
-        self._last = (self.level, self.message)
 
 
 class NavGyroSim(Node):

@@ -20,6 +20,8 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, JointState
 
 NS_PER_S = 1_000_000_000
+IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
+"""(x, y, z, w) of no rotation: the orientation of point-only poses (nav/pose, fps/target)."""
 
 ArrayLike = Sequence[float] | np.ndarray
 
@@ -291,3 +293,16 @@ def message_class(msgtype: str) -> type:
         raise ValueError(f"message type must look like 'pkg/msg/Name', got {msgtype!r}")
     pkg, sub, name = parts
     return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+
+
+def bad_fields_text(msg: object) -> str:
+    """``"field=value, ..."`` for every non-finite numeric field of ``msg`` ("" if none)."""
+    fields = msg_fields(msg)
+    return ", ".join(f"{name}={fields[name]}" for name in non_finite_fields(fields))
+
+
+def time_origin_ns(start_time: float, now_ns: int) -> int | None:
+    """Stamp [ns] of t = 0: ``start_time`` [s] if set, else ``now_ns`` if the clock runs, else None."""
+    if start_time > 0.0:
+        return round(start_time * NS_PER_S)
+    return now_ns if now_ns > 0 else None
