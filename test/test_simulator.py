@@ -172,16 +172,19 @@ def test_arc_length_with_no_motion_stays_at_y0() -> None:
     assert np.all(samples.y == 0.0)
 
 
-def test_fast_distance_equals_distance_to_path() -> None:
+def test_distance_to_path_is_the_brute_force_minimum() -> None:
     trajectory = ProgramTrajectory.paper()
     rng = np.random.default_rng(4)
-    points = rng.uniform(-0.5, 0.5, (2000, 3)) + [0.0, 0.3, 1.0]
-    hints = rng.uniform(-1.0, 1.0, 2000)
-    d_ref, _ = trajectory.distance_to_path(points, hints)
-    d_fast, y_fast = trajectory.distance_to_path_fast(points, hints)
-    assert np.max(np.abs(d_fast - d_ref)) <= 1e-12
-    closest = trajectory.point(y_fast)
-    assert np.allclose(np.linalg.norm(points - closest, axis=1), d_fast, rtol=0.0, atol=1e-12)
+    points = rng.uniform(-0.5, 0.5, (200, 3)) + [0.0, 0.3, 1.0]
+    hints = rng.uniform(-1.0, 1.0, 200)
+    distance, closest_y = trajectory.distance_to_path(points, hints)
+    grid = trajectory.point(np.linspace(-1.5, 2.5, 40_001))
+    brute = np.sqrt(((points[:, None, :] - grid[None]) ** 2).sum(-1)).min(axis=1)
+    # Never worse than the grid's best point, and within the grid's resolution of it.
+    assert np.all(distance <= brute + 1e-12)
+    assert np.max(brute - distance) <= 1e-6
+    closest = trajectory.point(closest_y)
+    assert np.allclose(np.linalg.norm(points - closest, axis=1), distance, rtol=0.0, atol=1e-12)
 
 
 # -- reference estimator as a filter -------------------------------------------------------------

@@ -209,7 +209,6 @@ def _result(
     loop: LoopRecord,
     torques: FloatArray,
     started: float,
-    fast: bool,
 ) -> RunResult:
     """Effector, deviations and the run's record over the accuracy window."""
     times, program, truth = inputs.times, inputs.program, inputs.truth
@@ -218,8 +217,7 @@ def _result(
     arm_positions = loop.positions[keep]
     effector = uncorrect(arm.forward_many(arm_positions), truth.position[keep], inputs.true_rotation[keep])
     trajectory = scenario.trajectory()
-    distance = trajectory.distance_to_path_fast if fast else trajectory.distance_to_path
-    path_error, _ = distance(effector, program.y[keep])
+    path_error, _ = trajectory.distance_to_path(effector, program.y[keep])
     return RunResult(
         scenario=scenario.name,
         corrected=corrected,
@@ -269,7 +267,7 @@ def simulate(
     torques = inverse_dynamics_series(
         arm, loop.positions[rows], loop.velocities[rows], qdd, inputs, rows, WaterProperties()
     )
-    result = _result(scenario, corrected, arm, inputs, loop, torques, started, fast=True)
+    result = _result(scenario, corrected, arm, inputs, loop, torques, started)
     if progress is not None:
         progress(len(inputs.times), len(inputs.times))
     return result
@@ -527,4 +525,4 @@ def simulate_reference(
             progress(k + 1, count)
     loop = LoopRecord(positions, velocities, voltages, saturated)
     torque_array = np.asarray(torques) if torques else np.zeros((0, 3))
-    return _result(scenario, corrected, arm, inputs, loop, torque_array, started, fast=False)
+    return _result(scenario, corrected, arm, inputs, loop, torque_array, started)

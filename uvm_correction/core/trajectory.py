@@ -405,26 +405,9 @@ class ProgramTrajectory:
         the global minimum unless a closer minimum is narrower than the
         bracket's sampling (``BRACKET_SAMPLES`` points over width 2d).
         """
-        return self._distance(points, y_hint, self._newton)
+        return self._distance(points, y_hint)
 
-    def distance_to_path_fast(self, points: ArrayLike, y_hint: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """:meth:`distance_to_path` iterating only on the points not yet converged.
-
-        Same search, same steps; a point leaves the Newton loop once a step no
-        longer lowers its distance (its step is below rounding, its line search
-        fails, or it only moves along the flat minimum), instead of iterating
-        until every point has converged. The distances agree with
-        :meth:`distance_to_path` to rounding (the parameters to ~1e-9 m at
-        flat minima, where the distance does not resolve them).
-        """
-        return self._distance(points, y_hint, self._newton_active)
-
-    def _distance(
-        self,
-        points: ArrayLike,
-        y_hint: ArrayLike,
-        newton: Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray]],
-    ) -> tuple[FloatArray, FloatArray]:
+    def _distance(self, points: ArrayLike, y_hint: ArrayLike) -> tuple[FloatArray, FloatArray]:
         p = np.asarray(points, dtype=float)
         single = p.ndim == 1
         p = np.atleast_2d(p)
@@ -432,7 +415,7 @@ class ProgramTrajectory:
             raise ValueError(f"points must have shape (N, 3), got {np.shape(points)}")
         y = np.array(np.broadcast_to(np.asarray(y_hint, dtype=float), p.shape[:1]))
         with np.errstate(all="ignore"):
-            y, d2 = newton(p, y)
+            y, d2 = self._newton(p, y)
             d = np.sqrt(d2)
             # Bracketed check around p_y: |y* - p_y| <= |p - point(y*)| <= d.
             offsets = np.linspace(-1.0, 1.0, self.BRACKET_SAMPLES)
@@ -442,7 +425,7 @@ class ProgramTrajectory:
             best_d2 = cd2[np.arange(p.shape[0]), best]
             retry = best_d2 < d2 * (1.0 - 1e-9)
             if np.any(retry):
-                y_retry, d2_retry = newton(p[retry], candidates[retry, best[retry]])
+                y_retry, d2_retry = self._newton(p[retry], candidates[retry, best[retry]])
                 better = d2_retry < d2[retry]
                 idx = np.flatnonzero(retry)[better]
                 y[idx], d2[idx] = y_retry[better], d2_retry[better]
@@ -450,37 +433,6 @@ class ProgramTrajectory:
         if single:
             return distances[:1].reshape(()), y[:1].reshape(())
         return distances, y
-
-    def _newton(self, p: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Safeguarded Newton on D(y); returns (y, |p - point(y)|^2)."""
-        y = y.copy()
-        c, c1, c2 = self._curve_jets(y)
-        r = p - c
-        d2 = np.sum(r * r, -1)
-        for _ in range(self.NEWTON_ITERATIONS):
-            grad = -np.sum(r * c1, -1)
-            gauss = np.sum(c1 * c1, -1)
-            hess = gauss - np.sum(r * c2, -1)
-            curvature = np.where(hess > 0.0, hess, gauss)
-            step = -grad / curvature
-            step = np.where(np.isfinite(step), step, 0.0)
-            if np.all(np.abs(step) <= 1e-15 * (1.0 + np.abs(y))):
-                break
-            active = np.ones(y.shape, dtype=bool)
-            for _ in range(30):
-                trial = y + np.where(active, step, 0.0)
-                trial_d2 = np.sum((p - self.point(trial)) ** 2, -1)
-                accept = active & (trial_d2 <= d2)
-                y = np.where(accept, trial, y)
-                d2 = np.where(accept, trial_d2, d2)
-                active &= ~accept
-                if not np.any(active):
-                    break
-                step = 0.5 * step
-            c, c1, c2 = self._curve_jets(y)
-            r = p - c
-            d2 = np.sum(r * r, -1)
-        return y, d2
 
     def _squared_distance(self, p: FloatArray, y: FloatArray) -> FloatArray:
         """``|p - point(y)|^2`` summed per coordinate (the same sum, without stacking the points)."""
@@ -490,8 +442,12 @@ class ProgramTrajectory:
         result: FloatArray = dx * dx + dy * dy + dz * dz
         return result
 
-    def _newton_active(self, p: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`_newton` on the shrinking set of points that still move."""
+    def _newton(self, p: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Safeguarded Newton on D(y); returns (y, |p - point(y)|^2).
+
+        Only the points that still move are iterated: a point leaves the loop
+        once a step no longer lowers its distance.
+        """
         y = y.copy()
         d2 = np.sum((p - self.point(y)) ** 2, -1)
         todo = np.arange(y.size)
