@@ -202,3 +202,35 @@ def test_whole_graph_as_processes_records_a_readable_bag(install_prefix: Path, t
     )
     assert report.returncode == 0, report.stderr
     assert "| graph, corrected |" in report.stdout
+
+
+def test_replayed_inputs_drive_live_correction_ik_and_plant(install_prefix: Path, tmp_path: Path) -> None:
+    """The shipped run's sensor, program and truth streams, replayed on sim time, drive live nodes."""
+    bag = tmp_path / "replayed"
+    script = (
+        "from pathlib import Path; from uvm_correction.graph_run import replay_once; "
+        f"print(replay_once(source_bag=Path({str(ROOT / 'bags' / 'paper_corrected')!r}), "
+        f"params_file=Path({str(PARAMS)!r}), bag_path=Path({str(bag)!r}), "
+        f"log_dir=Path({str(tmp_path / 'logs')!r})))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        env=installed_env(install_prefix),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+    from uvm_correction.bag_io import bag_summary
+    from uvm_correction.nodes.report import load_run
+
+    summary = bag_summary(bag)
+    for topic in ("/cmt/target", "/ipk/joint_command", "/joint_states"):
+        # Every replayed program point is corrected, solved and tracked, but for a few at the start.
+        assert summary[topic][1] >= 0.9 * summary["/fps/target"][1], (topic, summary)
+    replayed = load_run(bag, "replayed", scenario_path=None).row(10.0)
+    # Without correction this run is 115 mm at worst, 74 mm RMS: the live nodes really corrected it.
+    assert replayed.point.rms < 1e-3
+    assert replayed.point.maximum < 5e-3

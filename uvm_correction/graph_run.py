@@ -125,19 +125,82 @@ def run_once(
     return codes
 
 
+REPLAYED_TOPICS = ("/nav/pose", "/gyro/imu", "/fps/target", "/truth/vehicle_pose", "/truth/imu")
+"""The sensor, program and ground-truth streams a replay feeds to live CMT, IPK and plant."""
+LIVE_STAGES = ("cmt", "ipk", "arm_plant")
+
+
+def replay_once(*, source_bag: Path, params_file: Path, bag_path: Path, log_dir: Path) -> dict[str, int]:
+    """Replay a recorded run's inputs into live CMT, IPK and plant nodes on sim time; record the result."""
+    if bag_path.exists():
+        raise GraphRunError(f"bag {bag_path} exists already; choose another output folder")
+    sim_time = {"use_sim_time": "true"}
+    nodes = [start_node("recorder", params_file, {"output": str(bag_path), **sim_time}, log_dir)]
+    replay: NodeProcess | None = None
+    try:
+        nodes += [start_node(stage, params_file, sim_time, log_dir) for stage in LIVE_STAGES]
+        time.sleep(SETTLE_TIME)
+        topics = "[" + ", ".join(REPLAYED_TOPICS) + "]"
+        replay = start_node(
+            "replay",
+            params_file,
+            {"bag": str(source_bag), "topics": topics, "clock_frequency": "500.0", "start_delay": "3.0"},
+            log_dir,
+        )
+        code = replay.process.wait()
+        if code != 0:
+            raise GraphRunError(f"replay exited with code {code}; see {replay.log_path}")
+        time.sleep(HOLD_AFTER)
+    finally:
+        codes = stop_nodes(nodes[1:] + ([replay] if replay is not None else []))
+        codes.update(stop_nodes(nodes[:1]))
+    failed = {name: code for name, code in codes.items() if code != 0}
+    if failed:
+        raise GraphRunError(f"nodes did not exit cleanly: {failed}; logs in {log_dir}")
+    return codes
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="graph_run", description=__doc__.splitlines()[0])
     parser.add_argument("--params-file", type=Path, default=config_file("paper_graph.yaml"))
     parser.add_argument("--output", type=Path, default=Path("results/graph"), help="bags, logs and plots")
     parser.add_argument("--duration", type=float, default=10.0, help="program length [s]")
     parser.add_argument("--scenario", default=None, help="scenario YAML for the report's path curve")
+    parser.add_argument(
+        "--replay",
+        type=Path,
+        default=None,
+        help="instead of simulating: replay this bag's sensor, program and truth streams into live cmt, ipk "
+        "and arm_plant (sim time), record, and report against the original",
+    )
     return parser.parse_args(argv)
+
+
+def replay_main(args: argparse.Namespace, out: Path) -> int:
+    """``--replay BAG``: the recorded inputs through live correction, IK and plant, then both reports."""
+    assert args.replay is not None
+    bag = out / "replayed"
+    print(f"replaying {args.replay} into live {', '.join(LIVE_STAGES)} -> {bag}", flush=True)
+    try:
+        replay_once(source_bag=args.replay, params_file=args.params_file, bag_path=bag, log_dir=out / "logs")
+    except GraphRunError as error:
+        print(f"graph_run: {error}", file=sys.stderr)
+        return 1
+    code = 0
+    for label, path in (("recorded", args.replay), ("replayed", bag)):
+        print(f"\n{label}: {path}", flush=True)
+        command = [str(find_executable("report")), "--corrected", str(path), "--duration", str(args.duration)]
+        command += ["--no-plots"] if label == "recorded" else ["--output", str(out / "plots")]
+        code = code or subprocess.call(command)
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = args.output / stamp
+    if args.replay is not None:
+        return replay_main(args, out)
     bags = {"corrected": out / "paper_corrected", "uncorrected": out / "paper_uncorrected"}
     try:
         for label, bag in bags.items():
