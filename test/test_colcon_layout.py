@@ -234,3 +234,36 @@ def test_replayed_inputs_drive_live_correction_ik_and_plant(install_prefix: Path
     # Without correction this run is 115 mm at worst, 74 mm RMS: the live nodes really corrected it.
     assert replayed.point.rms < 1e-3
     assert replayed.point.maximum < 5e-3
+
+
+def test_installed_node_honours_a_namespace_and_a_remap(install_prefix: Path, tmp_path: Path) -> None:
+    """``-r __ns:=/uvm -r nav/pose:=/ins/pose``: the node's relative names follow, the remapped one moves."""
+    import rclpy
+    from ros_helpers import ros_context
+
+    command = [
+        str(install_prefix / "lib" / "uvm_correction" / "cmt"),
+        "--ros-args",
+        "--params-file",
+        str(PARAMS),
+        "-r",
+        "__ns:=/uvm",
+        "-r",
+        "nav/pose:=/ins/pose",
+    ]
+    process = subprocess.Popen(command, env=installed_env(install_prefix), cwd=tmp_path)
+    try:
+        with ros_context() as ctx:
+            probe = rclpy.create_node("namespace_probe", context=ctx)
+            wanted = {"/uvm/cmt/target", "/uvm/fps/target", "/uvm/gyro/imu", "/ins/pose", "/uvm/status"}
+            deadline = time.monotonic() + 15.0
+            names: set[str] = set()
+            while time.monotonic() < deadline and not wanted <= names:
+                names = {name for name, _ in probe.get_topic_names_and_types()}
+                time.sleep(0.1)
+            probe.destroy_node()
+        assert wanted <= names, names
+        assert "/uvm/nav/pose" not in names and "/cmt/target" not in names
+    finally:
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=20) == 0
