@@ -15,6 +15,7 @@ from uvm_correction.ros.params import (
     ParameterSpec,
     check_specs,
     declare_parameters,
+    unknown_overrides,
     validate,
 )
 
@@ -146,3 +147,23 @@ def test_startup_overrides_int_for_float_and_empty_list() -> None:
 
 def test_rclpy_is_not_globally_initialised() -> None:
     assert not rclpy.ok()
+
+
+def test_unknown_startup_parameter_is_named_with_the_closest_known_one() -> None:
+    with ros_context() as ctx:
+        node = Node(
+            "params_unknown",
+            context=ctx,
+            parameter_overrides=[Parameter("rtae", value=20.0), Parameter("zzz_other_node", value=1)],
+        )
+        try:
+            declare_parameters(node, SPECS)
+            messages = unknown_overrides(
+                node, SPECS, {"rtae": 1, "zzz_other_node": 1, "rate": 2, "use_sim_time": 0}
+            )
+            assert len(messages) == 2
+            assert "'rtae'" in messages[0] and "did you mean 'rate'" in messages[0]
+            assert "'zzz_other_node'" in messages[1] and "its parameters: rate, depth" in messages[1]
+            assert not node.has_parameter("rtae")
+        finally:
+            node.destroy_node()

@@ -19,6 +19,7 @@ Type rules:
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -291,12 +292,37 @@ def declare_parameters(
         if changed and on_change is not None:
             on_change(changed)
 
+    for message in unknown_overrides(node, specs, overrides):
+        node.get_logger().warning(message)
     node.add_on_set_parameters_callback(_on_set)
     if hasattr(node, "add_post_set_parameters_callback"):
         node.add_post_set_parameters_callback(_post_set)
     else:  # pragma: no cover - older rclpy
         raise RuntimeError("rclpy without post-set parameter callbacks is not supported")
     return values
+
+
+def unknown_overrides(
+    node: Node, specs: Sequence[ParameterSpec], overrides: Mapping[str, object]
+) -> list[str]:
+    """One message per start-up value (params file or ``-p``) that names no parameter of ``node``.
+
+    Not an error: a params file's ``/**`` section is shared by every node of a
+    stack, so a key there may well be meant for another node. The message
+    names the key and the closest parameter of this node (a typo is the
+    usual cause).
+    """
+    known = [s.name for s in specs]
+    messages = []
+    for name in sorted(overrides):
+        if node.has_parameter(name) or name.startswith("qos_overrides."):
+            continue
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else f"; its parameters: {', '.join(known)}"
+        messages.append(
+            f"start-up parameter '{name}' is not a parameter of node '{node.get_name()}', ignored{hint}"
+        )
+    return messages
 
 
 def describe(specs: Sequence[ParameterSpec]) -> str:
