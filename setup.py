@@ -18,6 +18,7 @@ NODES = {
 }
 TOOLS = {
     "offline_sim": "uvm_correction.offline_sim:main",
+    "bag_recover": "uvm_correction.bag_recover:main",
 }
 
 setup(

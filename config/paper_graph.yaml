@@ -1,12 +1,11 @@
 # The paper's scenario for the node graph: `ros2 run uvm_correction <node> --ros-args --params-file <this>`.
 # Units SI, angles in radians. The same values as config/paper_scenario.yaml (offline simulator).
-/**:
-  ros__parameters:
-    world_frame: world
-    body_frame: body
+# Frame ids are given per node (not under /**), so that a node never sees a key it does not have.
 
 nav_gyro_sim:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     nav_rate: 50.0        # [Hz] navigation fixes (position of C)
     gyro_rate: 100.0      # [Hz] attitude and rates
     truth_rate: 100.0     # [Hz] ground truth for the plant
@@ -16,6 +15,7 @@ nav_gyro_sim:
 
 fps:
   ros__parameters:
+    world_frame: world
     rate: 100.0           # [Hz] program points (each one is corrected, solved and tracked)
     gx: "0.3*sin(7*y) + 0.1"
     gz: "1.0"
@@ -25,6 +25,8 @@ fps:
 
 cmt:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     # correction_enabled (default true) is left out on purpose: a node-specific value in a
     # params file outranks `-p correction_enabled:=false` on the command line.
     sensor_timeout: 0.2   # [s]
@@ -32,15 +34,20 @@ cmt:
 
 ipk:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     solver: closed_form
     mount_position: [0.1, -0.2, 0.6]   # [m] point O, body frame
 
 arm_plant:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     period: 0.001         # [s] CS and actuator period
     publish_rate: 100.0   # [Hz]
     command_timeout: 0.25 # [s] hold only after this long without a command
     reference_window: 5   # [samples] reference estimator
+    reference_degree: 3   # cubic fit: no lag in q*'' at 100 Hz commands (bench/gap_analysis.py)
     control_law: feedforward
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]

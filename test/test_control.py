@@ -17,6 +17,7 @@ from uvm_correction.core.control import (
     ProportionalControl,
     Reference,
     ReferenceEstimator,
+    ReferenceLimiter,
     critically_damped_gain,
 )
 
@@ -333,3 +334,126 @@ def test_estimator_never_nan_and_exact_for_quadratics(
     assert ref.position[0] == pytest.approx(c0 + c1 * s + c2 * s * s, abs=1e-6 * scale)
     assert ref.velocity[0] == pytest.approx(c1 + 2 * c2 * s, abs=1e-6 * scale / span)
     assert ref.acceleration[0] == pytest.approx(2 * c2, abs=1e-6 * scale / span**2)
+
+
+# --- the reference limiter ---------------------------------------------------------------------
+
+VMAX, AMAX = 3.0, 20.0
+
+
+def limiter(lower: float = -3.0, upper: float = 3.0) -> ReferenceLimiter:
+    return ReferenceLimiter([lower] * 3, [upper] * 3, [VMAX] * 3, [AMAX] * 3, H)
+
+
+def run_limiter(
+    lim: ReferenceLimiter, reference: Callable[[float], Reference], steps: int
+) -> list[Reference]:
+    return [lim.limit(reference(k * H)) for k in range(steps)]
+
+
+def check_within_limits(out: list[Reference], start: np.ndarray) -> None:
+    """Positions step at most VMAX h, velocities change at most AMAX h, and both match the outputs."""
+    positions = np.array([start, *[r.position for r in out]])
+    velocities = np.array([np.zeros(3), *[r.velocity for r in out]])
+    assert np.max(np.abs(np.diff(positions, axis=0))) <= VMAX * H * (1 + 1e-9)
+    assert np.max(np.abs(velocities)) <= VMAX * (1 + 1e-12)
+    assert np.max(np.abs(np.diff(velocities, axis=0))) <= AMAX * H * (1 + 1e-9)
+    assert max(float(np.max(np.abs(r.acceleration))) for r in out) <= AMAX * (1 + 1e-9)
+
+
+def smooth(t: float) -> Reference:
+    w = np.array([1.3, 2.1, 0.7])
+    return Reference(0.4 * np.sin(w * t), 0.4 * w * np.cos(w * t), -0.4 * w * w * np.sin(w * t))
+
+
+def test_limiter_passes_a_feasible_reference_through_unchanged() -> None:
+    lim = limiter()
+    for k in range(1000):
+        expected = smooth(k * H)
+        out = lim.limit(expected)
+        np.testing.assert_array_equal(out.position, expected.position)
+        np.testing.assert_array_equal(out.velocity, expected.velocity)
+        np.testing.assert_array_equal(out.acceleration, expected.acceleration)
+    assert lim.engagements == 0
+
+
+def test_limiter_leads_a_step_within_the_limits_without_overshoot() -> None:
+    lim = limiter()
+    start = np.zeros(3)
+    lim.reset(start)
+    target = np.array([1.0, -0.5, 0.002])  # the last one is within one step: passed through
+    out = run_limiter(lim, lambda t: Reference.hold(target), 1500)
+    check_within_limits(out, start)
+    positions = np.array([r.position for r in out])
+    assert np.all(np.diff(positions[:, 0]) >= 0.0) and np.all(positions[:, 0] <= 1.0)  # no overshoot
+    assert np.all(np.diff(positions[:, 1]) <= 0.0) and np.all(positions[:, 1] >= -0.5)
+    np.testing.assert_array_equal(out[-1].position, target)
+    assert not np.any(lim.engaged)
+    assert lim.engagements == 2
+    # Rest to rest over 1 rad: accelerating at AMAX, braking at AMAX / 2, at most VMAX.
+    arrival = next(k for k, r in enumerate(out) if r.position[0] == 1.0) * H
+    assert 0.55 < arrival < 0.75
+
+
+def test_limiter_catches_a_moving_reference_then_follows_it_exactly() -> None:
+    lim = limiter(-10.0, 10.0)
+    lim.reset(np.zeros(3))
+
+    def ramp(t: float) -> Reference:
+        return Reference(np.array([1.0, 1.0, 1.0]) + 0.5 * t, np.full(3, 0.5), np.zeros(3))
+
+    out = run_limiter(lim, ramp, 1000)
+    check_within_limits(out, np.zeros(3))
+    caught = next(k for k, r in enumerate(out) if np.array_equal(r.position, ramp(k * H).position))
+    assert caught * H < 0.8
+    for k in range(caught, 1000):
+        np.testing.assert_array_equal(out[k].position, ramp(k * H).position)
+
+
+def test_limiter_stops_at_a_position_limit() -> None:
+    lim = limiter(-1.0, 1.0)
+    lim.reset(np.zeros(3))
+    out = run_limiter(lim, lambda t: Reference.hold([5.0, -5.0, 0.0]), 1500)
+    check_within_limits(out, np.zeros(3))
+    assert all(np.all(np.abs(r.position) <= 1.0) for r in out)
+    np.testing.assert_array_equal(out[-1].position, [1.0, -1.0, 0.0])
+    np.testing.assert_array_equal(out[-1].velocity, np.zeros(3))
+
+
+def test_limiter_stop_point_is_where_braking_ends() -> None:
+    lim = limiter(-10.0, 10.0)
+    lim.reset(np.zeros(3))
+    run_limiter(lim, lambda t: Reference(np.full(3, 2.0 * t), np.full(3, 2.0), np.zeros(3)), 300)
+    stop = lim.stop_point()
+    assert stop is not None
+    brake = ReferenceLimiter.BRAKE_FRACTION * AMAX
+    np.testing.assert_allclose(stop, lim.position + 2.0**2 / (2 * brake))  # type: ignore[operator]
+    out = run_limiter(lim, lambda t: Reference.hold(stop), 1000)
+    positions = np.array([r.position[0] for r in out])
+    assert np.all(np.diff(positions) >= 0.0)  # brakes forward onto it, never turns back
+    assert positions[-1] == stop[0]
+    assert np.max(np.abs(np.diff([2.0, *[r.velocity[0] for r in out]]))) <= AMAX * H * (1 + 1e-9)
+
+
+def test_limiter_with_infinite_limits_never_engages_nor_returns_nan() -> None:
+    inf = np.full(3, math.inf)
+    lim = ReferenceLimiter(-inf, inf, inf, inf, H)
+    lim.reset(np.zeros(3))
+    jump = Reference(np.array([100.0, -100.0, 0.0]), np.array([50.0, 0.0, 0.0]), np.zeros(3))
+    out = lim.limit(jump)
+    np.testing.assert_array_equal(out.position, jump.position)
+    np.testing.assert_array_equal(out.velocity, jump.velocity)
+    assert lim.engagements == 0
+    only_speed = ReferenceLimiter(-inf, inf, np.ones(3), inf, H)
+    only_speed.reset(np.zeros(3))
+    out = only_speed.limit(jump)
+    assert np.all(np.isfinite(out.position)) and np.max(np.abs(out.position)) <= H * (1 + 1e-12)
+
+
+def test_limiter_refuses_bad_limits() -> None:
+    with pytest.raises(ValueError):
+        ReferenceLimiter([0.0], [1.0], [0.0], [1.0], H)
+    with pytest.raises(ValueError):
+        ReferenceLimiter([1.0], [0.0], [1.0], [1.0], H)
+    with pytest.raises(ValueError):
+        ReferenceLimiter([0.0, 0.0], [1.0], [1.0], [1.0], H)

@@ -143,10 +143,10 @@ def test_target_is_corrected_with_the_measurements_at_its_stamp() -> None:
             h.send_nav(T0 + 20 * MS * k)  # 50 Hz: 1.00 ... 1.06 s
         for k in range(13):
             h.send_gyro(T0 + 5 * MS * k)  # 200 Hz: 1.000 ... 1.060 s
-        for stamp in (
-            T0 + 40 * MS,  # exactly on both streams
+        for stamp in (  # targets in stamp order: an older one than the last is refused
             T0 + 13 * MS,  # bracketed: interpolation
             T0 + 37_500_000,
+            T0 + 40 * MS,  # exactly on both streams
             T0 + 100 * MS,  # 40 ms past both newest samples: extrapolation
         ):
             out = h.send_target(stamp)
@@ -199,10 +199,11 @@ def test_beyond_the_extrapolation_bound_gives_no_output_and_a_warning() -> None:
         for k in range(4):
             h.send_nav(T0 + 50 * MS * k)
             h.send_gyro(T0 + 50 * MS * k)
+        assert h.send_target(T0 + 150 * MS + 40 * MS) is not None  # within the bound
         assert h.send_target(T0 + 150 * MS + 60 * MS) is None  # 60 ms past: over the bound, under the timeout
         status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
         assert "nav/pose" in status.message and "gyro/imu" in status.message
-        assert h.send_target(T0 + 150 * MS + 40 * MS) is not None  # within the bound
+        assert "not usable at the target stamp" in status.message
 
 
 @pytest.mark.parametrize(
@@ -216,11 +217,12 @@ def test_bad_target_is_dropped(position: tuple[float, float, float], frame: str)
             h.send_gyro(T0 + 20 * MS * k)
         assert h.send_target(T0 + 10 * MS, position=position, frame=frame) is None
         assert h.cmt.counts["rejected input"] == 1
-        status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
-        assert "fps/target" in status.message
         good = h.send_target(T0 + 30 * MS)  # the node keeps working
         assert good is not None and np.all(np.isfinite(_position(good)))
         assert len(h.out) == 1
+        # Correcting again, but degraded while the refusal is recent.
+        status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
+        assert status.message.startswith("correcting") and "fps/target" in status.message
 
 
 def test_bad_measurements_are_rejected() -> None:

@@ -113,7 +113,8 @@ def test_nan_and_wrong_frame_targets_are_dropped(graph: Graph, arm: ArmModel) ->
 def test_branch_continuity_over_a_stream(graph: Graph, arm: ArmModel) -> None:
     qs = [np.array([0.2, 0.3, -0.8]) + s * np.array([0.2, -0.1, 0.3]) for s in np.linspace(0, 1, 20)]
     for i, q in enumerate(qs):  # one at a time: COMMAND_QOS keeps the last 10 only
-        graph.publisher.publish(pose_to_msg(1_000 * (i + 1), "body", arm.forward(q), IDENTITY))  # type: ignore[attr-defined]
+        stamp = 1_000_000_000 + 100_000_000 * i  # 10 Hz: at most 0.16 rad/s, within every limit
+        graph.publisher.publish(pose_to_msg(stamp, "body", arm.forward(q), IDENTITY))  # type: ignore[attr-defined]
         assert graph.wait_commands(i + 1)
     received = np.array([c.position for c in graph.commands])
     np.testing.assert_allclose(received, np.array(qs), atol=1e-9)

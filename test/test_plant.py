@@ -8,11 +8,14 @@ import numpy as np
 import pytest
 
 from uvm_correction.core.actuator import ActuatorParameters
+from uvm_correction.core.arm import ArmModel, default_urdf_path
 from uvm_correction.core.control import FeedforwardControl, ProportionalControl
 from uvm_correction.core.plant import (
     ArmPlant,
     CommandResult,
+    HoldReason,
     PlantLimits,
+    PlantState,
     PointHistory,
     PoseHistory,
 )
@@ -309,3 +312,145 @@ def run_stream_from(plant: ArmPlant, q_of_t: object, start: float, duration: flo
         plant.advance_to(t)
         errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))  # type: ignore[operator]
     return errors
+
+
+# --- limits from the URDF, hold and resume ------------------------------------------------------
+
+URDF_LIMITS = PlantLimits.from_joint_limits(ArmModel.from_urdf(default_urdf_path(), [0.1, -0.2, 0.6]).limits)
+
+
+def check_state_within(states: list[PlantState], limits: PlantLimits) -> None:
+    """Positions, speeds and accelerations (model's and finite-difference) within ``limits``."""
+    q = np.array([s.position for s in states])
+    qd = np.array([s.velocity for s in states])
+    assert np.all(q >= limits.lower) and np.all(q <= limits.upper)
+    assert np.all(np.abs(qd) <= limits.velocity * (1 + 1e-12))
+    assert np.all(np.abs(np.diff(qd, axis=0)) <= limits.acceleration * H * (1 + 1e-9))
+    assert all(np.all(np.abs(s.acceleration) <= limits.acceleration * (1 + 1e-9)) for s in states)
+
+
+def step_plant(plant: ArmPlant, start: float, duration: float, command: object = None) -> list[PlantState]:
+    """Advance by H from ``start``, commanding ``command`` (array or callable of t) at each step."""
+    states = []
+    for k in range(1, round(duration / H) + 1):
+        t = start + k * H
+        if command is not None:
+            q = command(t) if callable(command) else command
+            plant.command(t, q)
+        plant.advance_to(t)
+        states.append(plant.state())
+    return states
+
+
+def test_urdf_limits_hold_for_a_command_beyond_them_and_a_step() -> None:
+    lim = URDF_LIMITS
+    np.testing.assert_array_equal(lim.velocity, [3.0, 3.0, 3.0])
+    plant = feedforward_plant(initial_position=[0.0, 2.5, -2.0], start_time=0.0, limits=lim)
+    # Joint 1: a 2 rad step; joint 2 beyond its upper limit (pi); joint 3 beyond its lower one (-2.9).
+    states = step_plant(plant, 0.0, 1.5, np.array([2.0, 5.0, -4.0]))
+    check_state_within(states, lim)
+    np.testing.assert_allclose(states[-1].position, [2.0, math.pi, -2.9], atol=2e-3)
+    assert max(abs(s.velocity[0]) for s in states) > 2.9  # the step was fast, at the speed limit
+    assert plant.drive_limit_events > 0 and plant.limiter.engagements >= 3
+
+
+def test_drive_limits_the_acceleration_even_of_a_violent_control_law() -> None:
+    plant = ArmPlant(
+        ProportionalControl(1000.0, PARAMS),
+        period=H,
+        limits=URDF_LIMITS,
+        initial_position=np.zeros(3),
+        start_time=0.0,
+    )
+    states = step_plant(plant, 0.0, 1.0, lambda t: np.full(3, 0.5 * math.sin(6.0 * t)))
+    check_state_within(states, URDF_LIMITS)
+    assert plant.drive_limit_events > 0
+
+
+def test_hold_brakes_within_the_limits_and_stays_where_it_stops() -> None:
+    plant = feedforward_plant(
+        initial_position=np.zeros(3), start_time=0.0, limits=URDF_LIMITS, command_timeout=0.05
+    )
+    rate = np.array([1.5, -1.0, 0.5])
+    states = step_plant(plant, 0.0, 1.0, lambda t: rate * t)
+    assert plant.hold_reason is HoldReason.NONE
+    states += step_plant(plant, 1.0, 1.0)
+    check_state_within(states, URDF_LIMITS)
+    assert plant.holding and plant.hold_reason is HoldReason.TIMEOUT
+    references = np.array([s.reference.position for s in states[1000:]])
+    moves = np.diff(references, axis=0) * np.sign(rate)
+    assert np.all(moves >= 0.0)  # braking never turns back
+    assert np.max(np.abs(np.diff([s.reference.velocity for s in states], axis=0))) <= 20.0 * H * (1 + 1e-9)
+    final = states[-1]
+    np.testing.assert_array_equal(final.reference.velocity, np.zeros(3))
+    np.testing.assert_allclose(final.position, final.reference.position, atol=1e-6)
+    # The reference ran on for command_timeout, then braked at half the acceleration limit.
+    expected = rate * (1.0 + 0.05) + np.sign(rate) * rate**2 / (2 * 10.0)
+    np.testing.assert_allclose(final.reference.position, expected, atol=2e-3)
+
+
+def test_a_late_command_from_before_the_hold_does_not_end_it() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, command_timeout=0.05)
+    step_plant(plant, 0.0, 0.5, np.array([0.2, 0.2, 0.2]))
+    step_plant(plant, 0.5, 0.3)
+    assert plant.holding
+    held = plant.state().reference.position.copy()
+    assert plant.command(0.6, [1.0, 1.0, 1.0]).accepted  # stamped 0.2 s before the plant's time
+    states = step_plant(plant, 0.8, 0.3)
+    assert plant.holding and plant.hold_reason is HoldReason.TIMEOUT
+    for s in states:
+        np.testing.assert_array_equal(s.reference.position, held)
+
+
+def test_commands_resuming_far_away_are_reached_within_the_limits() -> None:
+    plant = feedforward_plant(
+        initial_position=np.zeros(3), start_time=0.0, limits=URDF_LIMITS, command_timeout=0.05
+    )
+    states = step_plant(plant, 0.0, 0.3, np.zeros(3))
+    states += step_plant(plant, 0.3, 0.3)
+    assert plant.holding
+    far = np.array([1.0, -0.8, 0.6])
+    resumed = step_plant(plant, 0.6, 1.2, lambda t: far + 0.2 * (t - 0.6))
+    assert not plant.holding
+    check_state_within(states + resumed, URDF_LIMITS)
+    references = np.array([states[-1].reference.position, *[s.reference.position for s in resumed]])
+    assert np.max(np.abs(np.diff(references, axis=0))) <= 3.0 * H * (1 + 1e-9)  # no step
+    np.testing.assert_allclose(resumed[-1].position, far + 0.2 * 1.2, atol=1e-4)
+
+
+def test_hold_reasons() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, command_timeout=0.05)
+    assert plant.holding and plant.hold_reason is HoldReason.NO_COMMAND
+    step_plant(plant, 0.0, 0.1, np.zeros(3))
+    assert not plant.holding and plant.hold_reason is HoldReason.NONE
+    step_plant(plant, 0.1, 0.1)
+    assert plant.hold_reason is HoldReason.TIMEOUT
+    plant.restart(0.0)
+    assert plant.holding and plant.hold_reason is HoldReason.RESTART
+    step_plant(plant, 0.0, 0.1)
+    assert plant.hold_reason is HoldReason.RESTART  # only a fresh command ends it
+    plant.advance_to(50.0, max_steps=0)
+    assert plant.hold_reason is HoldReason.STALL
+
+
+def test_command_timeout_can_change_at_run_time() -> None:
+    plant = feedforward_plant(initial_position=np.zeros(3), start_time=0.0, command_timeout=0.05)
+    with pytest.raises(ValueError):
+        plant.set_command_timeout(0.0)
+    assert plant.command_timeout == 0.05
+    plant.set_command_timeout(2.0)
+    assert plant.command_timeout == 2.0 and plant.max_age == 2.0 and plant.estimator.max_extrapolation == 2.0
+    step_plant(plant, 0.0, 0.1, np.zeros(3))
+    step_plant(plant, 0.1, 1.0)
+    assert not plant.holding  # 1 s without a command is within the new timeout
+
+
+def test_pose_history_extrapolation_bound_can_change() -> None:
+    h = PoseHistory(max_extrapolation=0.1)
+    for t in (0.0, 0.1):
+        assert h.add(t, [t, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+    h.max_extrapolation = 0.5
+    np.testing.assert_allclose(h.at(1.0)[0], [0.6, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        h.max_extrapolation = -1.0
+    assert h.max_extrapolation == 0.5

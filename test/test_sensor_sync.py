@@ -14,11 +14,14 @@ from uvm_correction.core.rotation import (
     rotation_z,
 )
 from uvm_correction.core.sensor_sync import (
+    QUATERNION_NORM_TOLERANCE,
+    QUATERNION_UNIT_TOLERANCE,
     Failure,
     SampleMode,
     SensorSync,
     integrate_body_rate,
     quaternion_from_rotation_vector,
+    repair_quaternion,
     slerp,
 )
 
@@ -190,3 +193,38 @@ def test_settings_are_checked() -> None:
         SensorSync(timeout=0.0)
     with pytest.raises(ValueError):
         SensorSync(history=0.0)
+
+
+def test_unit_quaternion_needs_no_repair() -> None:
+    q = _yaw_quaternion(0.4)
+    result = repair_quaternion(q * (1.0 + 0.5 * QUATERNION_UNIT_TOLERANCE))
+    assert result.quaternion is not None and not result.repaired and result.reason == ""
+    np.testing.assert_allclose(result.quaternion, q, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "scale", [1.0 + 0.5 * QUATERNION_NORM_TOLERANCE, 1.0 - 0.9 * QUATERNION_NORM_TOLERANCE]
+)
+def test_near_unit_quaternion_is_normalised_to_the_same_rotation(scale: float) -> None:
+    q = _yaw_quaternion(0.4)
+    result = repair_quaternion(q * scale)
+    assert result.quaternion is not None and result.repaired
+    assert "normalised" in result.reason and math.isclose(result.norm, scale, rel_tol=1e-12)
+    assert math.isclose(float(np.linalg.norm(result.quaternion)), 1.0, abs_tol=1e-15)
+    assert _same_rotation(result.quaternion, q)
+
+
+@pytest.mark.parametrize(
+    ("quaternion", "reason"),
+    [
+        ([0.0, 0.0, 0.0, 0.0], "zero quaternion"),
+        ([0.0, 0.0, 0.0, 1.0 + 2 * QUATERNION_NORM_TOLERANCE], "is not 1"),
+        ([0.0, 0.0, 0.0, 0.5], "is not 1"),
+        ([math.nan, 0.0, 0.0, 1.0], "not finite"),
+        ([0.0, math.inf, 0.0, 1.0], "not finite"),
+        ([0.0, 0.0, 1.0], "4 elements"),
+    ],
+)
+def test_bad_quaternion_is_refused(quaternion: list[float], reason: str) -> None:
+    result = repair_quaternion(quaternion)
+    assert result.quaternion is None and not result.repaired and reason in result.reason

@@ -5,6 +5,10 @@ Message types are taken from the definitions stored in the bag (MCAP schema /
 metadata), falling back to the ROS 2 Jazzy type store, so custom types
 recorded with their definitions can be read without their packages.
 
+A bag folder with MCAP files but no ``metadata.yaml`` was not closed (its
+recorder was killed); reading it raises :class:`BagNotClosedError`, which names
+the command that recovers it (:mod:`uvm_correction.bag_recover`).
+
 Time bases: ``log_times_ns`` is the time the recorder received each message
 (see :mod:`uvm_correction.nodes.recorder`); ``pose_series`` / ``joint_series``
 return the header stamps, which the producers set.
@@ -19,6 +23,21 @@ from pathlib import Path
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+
+
+class BagNotClosedError(ValueError):
+    """The folder holds MCAP files but no ``metadata.yaml``: its recorder never closed it."""
+
+
+def _bag_path(path: str | Path) -> Path:
+    """``path`` as a Path; BagNotClosedError if it is an unclosed MCAP bag folder."""
+    bag = Path(path)
+    if bag.is_dir() and not (bag / "metadata.yaml").exists() and any(bag.glob("*.mcap")):
+        raise BagNotClosedError(
+            f"{bag} has no metadata.yaml: the recorder did not close it (killed?). "
+            f"Recover every complete chunk with: bag_recover {bag}"
+        )
+    return bag
 
 
 @dataclass(frozen=True)
@@ -46,13 +65,14 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> dict[str,
     """Read ``topics`` (all if None; relative names are taken as absolute) of the bag at ``path``.
 
     Returns ``{topic (absolute name): TopicSeries}``; a requested topic absent from
-    the bag is absent from the result.
+    the bag is absent from the result. A bag that was never closed raises
+    :class:`BagNotClosedError`.
     """
     wanted = None if topics is None else {_norm(t) for t in topics}
     times: dict[str, list[int]] = {}
     msgs: dict[str, list[object]] = {}
     types: dict[str, str] = {}
-    with AnyReader([Path(path)], default_typestore=_typestore()) as reader:
+    with AnyReader([_bag_path(path)], default_typestore=_typestore()) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for c in conns:
             types[c.topic] = c.msgtype
@@ -115,5 +135,5 @@ def joint_series(
 
 def bag_summary(path: str | Path) -> dict[str, tuple[str, int]]:
     """``{topic: (msgtype, message count)}`` from the bag's index (no deserialization)."""
-    with AnyReader([Path(path)], default_typestore=_typestore()) as reader:
+    with AnyReader([_bag_path(path)], default_typestore=_typestore()) as reader:
         return {name: (info.msgtype or "", info.msgcount) for name, info in sorted(reader.topics.items())}

@@ -45,6 +45,11 @@ integrator, so clipping needs no anti-windup.
 
 :class:`ReferenceEstimator` turns a stream of ``(time, q*)`` samples into a
 :class:`Reference` by a least-squares polynomial fit over the last samples.
+
+:class:`ReferenceLimiter` keeps a reference that steps (a command stream
+resuming elsewhere after a hold, a command beyond a joint limit) within the
+joints' position, velocity and acceleration limits, and passes a smooth one
+through unchanged.
 """
 
 from __future__ import annotations
@@ -350,3 +355,121 @@ class ReferenceEstimator:
         weights, *_ = np.linalg.lstsq(vandermonde, np.eye(self.window), rcond=None)
         result: FloatArray = np.asarray(weights, dtype=float)
         return result
+
+
+class ReferenceLimiter:
+    """Leads a stepping reference back within position, velocity and acceleration limits.
+
+    Why: a reference that jumps (commands returning after a hold, far from
+    where the arm stopped) would ask the loop for an unbounded speed; the
+    joints must instead move there within their limits.
+
+    Each call of :meth:`limit` is one step of ``period`` [s]. A joint passes
+    through unchanged (velocity and acceleration clipped to their limits) while
+    its reference moves like a joint can: position step at most
+    ``STEP_FACTOR * velocity * period``, velocity step at most
+    ``VELOCITY_STEP_FACTOR * acceleration * period``. A larger step engages the
+    joint: the limited reference then accelerates at most ``acceleration``,
+    moves at most ``velocity`` and brakes onto the moving reference at
+    ``BRAKE_FRACTION * acceleration`` (the rest is left for the reference's own
+    acceleration), along the braking curve ``|v - v*| = sqrt(2 a_b |q - q*|)``,
+    in one step once within reach. A joint disengages once it is within
+    ``min(acceleration * period, velocity) * period`` and ``acceleration *
+    period`` of the reference. Positions are clipped to ``[lower, upper]``. Infinite limits
+    never engage; the output is always finite for a finite input.
+    """
+
+    STEP_FACTOR = 1.5
+    VELOCITY_STEP_FACTOR = 10.0
+    BRAKE_FRACTION = 0.5
+
+    def __init__(
+        self,
+        lower: ArrayLike,
+        upper: ArrayLike,
+        velocity: ArrayLike,
+        acceleration: ArrayLike,
+        period: float,
+    ) -> None:
+        arrays = [np.array(v, dtype=float).reshape(-1) for v in (lower, upper, velocity, acceleration)]
+        if len({a.shape for a in arrays}) != 1:
+            raise ValueError(f"limit arrays must have one shape, got {[a.shape for a in arrays]}")
+        self.lower, self.upper, self.velocity, self.acceleration = arrays
+        if np.any(np.isnan(np.concatenate(arrays))) or np.any(self.lower > self.upper):
+            raise ValueError("limits must not be NaN and lower <= upper")
+        if np.any(self.velocity <= 0.0) or np.any(self.acceleration <= 0.0):
+            raise ValueError("velocity and acceleration limits must be > 0")
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"period must be finite and > 0, got {period!r}")
+        self.period = float(period)
+        self.brake = self.BRAKE_FRACTION * self.acceleration
+        self._position: FloatArray | None = None
+        self._velocity = np.zeros_like(self.lower)
+        self.engaged: NDArray[np.bool_] = np.zeros(self.lower.shape, dtype=bool)
+        """Per joint: True while the output differs from the reference."""
+        self.engagements = 0
+        """Joint-steps on which a step of the reference engaged the limiter."""
+
+    @property
+    def position(self) -> FloatArray | None:
+        """The last output position [rad] (None before the first)."""
+        return None if self._position is None else self._position.copy()
+
+    def reset(self, position: ArrayLike | None = None) -> None:
+        """Forget the state; with ``position``, start there at rest."""
+        self.engaged = np.zeros(self.lower.shape, dtype=bool)
+        self._velocity = np.zeros_like(self.lower)
+        if position is None:
+            self._position = None
+        else:
+            self._position = np.clip(_as_vector("position", position), self.lower, self.upper)
+
+    def stop_point(self) -> FloatArray | None:
+        """Where the output comes to rest braking at ``BRAKE_FRACTION * acceleration`` (None before any)."""
+        if self._position is None:
+            return None
+        v = self._velocity
+        with np.errstate(invalid="ignore", divide="ignore"):
+            travel = np.where(v == 0.0, 0.0, v * np.abs(v) / (2.0 * self.brake))
+        result: FloatArray = np.clip(self._position + travel, self.lower, self.upper)
+        return result
+
+    def limit(self, reference: Reference) -> Reference:
+        """The limited reference for this step (see the class text)."""
+        lower, upper, vmax, amax, h = self.lower, self.upper, self.velocity, self.acceleration, self.period
+        target = np.clip(reference.position, lower, upper)
+        clipped = target != reference.position
+        target_velocity = np.where(clipped, 0.0, np.clip(reference.velocity, -vmax, vmax))
+        target_acceleration = np.where(clipped, 0.0, np.clip(reference.acceleration, -amax, amax))
+        if self._position is None:
+            self._position, self._velocity = target.copy(), target_velocity.copy()
+            return Reference(target, target_velocity, target_acceleration)
+        p, v = self._position, self._velocity
+        stepped = (np.abs(target - p) > self.STEP_FACTOR * vmax * h) | (
+            np.abs(target_velocity - v) > self.VELOCITY_STEP_FACTOR * amax * h
+        )
+        self.engagements += int(np.count_nonzero(stepped & ~self.engaged))
+        engaged = self.engaged | stepped
+        position, velocity, acceleration = target.copy(), target_velocity.copy(), target_acceleration.copy()
+        if np.any(engaged):
+            with np.errstate(invalid="ignore", over="ignore"):
+                # Where this step would end moving at the reference's velocity.
+                x = p + target_velocity * h - target
+                distance = np.abs(x)
+                braking = np.where(distance == 0.0, 0.0, np.sqrt(2.0 * self.brake * distance))
+                approach = -np.sign(x) * np.minimum(braking, distance / h)
+                wanted = np.clip(target_velocity + approach, -vmax, vmax)
+                v_new = v + np.clip(wanted - v, -amax * h, amax * h)
+                p_new = np.clip(p + v_new * h, lower, upper)
+                a_new = (v_new - v) / h
+                reached = (np.abs(p_new - target) <= np.minimum(amax * h, vmax) * h) & (
+                    np.abs(target_velocity - v) <= amax * h
+                )
+            follow = engaged & ~reached
+            position = np.where(follow, p_new, position)
+            velocity = np.where(follow, v_new, velocity)
+            acceleration = np.where(follow, a_new, acceleration)
+            engaged = follow
+        self.engaged = engaged
+        self._position, self._velocity = position, velocity
+        return Reference(position, velocity, acceleration)

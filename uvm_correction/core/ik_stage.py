@@ -9,11 +9,32 @@ a stream of targets needs:
 * unreachable targets give the reachable configuration nearest the target
   (:meth:`ArmModel.inverse_nearest`) and the miss distance [m], never NaN;
 * every command lies within the position limits;
-* optional step limiting: at most ``max_joint_step`` [rad] per joint from one
-  command to the next, and, with ``limit_velocity``, at most the joint's
-  velocity limit times the time between the two targets' stamps. A limited
-  step moves every joint along the straight line towards the solution (the
-  direction in joint space is kept), so the arm keeps converging.
+* optional rate limiting, with the time between two commands taken from their
+  stamps [s] (no limit without stamps):
+
+  - ``limit_velocity``: no joint moves faster than its URDF velocity limit,
+    ``|q_k - q_{k-1}| <= v_max dt_k``;
+  - ``max_acceleration`` [rad/s^2] (the URDF has no acceleration limits):
+    the command's velocity ``v_k = (q_k - q_{k-1}) / dt_k`` changes by at most
+    ``a_max (dt_k + dt_{k-1}) / 2`` (the second difference of irregular
+    samples, exact for a quadratic), starting from rest after the first
+    command. A joint that has to catch up brakes in time to arrive at the
+    moving solution without overshoot (the speed is capped where it could
+    still stop relative to the solution's own rate at ``a_max``);
+  - ``max_joint_step`` [rad]: at most this per joint from one command to the
+    next; this step moves every joint along the straight line towards the
+    solution (the direction in joint space is kept).
+
+  Velocity and acceleration are limited per joint, as a drive's limiter does;
+  a stream within the limits passes unchanged, bit for bit.
+* hold: a gap between two stamps longer than ``hold_timeout`` [s] means the
+  stream stopped and the arm came to rest on the last command (the plant holds
+  after its own command timeout). The next command then starts from rest, and
+  is limited as if it followed the last command by the last regular interval
+  (the arm could not use the gap: it did not know where to go), so fresh data
+  after a hold never steps the joints faster than the limits allow.
+
+Stamps must increase; :meth:`IkStage.solve` refuses one that does not.
 
 Solvers: ``"closed_form"`` (the paper's PUMA arm; exact, branch aware) and
 ``"numeric"`` (damped least squares from the previous command; for any 3-DOF
@@ -24,7 +45,7 @@ converge is reported as a miss).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +60,10 @@ REACHED_TOLERANCE = 1e-9
 """Miss distance [m] below which the numeric solver's result counts as reaching the target."""
 
 
+def _zeros() -> FloatArray:
+    return np.zeros(3)
+
+
 @dataclass(frozen=True)
 class IkOutcome:
     """One solved target: ``q`` [rad] to command, how far its effector misses the target [m]."""
@@ -48,7 +73,15 @@ class IkOutcome:
     """Distance [m] between the target and the effector at the IK solution (before step limiting)."""
     reachable: bool
     step_limited: bool
-    """True if ``q`` was moved less than the solution asked (step or velocity limit)."""
+    """True if ``q`` was moved less than the solution asked (step, velocity or acceleration limit)."""
+    solution: FloatArray = field(default_factory=_zeros)
+    """The IK solution [rad] before rate limiting (``q`` equals it unless ``step_limited``)."""
+    velocity: FloatArray = field(default_factory=_zeros)
+    """Rate [rad/s] of the command relative to the previous one (zero without stamps or after a hold)."""
+    resumed: bool = False
+    """True if this command followed a gap longer than ``hold_timeout`` (it started from rest)."""
+    limit_text: str = ""
+    """Which joints were limited and how (empty unless ``step_limited``)."""
 
 
 class IkStage:
@@ -61,6 +94,8 @@ class IkStage:
         solver: str = "closed_form",
         max_joint_step: float = 0.0,
         limit_velocity: bool = False,
+        max_acceleration: ArrayLike | None = None,
+        hold_timeout: float | None = None,
         numeric_tolerance: float = 1e-10,
         numeric_iterations: int = 200,
     ) -> None:
@@ -72,41 +107,94 @@ class IkStage:
         self.solver = solver
         self.max_joint_step = float(max_joint_step)
         self.limit_velocity = bool(limit_velocity)
+        self.max_acceleration = None if max_acceleration is None else self._acceleration(max_acceleration)
+        self.hold_timeout = hold_timeout
         self.numeric_tolerance = float(numeric_tolerance)
         self.numeric_iterations = int(numeric_iterations)
         self._previous: FloatArray | None = None
         self._previous_stamp: float | None = None
+        self._previous_solution: FloatArray | None = None
+        self._velocity = np.zeros(3)
+        self._interval: float | None = None
+
+    @staticmethod
+    def _acceleration(value: ArrayLike) -> FloatArray:
+        a = np.asarray(value, dtype=float).reshape(-1)
+        if a.size not in (1, 3) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
+            raise ValueError(f"max_acceleration must be 1 or 3 finite values > 0 [rad/s^2], got {value!r}")
+        return np.broadcast_to(a, (3,)).copy()
+
+    @property
+    def hold_timeout(self) -> float | None:
+        """[s] stamp gap after which the next command starts from rest (None: never)."""
+        return self._hold_timeout
+
+    @hold_timeout.setter
+    def hold_timeout(self, seconds: float | None) -> None:
+        if seconds is not None and not (math.isfinite(seconds) and seconds > 0.0):
+            raise ValueError(f"hold_timeout must be > 0 s or None, got {seconds!r}")
+        self._hold_timeout = None if seconds is None else float(seconds)
 
     @property
     def previous(self) -> FloatArray | None:
         """The last command [rad] (None before the first)."""
         return None if self._previous is None else self._previous.copy()
 
+    @property
+    def previous_stamp(self) -> float | None:
+        """Stamp [s] of the last command (None before the first stamped one)."""
+        return self._previous_stamp
+
     def reset(self, q: ArrayLike | None = None) -> None:
-        """Forget the history, or restart it from the configuration ``q``."""
+        """Forget the history, or restart it from the configuration ``q`` (at rest)."""
         self._previous = None if q is None else self.arm.limits.clip(np.asarray(q, dtype=float).reshape(3))
+        self._previous_solution = None if self._previous is None else self._previous.copy()
         self._previous_stamp = None
+        self._velocity = np.zeros(3)
+        self._interval = None
 
     def solve(self, target_body: ArrayLike, stamp: float | None = None) -> IkOutcome:
         """The command for ``target_body`` [m, body frame, origin C] at time ``stamp`` [s].
 
-        Raises ``ValueError`` for a target that is not three finite numbers.
+        Raises ``ValueError`` for a target that is not three finite numbers, or
+        a stamp that is not finite or not later than the previous one.
         """
         p = np.asarray(target_body, dtype=float).reshape(-1)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"target must be three finite numbers, got {target_body!r}")
+        if stamp is not None:
+            if not math.isfinite(stamp):
+                raise ValueError(f"stamp must be finite, got {stamp!r}")
+            if self._previous_stamp is not None and stamp <= self._previous_stamp:
+                raise ValueError(
+                    f"stamp {stamp!r} s is not later than the previous command's {self._previous_stamp!r} s"
+                )
         if self.solver == "closed_form":
-            q, miss = self._closed_form(p)
+            solution, miss = self._closed_form(p)
         else:
-            q, miss = self._numeric(p)
-        q, limited = self._limit_step(q, stamp)
+            solution, miss = self._numeric(p)
+        q, velocity, interval, resumed, text = self._limit(solution, stamp)
         if not np.all(np.isfinite(q)):  # defensive: never hand on NaN
             q = self._previous.copy() if self._previous is not None else self.arm.limits.clip(np.zeros(3))
+            velocity, text = np.zeros(3), "non-finite command replaced by the previous one"
             miss = float(np.linalg.norm(self.arm.forward(q) - p))
+        limited = not np.array_equal(q, solution)
         self._previous = q
-        if stamp is not None and math.isfinite(stamp):
+        self._previous_solution = solution
+        self._velocity = velocity
+        if stamp is not None:
             self._previous_stamp = float(stamp)
-        return IkOutcome(q=q.copy(), miss_distance=miss, reachable=miss == 0.0, step_limited=limited)
+            self._interval = interval
+        return IkOutcome(
+            q=q.copy(),
+            miss_distance=miss,
+            reachable=miss == 0.0,
+            step_limited=limited,
+            solution=solution.copy(),
+            velocity=velocity.copy(),
+            resumed=resumed,
+            limit_text=text if limited else "",
+        )
 
     def _closed_form(self, p: FloatArray) -> tuple[FloatArray, float]:
         try:
@@ -126,21 +214,87 @@ class IkStage:
             miss = 0.0
         return q, miss
 
-    def _limit_step(self, q: FloatArray, stamp: float | None) -> tuple[FloatArray, bool]:
+    def _timing(self, stamp: float | None) -> tuple[float | None, bool]:
+        """The interval [s] the limits use for this command, and whether it follows a hold."""
+        if stamp is None or self._previous_stamp is None:
+            return None, False
+        dt = float(stamp) - self._previous_stamp
+        hold = self._hold_timeout
+        if hold is None or dt <= hold:
+            return dt, False
+        return (self._interval if self._interval is not None else hold), True
+
+    def _limit(
+        self, solution: FloatArray, stamp: float | None
+    ) -> tuple[FloatArray, FloatArray, float | None, bool, str]:
+        """(command, its velocity, the interval used, resumed after a hold, what was limited)."""
         prev = self._previous
+        h, resumed = self._timing(stamp)
         if prev is None:
-            return q, False
-        bound = np.full(3, math.inf)
-        if self.max_joint_step > 0.0:
-            bound = np.minimum(bound, self.max_joint_step)
-        if self.limit_velocity and stamp is not None and self._previous_stamp is not None:
-            dt = float(stamp) - self._previous_stamp
-            if dt > 0.0:
-                bound = np.minimum(bound, self.arm.limits.velocity * dt)
+            return solution.copy(), np.zeros(3), h, False, ""
+        if h is None:
+            q, text = self._limit_step(prev, solution)
+            return q, np.zeros(3), None, False, text
+        direct = (solution - prev) / h
+        # The solution's own rate and the lag behind it (the gap left if the command moved
+        # at that rate); a fresh start (first interval, or after a hold) knows no rate.
+        v_prev, h_prev = np.zeros(3), h
+        v_solution, gap = np.zeros(3), solution - prev
+        if not resumed and self._interval is not None:
+            v_prev, h_prev = self._velocity, self._interval
+            if self._previous_solution is not None:
+                v_solution = (solution - self._previous_solution) / h
+                gap = self._previous_solution - prev
+        lo, hi = np.full(3, -math.inf), np.full(3, math.inf)
+        if self.limit_velocity:
+            vmax = self.arm.limits.velocity
+            lo, hi = -vmax, vmax.copy()
+        a = self.max_acceleration
+        if a is not None:
+            window = a * 0.5 * (h + h_prev)
+            lo_a, hi_a = v_prev - window, v_prev + window
+            # Where the two windows do not overlap, the velocity limit wins.
+            lo, hi = (
+                np.where(lo_a > hi, hi, np.where(hi_a < lo, lo, np.maximum(lo, lo_a))),
+                np.where(lo_a > hi, hi, np.where(hi_a < lo, lo, np.minimum(hi, hi_a))),
+            )
+        # A joint takes its solution when that is within the window and, with an acceleration
+        # limit, when the next command can match the solution's rate again (|gap| <= a h^2).
+        ok = (direct >= lo) & (direct <= hi)
+        wanted = direct
+        if a is not None:
+            ok &= np.abs(gap) <= a * h * h
+            # Catching up, the relative speed u is one that can still stop within the gap
+            # left after this step at a_max: u h + u^2 / (2 a) <= |gap|, so no overshoot.
+            u = np.sign(gap) * (np.sqrt((a * h) ** 2 + 2.0 * a * np.abs(gap)) - a * h)
+            wanted = v_solution + u
+        if np.all(ok) and self.max_joint_step == 0.0:
+            return solution.copy(), direct, h, resumed, ""
+        velocity = np.where(ok, direct, np.clip(wanted, lo, hi))
+        q = np.where(ok, solution, prev + velocity * h)
+        q, step_text = self._limit_step(prev, q)
+        q = self.arm.limits.clip(q)
+        velocity = (q - prev) / h
+        texts = [
+            f"{name}: {asked:.4g} rad/s asked, {got:.4g} rad/s commanded"
+            for name, asked, got, kept in zip(
+                self.arm.joint_names, direct, velocity, q == solution, strict=True
+            )
+            if not kept
+        ]
+        if step_text:
+            texts.append(step_text)
+        return q, velocity, h, resumed, "; ".join(texts)
+
+    def _limit_step(self, prev: FloatArray, q: FloatArray) -> tuple[FloatArray, str]:
+        if self.max_joint_step <= 0.0:
+            return q, ""
         step = q - prev
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios = np.where(np.abs(step) > bound, bound / np.abs(step), 1.0)
-        scale = float(np.min(ratios))
-        if scale >= 1.0:
-            return q, False
-        return self.arm.limits.clip(prev + scale * step), True
+        largest = float(np.max(np.abs(step)))
+        if largest <= self.max_joint_step:
+            return q, ""
+        scale = self.max_joint_step / largest
+        return (
+            self.arm.limits.clip(prev + scale * step),
+            f"step {largest:.4g} rad scaled to max_joint_step {self.max_joint_step:g} rad",
+        )

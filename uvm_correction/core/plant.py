@@ -41,24 +41,34 @@ Commands
 
 Hold
     Before the first command, and whenever the plant's time passes the latest
-    command stamp by more than ``command_timeout``, the reference is frozen at
-    the position it had (no jump) with zero velocity and acceleration; the arm
-    comes to rest there. With no initial position the plant has no state until
-    the first accepted command, which becomes the initial state, at rest. A
-    command after a hold joins the estimator's window, so a stream that was
-    only late goes on from its fit (the reference moves from the held position
-    to the fit's value: by about the distance the stream moved during the
-    hold); after a gap longer than ``max_age`` the estimator restarts from that
-    command.
+    applied command stamp by more than ``command_timeout``, the plant holds
+    (:attr:`ArmPlant.hold_reason` says why): the reference brakes within the
+    joint limits and stays where it comes to rest (no jump, no turning back),
+    zero velocity and acceleration. A late command stamped before the plant's
+    time minus ``command_timeout`` joins the estimator's window but does not
+    end the hold: an old command is never taken for a new one. Only a fresh
+    one (stamp within ``command_timeout`` of the plant's time) ends it; the
+    reference then goes on from the estimator's fit, and if that lies away
+    from the held position it gets there through the
+    :class:`~uvm_correction.core.control.ReferenceLimiter`, within the velocity
+    and acceleration limits. After a gap longer than ``max_age`` the estimator
+    restarts from the new command. With no initial position the plant has no
+    state until the first accepted command, which becomes the initial state,
+    at rest.
 
-Joint limits
-    The reference is clipped to the position limits (its velocity and
-    acceleration zeroed on the clipped joints), its velocity to the velocity
-    limits and its acceleration to the acceleration limits. After each actuator
-    step a joint beyond a position limit is put back on it with zero velocity
-    (a hard stop), and a joint speed beyond the velocity limit is clipped (the
-    drive's speed limiter). The control law clips the voltage; so does the
-    actuator.
+Joint limits (:class:`PlantLimits`: position and velocity from the URDF, acceleration
+given apart, since the URDF format has none)
+    Reference: clipped to the position limits (velocity and acceleration zeroed
+    on the clipped joints), then through the
+    :class:`~uvm_correction.core.control.ReferenceLimiter`, which passes a
+    smooth reference unchanged and leads a stepping one within the velocity
+    and acceleration limits. Drive: the control law's voltage is clipped to
+    the window in which the actuator's acceleration ``(k u - q') / T1`` stays
+    within the acceleration limit and its steady speed ``k u`` within the
+    velocity limit; since ``q'`` tends to ``k u`` over the held step, both hold
+    over the whole step (a drive's current and speed limiters). Last resort
+    after each step: a joint beyond a position limit is put back on it with
+    zero velocity (a hard stop) and a speed beyond the limit is clipped.
 
 Outputs (:class:`PlantState`)
     ``q``, ``q'`` at the grid time, the voltage applied over the last step, the
@@ -82,7 +92,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
-from uvm_correction.core.control import Controller, Reference, ReferenceEstimator
+from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter
 
 FloatArray = NDArray[np.float64]
 
@@ -102,6 +112,16 @@ class CommandResult(enum.Enum):
     @property
     def accepted(self) -> bool:
         return self is CommandResult.ACCEPTED
+
+
+class HoldReason(enum.Enum):
+    """Why :class:`ArmPlant` holds (``NONE`` while it follows the commands)."""
+
+    NONE = "following the commands"
+    NO_COMMAND = "no joint command yet"
+    TIMEOUT = "no fresh joint command (none within command_timeout)"
+    RESTART = "clock went back: plant restarted, waiting for a fresh joint command"
+    STALL = "stall longer than the catch-up bound passed over at rest"
 
 
 @dataclass(frozen=True)
@@ -188,6 +208,7 @@ class ArmPlant:
         max_age: float = 1.0,
         max_lead: float = 1.0,
         estimator_window: int = 5,
+        estimator_degree: int = 2,
     ) -> None:
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"period must be finite and > 0, got {period!r}")
@@ -209,8 +230,13 @@ class ArmPlant:
         self.max_age = float(max_age)
         self.actuator = DiscreteActuator(self.params, self.period, joints=self.joints)
         self.estimator = ReferenceEstimator(
-            joints=self.joints, window=estimator_window, max_extrapolation=self.command_timeout
+            joints=self.joints,
+            window=estimator_window,
+            degree=estimator_degree,
+            max_extrapolation=self.command_timeout,
         )
+        lim = self.limits
+        self.limiter = ReferenceLimiter(lim.lower, lim.upper, lim.velocity, lim.acceleration, self.period)
         self._queue: deque[tuple[float, FloatArray]] = deque()
         self._latest_stamp = -math.inf
         self._applied_stamp = -math.inf
@@ -221,13 +247,17 @@ class ArmPlant:
         self._u = np.zeros(self.joints)
         self._qdd = np.zeros(self.joints)
         self._hold_position: FloatArray | None = None
+        self.hold_reason = HoldReason.NO_COMMAND
+        """Why the plant holds; ``NONE`` while it follows the commands."""
         self._reference: Reference | None = None
         self.steps = 0
         """Grid steps taken since construction."""
         self.skipped_steps = 0
         """Grid steps passed over without physics by ``advance_to(..., max_steps=...)``."""
         self.limit_events = 0
-        """Joint-steps on which a position (hard stop) or velocity limit acted."""
+        """Joint-steps on which a position (hard stop) or velocity limit acted after the step."""
+        self.drive_limit_events = 0
+        """Joint-steps on which the drive's acceleration or speed window clipped the control law."""
         self.refused: dict[CommandResult, int] = {r: 0 for r in CommandResult if not r.accepted}
         """Refused commands by reason."""
         self.accepted = 0
@@ -255,6 +285,15 @@ class ArmPlant:
     def holding(self) -> bool:
         """True while the reference is held (no command yet or the latest one too old)."""
         return self._hold_position is not None
+
+    def set_command_timeout(self, seconds: float) -> None:
+        """Change ``command_timeout`` [s] at run time (``max_age`` grows with it if needed)."""
+        value = float(seconds)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"command_timeout must be finite and > 0, got {seconds!r}")
+        self.command_timeout = value
+        self.max_age = max(self.max_age, value)
+        self.estimator.max_extrapolation = value
 
     @property
     def latest_stamp(self) -> float:
@@ -285,8 +324,13 @@ class ArmPlant:
         self._qd = np.zeros(self.joints)
         self._qdd = np.zeros(self.joints)
         self._u = np.zeros(self.joints)
-        self._hold_position = q.copy()
+        self._hold(q, HoldReason.NO_COMMAND)
         self._reference = Reference.hold(q)
+        self.limiter.reset(q)
+
+    def _hold(self, position: FloatArray, reason: HoldReason) -> None:
+        self._hold_position = np.clip(position, self.limits.lower, self.limits.upper)
+        self.hold_reason = reason
 
     def restart(self, time: float) -> None:
         """Re-base the grid at ``time`` (a clock that went back); keep the joints, at rest, holding.
@@ -301,10 +345,16 @@ class ArmPlant:
         self._latest_stamp = -math.inf
         self._applied_stamp = -math.inf
         if self._q is not None:
-            self._qd = np.zeros(self.joints)
-            self._qdd = np.zeros(self.joints)
-            self._hold_position = self._held_reference_position()
-            self._reference = Reference.hold(self._hold_position)
+            self._rest_at_reference(HoldReason.RESTART)
+
+    def _rest_at_reference(self, reason: HoldReason) -> None:
+        """Joints at rest, holding where the reference was (a restart or a stall passed over)."""
+        self._qd = np.zeros(self.joints)
+        self._qdd = np.zeros(self.joints)
+        position = self._held_reference_position()
+        self._hold(position, reason)
+        self._reference = Reference.hold(position)
+        self.limiter.reset(position)
 
     # ------------------------------------------------------------------ commands
 
@@ -381,10 +431,8 @@ class ArmPlant:
     def _skip(self, steps: int) -> None:
         self._k += steps
         self.skipped_steps += steps
-        self._qd = np.zeros(self.joints)
-        self._qdd = np.zeros(self.joints)
         self._drop_queued_before(self.time)
-        self._hold_position = self._held_reference_position()
+        self._rest_at_reference(HoldReason.STALL)
         self.estimator.reset()
 
     def _held_reference_position(self) -> FloatArray:
@@ -396,29 +444,35 @@ class ArmPlant:
     def _current_reference(self, now: float) -> Reference:
         while self._queue and self._queue[0][0] <= now:
             stamp, q = self._queue.popleft()
-            if self._hold_position is not None:
-                if stamp > self._applied_stamp + self.max_age:
-                    self.estimator.reset()
-                self._hold_position = None
+            if self._hold_position is not None and stamp > self._applied_stamp + self.max_age:
+                self.estimator.reset()  # a new stream: do not fit it together with the old one
             self.estimator.add(stamp, q)
             self._applied_stamp = stamp
-        if self._hold_position is None and (
-            len(self.estimator) == 0 or now > self._applied_stamp + self.command_timeout
-        ):
-            self._hold_position = self._held_reference_position()
+        fresh = len(self.estimator) > 0 and now <= self._applied_stamp + self.command_timeout
+        if fresh:
+            self._hold_position = None
+            self.hold_reason = HoldReason.NONE
+        elif self._hold_position is None or self.hold_reason is HoldReason.STALL:
+            stop = self.limiter.stop_point()
+            self._hold(stop if stop is not None else self._held_reference_position(), HoldReason.TIMEOUT)
         if self._hold_position is not None:
-            return Reference.hold(self._hold_position)
-        return self._limit_reference(self.estimator.reference(now))
+            return self.limiter.limit(Reference.hold(self._hold_position))
+        return self.limiter.limit(self.estimator.reference(now))
 
-    def _limit_reference(self, reference: Reference) -> Reference:
-        lim = self.limits
-        position = np.clip(reference.position, lim.lower, lim.upper)
-        clipped = position != reference.position
-        velocity = np.where(clipped, 0.0, np.clip(reference.velocity, -lim.velocity, lim.velocity))
-        acceleration = np.where(
-            clipped, 0.0, np.clip(reference.acceleration, -lim.acceleration, lim.acceleration)
+    def _drive_window(self, voltage: FloatArray) -> FloatArray:
+        """``voltage`` clipped so that |q''| <= acceleration and |k u| <= velocity limit (module text).
+
+        The speed window first, then the acceleration window: should a joint
+        already be too fast (they never meet then), it brakes as hard as allowed.
+        """
+        k, t1, lim = self.params.gain, self.params.time_constant, self.limits
+        limited = np.clip(voltage, -lim.velocity / k, lim.velocity / k)
+        limited = np.clip(
+            limited, (self._qd - lim.acceleration * t1) / k, (self._qd + lim.acceleration * t1) / k
         )
-        return Reference(position, velocity, acceleration)
+        self.drive_limit_events += int(np.count_nonzero(limited != voltage))
+        result: FloatArray = limited
+        return result
 
     def _step(self) -> None:
         assert self._q is not None
@@ -427,6 +481,7 @@ class ArmPlant:
         voltage = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
         limit = self.params.voltage_limit
         voltage = np.clip(np.where(np.isfinite(voltage), voltage, 0.0), -limit, limit)
+        voltage = np.clip(self._drive_window(voltage), -limit, limit)
         q, qd = self.actuator.step(self._q, self._qd, voltage)
         lim = self.limits
         below, above = q < lim.lower, q > lim.upper
@@ -590,7 +645,21 @@ class PoseHistory:
 
     @property
     def latest_time(self) -> float:
+        """Time of the newest sample [s] (-inf when empty)."""
         return self._positions.latest_time
+
+    @property
+    def max_extrapolation(self) -> float:
+        """Bound [s] of the extrapolation past the newest sample."""
+        return self._positions.max_extrapolation
+
+    @max_extrapolation.setter
+    def max_extrapolation(self, seconds: float) -> None:
+        value = float(seconds)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"max_extrapolation must be finite and >= 0, got {seconds!r}")
+        self._positions.max_extrapolation = value
+        self._quaternions.max_extrapolation = value
 
     def add(self, time: float, position: ArrayLike, quaternion: ArrayLike) -> bool:
         """Add a sample; False (ignored) if anything is not finite or the quaternion's norm is off."""

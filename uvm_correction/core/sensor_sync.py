@@ -31,7 +31,9 @@ Samples must arrive in strictly increasing stamp order per channel; an older
 or equal stamp is refused with a reason (never silently reordered), as are
 non-finite values and quaternions whose norm is not within
 :data:`QUATERNION_NORM_TOLERANCE` of 1 (zero-norm included). Accepted
-quaternions are normalised. The history keeps samples no older than
+quaternions are normalised (:func:`repair_quaternion` is the same rule with
+its outcome spelled out, for the nodes' input checks: unit, repaired, or
+refused with a reason). The history keeps samples no older than
 ``history`` [s] before the newest one (at least two, at most ``max_samples``).
 
 Time stamps are integer nanoseconds; durations are float seconds. Nothing here
@@ -49,6 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion, quaternion_multiply
+from uvm_correction.core.stamp_check import seconds_text
 
 FloatArray = NDArray[np.float64]
 
@@ -56,6 +59,9 @@ NS_PER_S = 1_000_000_000
 
 QUATERNION_NORM_TOLERANCE = 0.01
 """A quaternion is accepted when ``| |q| - 1 |`` is at most this; it is then normalised."""
+
+QUATERNION_UNIT_TOLERANCE = 1e-6
+"""Below this ``| |q| - 1 |`` a quaternion counts as unit: rounding (float32 sources), not a repair."""
 
 _NLERP_DOT = 1.0 - 1e-12
 """Above this |q0 . q1| slerp falls back to normalised linear interpolation (identical to rounding)."""
@@ -207,8 +213,47 @@ def check_quaternion(quaternion: ArrayLike, tolerance: float = QUATERNION_NORM_T
     return ""
 
 
+@dataclass(frozen=True)
+class QuaternionRepair:
+    """Outcome of :func:`repair_quaternion`: the unit quaternion to use, or None and why not."""
+
+    quaternion: FloatArray | None
+    norm: float
+    repaired: bool
+    """True if the norm was off by more than rounding and the quaternion was normalised."""
+    reason: str
+    """Why it was refused, or what the repair did; empty for a unit quaternion."""
+
+
+def repair_quaternion(
+    quaternion: ArrayLike, tolerance: float = QUATERNION_NORM_TOLERANCE
+) -> QuaternionRepair:
+    """Normalise a near-unit quaternion; refuse a non-finite, zero or clearly non-unit one.
+
+    A norm within ``tolerance`` of 1 is a sloppy source (rounded, or renormalised
+    too seldom) and its direction is still the rotation it meant; further off, the
+    direction cannot be trusted, and a zero quaternion is no rotation at all.
+    """
+    q = np.asarray(quaternion, dtype=float).reshape(-1)
+    if q.shape != (4,):
+        return QuaternionRepair(None, math.nan, False, f"quaternion must have 4 elements, got {q.size}")
+    if not np.all(np.isfinite(q)):
+        return QuaternionRepair(None, math.nan, False, f"quaternion is not finite: {q.tolist()}")
+    norm = float(np.linalg.norm(q))
+    if norm == 0.0:
+        return QuaternionRepair(None, norm, False, "zero quaternion (no rotation)")
+    deviation = abs(norm - 1.0)
+    if deviation > tolerance:
+        return QuaternionRepair(
+            None, norm, False, f"quaternion norm {norm:.6g} is not 1 (tolerance {tolerance:g})"
+        )
+    repaired = deviation > QUATERNION_UNIT_TOLERANCE
+    reason = f"quaternion norm {norm:.9g} normalised to 1" if repaired else ""
+    return QuaternionRepair(q / norm, norm, repaired, reason)
+
+
 def _seconds(ns: int) -> str:
-    return f"{ns / NS_PER_S:.9f} s"
+    return seconds_text(ns)
 
 
 # --------------------------------------------------------------------------------------------

@@ -8,8 +8,8 @@ Topics
         true Pc and R, for the effector's world position and the inverse dynamics.
     in  ``truth/imu`` (Imu, ``body_frame``, SENSOR QoS): true body angular
         velocity and specific force ``f = R^T (a - g)``, ``g = (0, 0, -9.81)``
-        m/s^2, for the inverse dynamics (its orientation is not used: the pose
-        carries R).
+        m/s^2, for the inverse dynamics (its orientation is checked, not used:
+        the pose carries R).
     in  ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS): P(t).
     out ``joint_states`` (JointState, STATE QoS): q, q' and the joint torques
         [N m] of :func:`~uvm_correction.core.dynamics.inverse_dynamics` (rigid
@@ -40,30 +40,90 @@ Latency compensation
     its arrival), and the plant evaluates the estimator's fit at its own grid
     time, extrapolating up to ``command_timeout`` past the newest stamp. The
     command stream's delay through FPS -> CMT -> IPK -> here is thereby
-    predicted away instead of showing as a lag of the arm. A gap longer than
-    ``command_timeout`` freezes the reference at its position (no jump) with
-    zero velocity: the arm holds.
+    predicted away instead of showing as a lag of the arm.
+
+Stale command (:mod:`uvm_correction.core.plant`, "Hold")
+    A gap longer than ``command_timeout`` makes the plant hold: the reference
+    brakes within the joint limits and stays where it stops (no jump, and the
+    last command is not extrapolated further nor replayed); the status says
+    ``HOLDING`` and why. A late command stamped before the hold does not end
+    it. When fresh commands return, the reference goes on from them, through
+    the plant's reference limiter: never a step beyond the velocity and
+    acceleration limits.
+
+Joint limits
+    Position and velocity limits from the URDF, acceleration from
+    ``acceleration_limit`` (the URDF format has none), enforced in
+    :class:`~uvm_correction.core.plant.ArmPlant` on the reference and on the
+    drive: ``joint_states`` never leave them. Each grid state is published
+    once (a tick that took no step publishes nothing).
 
 World-side samples at the publish time (the plant's grid time t)
     truth pose: interpolated between the bracketing samples, or linearly
-    extrapolated from the newest two (slerp for the rotation), at most
-    ``max_extrapolation`` past the newest; P(t) from ``fps/target`` likewise
-    (usually extrapolated by the transport delay, under 1 ms of motion).
-    Base velocity = slope of the truth positions, base angular acceleration =
-    slope of the IMU's angular velocity. Before any truth/imu, the torques are
-    those of a base with the pose's rotation and no motion.
+    extrapolated from the newest two (slerp for the rotation); P(t) from
+    ``fps/target`` likewise (usually extrapolated by the transport delay,
+    under 1 ms of motion). Base velocity = slope of the truth positions, base
+    angular acceleration = slope of the IMU's angular velocity.
+
+Stale truth: never extrapolated beyond ``max_extrapolation``
+    When the newest truth/vehicle_pose is older than ``max_extrapolation`` at
+    t (or there is none), ``arm/effector_pose`` and ``arm/deviation`` are not
+    published at all (silence rather than a pose that is not the arm's), and
+    the status is WARN ``degraded`` naming the topic; ``joint_states`` go on,
+    their torques for a still base with the last known attitude. A stale
+    ``fps/target`` stops ``arm/deviation`` only; a stale ``truth/imu`` leaves
+    the torques for a still base. Publishing resumes with the next fresh sample.
+
+Input checks (every subscription; each refusal is a warning naming topic,
+field and value, throttled per topic and field, see :class:`WarningLog`)
+    - NaN or Inf in any numeric field;
+    - frame id: ``world_frame`` for truth/vehicle_pose and fps/target,
+      ``body_frame`` for truth/imu, empty for ipk/joint_command (joint space
+      has no frame);
+    - quaternions (the pose orientations; the IMU's unless its covariance
+      marks it "not provided", -1): a norm within
+      :data:`~uvm_correction.core.sensor_sync.QUATERNION_NORM_TOLERANCE` of 1
+      is normalised (with a warning unless it is off by rounding only), any
+      other (zero included) is refused;
+    - ipk/joint_command: names must be the arm's joints, each once, in any
+      order (an empty list means URDF order); position must have one value per
+      joint, velocity and effort none or one per joint;
+    - header stamp (:class:`~uvm_correction.core.stamp_check.StampCheck`, one
+      per topic): zero, more than ``max_stamp_future`` ahead of this node's
+      clock, or not newer than the last accepted one on that topic;
+    - commands the plant refuses (more than 1 s behind its time).
+
+Status (``status``, level and message)
+    OK ``tracking``; WARN ``HOLDING: <why>`` (no fresh command, restart);
+    WARN ``degraded: <why>`` (stale or missing truth, target or IMU; bad input
+    refused within the last second); both joined by ``; ``; WARN ``waiting
+    for ipk/joint_command`` before any state; ERROR when the torques cannot
+    be computed. Numbers (ages, counts) are in the values, so the message
+    changes only with the condition.
+
+Clock going back (a restarted simulation, a bag replayed in a loop)
+    A clock reading more than 0.5 s before the previous one restarts the
+    plant's grid (joints kept, at rest, holding), clears the truth, IMU and
+    target histories and resets every topic's stamp check, so the new epoch's
+    messages are not refused as out of order. A smaller step back only
+    pauses the grid until the clock catches up.
 
 Initial state: ``initial_positions`` or, if empty, the first accepted command
-(at rest); nothing is published on ``joint_states`` before. A clock that goes
-back by more than 0.5 s (a restarted simulation) restarts the plant's grid.
-Never NaN: inputs with NaN/Inf or a wrong frame are dropped with a throttled
-warning naming topic, field and value, and the message builders refuse
-non-finite values.
+(at rest); nothing is published on ``joint_states`` before. Never NaN: the
+message builders refuse non-finite values.
+
+Runtime parameters: ``command_timeout``, ``max_extrapolation`` and
+``max_stamp_future`` may be changed while running; an invalid value is refused
+and the old one kept. The others are read-only.
 """
 
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -71,23 +131,29 @@ import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from numpy.typing import NDArray
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from uvm_correction.core.actuator import ActuatorParameters
+from uvm_correction.core.arm import DEFAULT_ACCELERATION_LIMIT
 from uvm_correction.core.control import Controller, FeedforwardControl, ProportionalControl
 from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
-from uvm_correction.core.plant import ArmPlant, PlantLimits, PointHistory, PoseHistory
+from uvm_correction.core.plant import ArmPlant, HoldReason, PlantLimits, PointHistory, PoseHistory
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
+from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, StampCheck
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     NS_PER_S,
-    bad_fields_text,
+    FieldProblem,
+    frame_problem,
     imu_from_msg,
     joint_state_from_msg,
     joint_state_to_msg,
+    non_finite_problem,
     ns_to_stamp,
+    orientation_check,
     pose_from_msg,
     pose_to_msg,
     require_finite,
@@ -100,6 +166,9 @@ from uvm_correction.ros.status import StatusReporter
 FloatArray = NDArray[np.float64]
 
 CONTROL_LAWS = ("feedforward", "proportional")
+COMMAND, TRUTH_POSE, TRUTH_IMU, TARGET = "ipk/joint_command", "truth/vehicle_pose", "truth/imu", "fps/target"
+INPUTS = (COMMAND, TRUTH_POSE, TRUTH_IMU, TARGET)
+"""The subscribed topics (relative names), in the order of the module text."""
 CLOCK_JUMP_BACK = 0.5
 """[s] a clock going back by more than this restarts the plant."""
 MAX_COMMAND_AGE = 1.0
@@ -107,6 +176,11 @@ MAX_COMMAND_AGE = 1.0
 MAX_CATCH_UP = 1.0
 """[s] of physics one timer callback integrates at most; the rest of a longer stall is skipped at rest."""
 WARN_THROTTLE = 1.0
+"""[s] least interval between two warnings of one kind (topic and field)."""
+REJECTION_MEMORY = 1.0
+"""[s] a refused input keeps the status degraded this long."""
+AGE_TOLERANCE = 1e-6
+"""[s] rounding allowed when an age is compared with max_extrapolation (grid and stamp arithmetic)."""
 
 PARAMETERS = (
     ParameterSpec(
@@ -146,6 +220,15 @@ PARAMETERS = (
     ParameterSpec(
         "voltage_limit", 48.0, "motor voltage limit [V]", minimum=0.1, maximum=1000.0, read_only=True
     ),
+    ParameterSpec(
+        "acceleration_limit",
+        DEFAULT_ACCELERATION_LIMIT,
+        "joint acceleration limit of every joint, for the reference and the drive; "
+        "the URDF has no such field [rad/s^2]",
+        minimum=0.1,
+        maximum=1e4,
+        read_only=True,
+    ),
     *ARM_PARAMETERS,
     ParameterSpec(
         "initial_positions",
@@ -162,6 +245,15 @@ PARAMETERS = (
         "reference extrapolation bound past the newest command; beyond it the arm holds [s]",
         minimum=1e-3,
         maximum=1.0,
+    ),
+    ParameterSpec(
+        "reference_degree",
+        2,
+        "degree of the reference estimator's polynomial: 3 follows q*'' of clean 100 Hz commands "
+        "without lag (10x smaller eps on the paper's scenario, bench/gap_analysis.py; "
+        "config/paper_graph.yaml uses it); 2 amplifies noise in q* less [-]",
+        minimum=2,
+        maximum=3,
         read_only=True,
     ),
     ParameterSpec(
@@ -175,10 +267,17 @@ PARAMETERS = (
     ParameterSpec(
         "max_extrapolation",
         0.1,
-        "bound of the extrapolation of the truth pose and of P(t) past their newest sample [s]",
-        minimum=0.0,
+        "bound of the extrapolation of the truth pose and of P(t) past their newest sample; "
+        "older samples are stale and arm/effector_pose, arm/deviation are not published [s]",
+        minimum=1e-3,
         maximum=1.0,
-        read_only=True,
+    ),
+    ParameterSpec(
+        "max_stamp_future",
+        DEFAULT_MAX_FUTURE,
+        "an input stamped further ahead of this node's clock is refused [s]",
+        minimum=1e-3,
+        maximum=10.0,
     ),
     ParameterSpec("world_frame", "world", "frame id of world-frame topics [-]", read_only=True),
     ParameterSpec("body_frame", "body", "frame id of body-frame topics [-]", read_only=True),
@@ -192,12 +291,67 @@ def rotation_to_quaternion(rotation: FloatArray) -> FloatArray:
     return result
 
 
+class WarningLog:
+    """Warnings through a node's logger, throttled per key; the emitted lines are kept in :attr:`recent`.
+
+    Why not rclpy's ``throttle_duration_sec``: it throttles per call site, so
+    one fault would hide every other fault logged through the same line. Here
+    each key (topic and field) has its own throttle; a line emitted after
+    suppressed ones says how many. :attr:`recent` lets the status and tests
+    see what was logged.
+    """
+
+    def __init__(
+        self,
+        logger: RcutilsLogger,
+        period: float = WARN_THROTTLE,
+        keep: int = 200,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._logger = logger
+        self.period = float(period)
+        self._clock = clock
+        self._last: dict[str, float] = {}
+        self._pending: dict[str, int] = {}
+        self.recent: deque[str] = deque(maxlen=keep)
+        """The last emitted warnings, oldest first."""
+        self.suppressed = 0
+        """Warnings held back by the throttle so far."""
+
+    def warn(self, key: str, text: str) -> bool:
+        """Log ``text`` unless ``key`` was logged less than ``period`` [s] ago; True if logged."""
+        now = self._clock()
+        last = self._last.get(key)
+        if last is not None and now - last < self.period:
+            self._pending[key] = self._pending.get(key, 0) + 1
+            self.suppressed += 1
+            return False
+        more = self._pending.pop(key, 0)
+        line = f"{text} ({more} more like it since the last one)" if more else text
+        self._last[key] = now
+        self._logger.warning(line)
+        self.recent.append(line)
+        return True
+
+
+@dataclass
+class InputStream:
+    """One subscribed topic: its resolved name, stamp check and counters."""
+
+    name: str
+    stamps: StampCheck
+    received: int = 0
+    rejected: int = 0
+    last_rejected: float = -math.inf
+    """time.monotonic() of the last refusal."""
+
+
 class ArmPlantNode(Node):
     """Integrates CS + actuators on a fixed grid and publishes the arm's state (module text)."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("arm_plant", **node_kwargs)
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, PARAMETERS, on_change=self._on_parameters)
         self.arm = arm_from_parameters(p)
         self.joint_names = list(self.arm.joint_names)
         self.world_frame = str(p["world_frame"])
@@ -216,47 +370,91 @@ class ArmPlantNode(Node):
                 f"parameter 'initial_positions' = {initial}: "
                 f"expected {len(self.joint_names)} values [rad] or none"
             )
+        if int(p["reference_window"]) < int(p["reference_degree"]) + 1:  # type: ignore[call-overload]
+            raise ParameterError(
+                f"parameter 'reference_window' = {p['reference_window']}: must be at least "
+                f"reference_degree + 1 = {int(p['reference_degree']) + 1}"  # type: ignore[call-overload]
+            )
         self.control_law = str(p["control_law"])
+        urdf = self.arm.limits
+        self.limits = PlantLimits(
+            urdf.lower,
+            urdf.upper,
+            urdf.velocity,
+            np.full(len(self.joint_names), float(p["acceleration_limit"])),  # type: ignore[arg-type]
+        )
+        command_timeout = float(p["command_timeout"])  # type: ignore[arg-type]
         self.plant = ArmPlant(
             controller,
             period=period,
             actuator=self.actuator,
-            limits=PlantLimits.from_joint_limits(self.arm.limits),
+            limits=self.limits,
             joints=len(self.joint_names),
             initial_position=initial or None,
-            command_timeout=float(p["command_timeout"]),  # type: ignore[arg-type]
-            max_age=max(MAX_COMMAND_AGE, float(p["command_timeout"])),  # type: ignore[arg-type]
+            command_timeout=command_timeout,
+            max_age=max(MAX_COMMAND_AGE, command_timeout),
             estimator_window=int(p["reference_window"]),  # type: ignore[call-overload]
+            estimator_degree=int(p["reference_degree"]),  # type: ignore[call-overload]
         )
         self.max_catch_up_steps = max(1, round(MAX_CATCH_UP / period))
-        extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
-        self.truth = PoseHistory(max_extrapolation=extrapolation)
-        self.body_rates = PointHistory(max_extrapolation=extrapolation)
-        self.specific_force = PointHistory(max_extrapolation=extrapolation)
-        self.desired = PointHistory(max_extrapolation=extrapolation)
+        self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
+        self.truth = PoseHistory(max_extrapolation=self.max_extrapolation)
+        self.body_rates = PointHistory(max_extrapolation=self.max_extrapolation)
+        self.specific_force = PointHistory(max_extrapolation=self.max_extrapolation)
+        self.desired = PointHistory(max_extrapolation=self.max_extrapolation)
         self.water = WaterProperties()
+        self.warnings = WarningLog(self.get_logger())
         self._epoch_ns: int | None = None
-        self.counts = {"commands": 0, "dropped": 0, "ticks": 0, "published": 0}
+        self._last_clock_ns: int | None = None
+        self.counts = {"ticks": 0, "published": 0, "effector poses": 0, "deviations": 0, "clock jumps": 0}
+        """published = joint_states messages."""
+        self._published_time: float | None = None
+        self.last_tick_ns: int | None = None
+        """This node's clock at its last integration tick [ns] (None before the first)."""
         self.last_deviation = math.nan
         self.worst_interval = 0.0
         self._last_tick: float | None = None
         self._effort_error = ""
+        self.fresh = {TRUTH_POSE: False, TRUTH_IMU: False, TARGET: False}
+        """Per world-side input: its newest sample within max_extrapolation at the last publish."""
 
         self._joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self._pose_pub = self.create_publisher(PoseStamped, "arm/effector_pose", STATE_QOS)
         self._deviation_pub = self.create_publisher(Vector3Stamped, "arm/deviation", STATE_QOS)
-        self.create_subscription(JointState, "ipk/joint_command", self._on_command, COMMAND_QOS)
-        self.create_subscription(PoseStamped, "truth/vehicle_pose", self._on_truth_pose, SENSOR_QOS)
-        self.create_subscription(Imu, "truth/imu", self._on_truth_imu, SENSOR_QOS)
-        self.create_subscription(PoseStamped, "fps/target", self._on_desired, SENSOR_QOS)
+        max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
+        self.inputs: dict[str, InputStream] = {}
+        for topic, kind, callback, qos in (
+            (COMMAND, JointState, self._on_command, COMMAND_QOS),
+            (TRUTH_POSE, PoseStamped, self._on_truth_pose, SENSOR_QOS),
+            (TRUTH_IMU, Imu, self._on_truth_imu, SENSOR_QOS),
+            (TARGET, PoseStamped, self._on_desired, SENSOR_QOS),
+        ):
+            name = self.create_subscription(kind, topic, callback, qos).topic_name
+            self.inputs[topic] = InputStream(name, StampCheck(name, max_future))
         self.status = StatusReporter(self, self._status_values)
-        self.status.update(DiagnosticStatus.WARN, "waiting for ipk/joint_command")
+        self.status.update(DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}")
         self.timer_period = max(period, 1.0 / float(p["publish_rate"]))  # type: ignore[arg-type]
         self.create_timer(self.timer_period, self._on_timer)
         self.get_logger().info(
             f"{self.control_law} CS, h = {period * 1e3:g} ms, "
             f"publishing every {self.timer_period * 1e3:g} ms; joints {self.joint_names}"
         )
+
+    def _on_parameters(self, changed: dict[str, object]) -> None:
+        """Apply accepted runtime changes (the refused ones never reach here)."""
+        if "max_stamp_future" in changed:
+            seconds = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+            for stream in self.inputs.values():
+                check = StampCheck(stream.name, seconds)
+                check.last_ns = stream.stamps.last_ns
+                stream.stamps = check
+        if "command_timeout" in changed:
+            self.plant.set_command_timeout(float(changed["command_timeout"]))  # type: ignore[arg-type]
+        if "max_extrapolation" in changed:
+            self.max_extrapolation = float(changed["max_extrapolation"])  # type: ignore[arg-type]
+            self.truth.max_extrapolation = self.max_extrapolation
+            for history in (self.body_rates, self.specific_force, self.desired):
+                history.max_extrapolation = self.max_extrapolation
 
     # -- time ---------------------------------------------------------------------------------
 
@@ -270,100 +468,189 @@ class ArmPlantNode(Node):
         assert self._epoch_ns is not None
         return self._epoch_ns + round(seconds * NS_PER_S)
 
+    def _clock_ns(self) -> int:
+        """This node's clock [ns] (0 before a sim clock runs); a jump back restarts (module text)."""
+        now_ns = int(self.get_clock().now().nanoseconds)
+        if now_ns <= 0:
+            return 0
+        last = self._last_clock_ns
+        if last is not None and now_ns < last - round(CLOCK_JUMP_BACK * NS_PER_S):
+            self._restart(now_ns, last)
+        self._last_clock_ns = now_ns
+        return now_ns
+
+    def _restart(self, now_ns: int, last_ns: int) -> None:
+        self.counts["clock jumps"] += 1
+        self.warnings.warn(
+            "clock",
+            f"clock went back by {(last_ns - now_ns) / NS_PER_S:.3f} s (to {now_ns / NS_PER_S:.3f} s): "
+            "plant restarted, input histories cleared, stamp checks reset",
+        )
+        if self.plant.started:
+            self.plant.restart(self._seconds(now_ns))
+        self._published_time = None
+        for history in (self.truth, self.body_rates, self.specific_force, self.desired):
+            history.clear()
+        for stream in self.inputs.values():
+            stream.stamps.reset()
+
     # -- inputs -------------------------------------------------------------------------------
 
-    def _drop(self, topic: str, why: str) -> None:
-        self.counts["dropped"] += 1
-        self.get_logger().warning(f"dropped {topic}: {why}", throttle_duration_sec=WARN_THROTTLE)
+    def _reject(self, stream: InputStream, problem: FieldProblem | str) -> None:
+        """Count a refused message and warn, naming topic, field and value (throttled per field)."""
+        stream.rejected += 1
+        stream.last_rejected = time.monotonic()
+        if isinstance(problem, FieldProblem):
+            field, text = problem.field, problem.text(stream.name)
+        else:  # a StampCheck text: "<topic>: field header.stamp = ..."
+            field, text = "header.stamp", problem
+        self.warnings.warn(f"{stream.name} {field.split('[')[0]}", f"rejected {text}")
 
-    def _checked(self, topic: str, msg: Any, frame: str | None) -> bool:
-        if frame is not None and msg.header.frame_id != frame:
-            self._drop(topic, f"field header.frame_id = {msg.header.frame_id!r}, expected {frame!r}")
-            return False
-        bad = bad_fields_text(msg)
-        if bad:
-            self._drop(topic, f"not finite: {bad}")
+    def _admitted(self, stream: InputStream, msg: Any, frame: str) -> bool:
+        """Frame id and finiteness, the checks every input shares."""
+        stream.received += 1
+        problem = frame_problem(msg.header.frame_id, frame) or non_finite_problem(msg)
+        if problem is not None:
+            self._reject(stream, problem)
             return False
         return True
 
+    def _unit(self, stream: InputStream, field: str, quaternion: FloatArray) -> FloatArray | None:
+        """``quaternion`` normalised if its norm is near 1 (with a warning if it was off), else None."""
+        check = orientation_check(quaternion, field)
+        if check.quaternion is None:
+            assert check.problem is not None
+            self._reject(stream, check.problem)
+            return None
+        if check.problem is not None:
+            self.warnings.warn(
+                f"{stream.name} {field} normalised", f"accepted {check.problem.text(stream.name)}"
+            )
+        result: FloatArray = np.asarray(check.quaternion, dtype=float)
+        return result
+
+    def _stamp_ok(self, stream: InputStream, stamp_ns: int) -> bool:
+        problem = stream.stamps.problem(stamp_ns, self._clock_ns() or None)
+        if problem is None:
+            return True
+        self._reject(stream, problem)
+        return False
+
+    def _joint_order(self, stream: InputStream, msg: JointState) -> list[int] | None:
+        """Index of each URDF joint in ``msg``, or None (refused: names or lengths do not fit the arm)."""
+        names, joints = [str(n) for n in msg.name], self.joint_names
+        reason = ""
+        if names:
+            unknown = [n for n in names if n not in joints]
+            twice = [n for i, n in enumerate(names) if n in names[:i]]
+            missing = [j for j in joints if j not in names]
+            if unknown:
+                reason = f"{unknown[0]!r} is not a joint of the arm {joints}"
+            elif twice:
+                reason = f"{twice[0]!r} appears more than once"
+            elif missing:
+                reason = f"missing {missing}"
+        if reason:
+            self._reject(stream, FieldProblem("name", repr(names), reason))
+            return None
+        expected = len(names) if names else len(joints)
+        per = "names" if names else "joints of the arm (no names)"
+        for field in ("position", "velocity", "effort"):
+            values = [float(v) for v in getattr(msg, field)]
+            if (field == "position" or values) and len(values) != expected:
+                self._reject(
+                    stream, FieldProblem(field, repr(values), f"{len(values)} values for {expected} {per}")
+                )
+                return None
+        return [names.index(j) for j in joints] if names else list(range(len(joints)))
+
     def _on_command(self, msg: JointState) -> None:
-        self.counts["commands"] += 1
-        if not self._checked("ipk/joint_command", msg, None):
+        stream = self.inputs[COMMAND]
+        if not self._admitted(stream, msg, ""):
+            return
+        order = self._joint_order(stream, msg)
+        if order is None:
             return
         data = joint_state_from_msg(msg)
-        if data.names and sorted(data.names) != sorted(self.joint_names):
-            self._drop("ipk/joint_command", f"field name = {data.names}, expected {self.joint_names}")
+        if not self._stamp_ok(stream, data.stamp_ns):
             return
-        if len(data.positions) != len(self.joint_names):
-            self._drop("ipk/joint_command", f"field position has {len(data.positions)} values")
-            return
-        order = (
-            [data.names.index(n) for n in self.joint_names]
-            if data.names
-            else list(range(len(data.positions)))
-        )
         result = self.plant.command(self._seconds(data.stamp_ns), data.positions[order])
         if not result.accepted:
-            self.get_logger().warning(
-                f"ipk/joint_command stamped {data.stamp_ns} ns refused: {result.value} "
-                f"(plant time {self._stamp_ns(self.plant.time) if self.plant.started else 'not started'})",
-                throttle_duration_sec=WARN_THROTTLE,
+            plant_time = (
+                f"{self._stamp_ns(self.plant.time) / NS_PER_S:.6f} s" if self.plant.started else "not started"
+            )
+            value = f"{data.stamp_ns / NS_PER_S:.9f} s"
+            self._reject(
+                stream, FieldProblem("header.stamp", value, f"{result.value}; plant time {plant_time}")
             )
 
     def _on_truth_pose(self, msg: PoseStamped) -> None:
-        if not self._checked("truth/vehicle_pose", msg, self.world_frame):
+        stream = self.inputs[TRUTH_POSE]
+        if not self._admitted(stream, msg, self.world_frame):
             return
         pose = pose_from_msg(msg)
-        if not self.truth.add(self._seconds(pose.stamp_ns), pose.position, pose.quaternion):
-            self._drop(
-                "truth/vehicle_pose", f"field pose.orientation = {pose.quaternion.tolist()} is not a rotation"
-            )
+        quaternion = self._unit(stream, "pose.orientation", pose.quaternion)
+        if quaternion is None or not self._stamp_ok(stream, pose.stamp_ns):
+            return
+        self.truth.add(self._seconds(pose.stamp_ns), pose.position, quaternion)
 
     def _on_truth_imu(self, msg: Imu) -> None:
-        if not self._checked("truth/imu", msg, self.body_frame):
+        stream = self.inputs[TRUTH_IMU]
+        if not self._admitted(stream, msg, self.body_frame):
             return
         imu = imu_from_msg(msg)
+        provided = imu.orientation_covariance[0] != -1.0
+        if provided and self._unit(stream, "orientation", imu.quaternion) is None:
+            return
+        if not self._stamp_ok(stream, imu.stamp_ns):
+            return
         t = self._seconds(imu.stamp_ns)
         self.body_rates.add(t, imu.angular_velocity)
         self.specific_force.add(t, imu.linear_acceleration)
 
     def _on_desired(self, msg: PoseStamped) -> None:
-        if not self._checked("fps/target", msg, self.world_frame):
+        stream = self.inputs[TARGET]
+        if not self._admitted(stream, msg, self.world_frame):
             return
         pose = pose_from_msg(msg)
+        if self._unit(stream, "pose.orientation", pose.quaternion) is None:
+            return
+        if not self._stamp_ok(stream, pose.stamp_ns):
+            return
         self.desired.add(self._seconds(pose.stamp_ns), pose.position)
 
     # -- integration and output ---------------------------------------------------------------
 
     def _on_timer(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self._clock_ns()
         if now_ns <= 0:  # simulated time before the first /clock
             return
         now = self._seconds(now_ns)
         self.counts["ticks"] += 1
+        self.last_tick_ns = now_ns
         if self._last_tick is not None:
             self.worst_interval = max(self.worst_interval, now - self._last_tick)
         self._last_tick = now
-        plant = self.plant
-        if plant.started and now < plant.time - CLOCK_JUMP_BACK:
-            self.get_logger().warning(f"clock went back by {plant.time - now:.3f} s: plant restarted")
-            plant.restart(now)
-            for history in (self.truth, self.body_rates, self.specific_force, self.desired):
-                history.clear()
-        plant.advance_to(now, max_steps=self.max_catch_up_steps)
-        if plant.initialized:
+        self.plant.advance_to(now, max_steps=self.max_catch_up_steps)
+        if self.plant.initialized and self.plant.time != self._published_time:  # each state once
+            self._published_time = self.plant.time
             self._publish()
         self._update_status()
 
+    def _age(self, latest: float, t: float) -> float:
+        """Age [s] at ``t`` of a history's newest sample (inf when empty)."""
+        return t - latest if math.isfinite(latest) else math.inf
+
     def _base_motion(self, t: float, rotation: FloatArray) -> BaseMotion:
-        if len(self.body_rates) == 0:
+        """The truth's base motion at ``t``; a still base when the truth or the IMU is stale."""
+        if not (self.fresh[TRUTH_POSE] and self.fresh[TRUTH_IMU]):
             return BaseMotion(rotation=rotation)
         gravity = np.array([0.0, 0.0, -self.water.gravity])
         return BaseMotion(
             rotation=rotation,
             angular_velocity=self.body_rates.at(t),
             angular_acceleration=self.body_rates.rate(t),
-            linear_velocity=self.truth.velocity(t) if len(self.truth) else np.zeros(3),
+            linear_velocity=self.truth.velocity(t),
             linear_acceleration=rotation @ self.specific_force.at(t) + gravity,
         )
 
@@ -381,7 +668,7 @@ class ArmPlantNode(Node):
             require_finite("effort", tau)
         except ValueError as exc:
             self._effort_error = str(exc)
-            self.get_logger().error(f"joint torques not computed: {exc}", throttle_duration_sec=WARN_THROTTLE)
+            self.warnings.warn("effort", f"joint torques not computed: {exc}")
             return None
         self._effort_error = ""
         return np.asarray(tau, dtype=float)
@@ -390,9 +677,13 @@ class ArmPlantNode(Node):
         state = self.plant.state()
         t = state.time
         stamp_ns = self._stamp_ns(t)
-        have_truth = len(self.truth) > 0
-        if have_truth:
-            position, quaternion = self.truth.at(t)
+        limit = self.max_extrapolation + AGE_TOLERANCE
+        self.fresh[TRUTH_POSE] = self._age(self.truth.latest_time, t) <= limit
+        self.fresh[TRUTH_IMU] = self._age(self.body_rates.latest_time, t) <= limit
+        self.fresh[TARGET] = self._age(self.desired.latest_time, t) <= limit
+        if len(self.truth):
+            # A stale truth is read at its newest sample: the last known attitude, never extrapolated.
+            position, quaternion = self.truth.at(t if self.fresh[TRUTH_POSE] else self.truth.latest_time)
             rotation = matrix_from_quaternion(quaternion)
         else:
             position, rotation = np.zeros(3), np.eye(3)
@@ -402,7 +693,7 @@ class ArmPlantNode(Node):
                 joint_state_to_msg(stamp_ns, self.joint_names, state.position, state.velocity, efforts)
             )
             self.counts["published"] += 1
-            if not have_truth:
+            if not self.fresh[TRUTH_POSE]:
                 return
             effector_body = self.arm.forward(state.position)
             effector_rotation = rotation @ np.asarray(self.arm.data.oMf[self.arm.effector_frame_id].rotation)
@@ -410,7 +701,8 @@ class ArmPlantNode(Node):
             self._pose_pub.publish(
                 pose_to_msg(stamp_ns, self.world_frame, effector, rotation_to_quaternion(effector_rotation))
             )
-            if len(self.desired) == 0:
+            self.counts["effector poses"] += 1
+            if not self.fresh[TARGET]:
                 return
             deviation = effector - self.desired.at(t)
             require_finite("vector", deviation)
@@ -419,41 +711,79 @@ class ArmPlantNode(Node):
             msg.header.frame_id = self.world_frame
             msg.vector.x, msg.vector.y, msg.vector.z = (float(v) for v in deviation)
             self._deviation_pub.publish(msg)
+            self.counts["deviations"] += 1
             self.last_deviation = float(np.linalg.norm(deviation))
         except ValueError as exc:
-            self.get_logger().error(f"state not published: {exc}", throttle_duration_sec=WARN_THROTTLE)
+            self.warnings.warn("publish", f"state not published: {exc}")
 
     # -- status -------------------------------------------------------------------------------
+
+    def hold_text(self) -> str:
+        """Why the plant holds, naming the command topic."""
+        command = self.inputs[COMMAND].name
+        return {
+            HoldReason.NONE: "",
+            HoldReason.NO_COMMAND: f"no {command} yet (holding initial_positions)",
+            HoldReason.TIMEOUT: f"{command} stale (none within command_timeout)",
+            HoldReason.RESTART: f"clock went back, plant restarted; waiting for a fresh {command}",
+            HoldReason.STALL: "a stall longer than 1 s passed over at rest",
+        }[self.plant.hold_reason]
+
+    def degradations(self) -> list[str]:
+        """What the outputs lack now, one clause per cause."""
+        name = {topic: stream.name for topic, stream in self.inputs.items()}
+        out = []
+        if not self.fresh[TRUTH_POSE]:
+            state = "stale (older than max_extrapolation)" if len(self.truth) else "not received"
+            out.append(f"{name[TRUTH_POSE]} {state}: arm/effector_pose and arm/deviation not published")
+        elif not self.fresh[TARGET]:
+            state = "stale (older than max_extrapolation)" if len(self.desired) else "not received"
+            out.append(f"{name[TARGET]} {state}: arm/deviation not published")
+        if not self.fresh[TRUTH_IMU]:
+            state = "stale" if len(self.body_rates) else "not received"
+            out.append(f"{name[TRUTH_IMU]} {state}: joint torques for a still base")
+        recent = time.monotonic() - REJECTION_MEMORY
+        out += [f"refusing bad input on {s.name}" for s in self.inputs.values() if s.last_rejected > recent]
+        return out
 
     def _update_status(self) -> None:
         plant = self.plant
         if not plant.initialized:
-            level, message = DiagnosticStatus.WARN, "waiting for ipk/joint_command"
+            level, message = DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}"
         elif self._effort_error:
             level, message = DiagnosticStatus.ERROR, "joint torques not computed"
-        elif plant.holding:
-            level, message = DiagnosticStatus.WARN, "holding: no fresh ipk/joint_command"
-        elif len(self.truth) == 0:
-            level, message = DiagnosticStatus.WARN, "tracking; waiting for truth/vehicle_pose"
-        elif len(self.desired) == 0:
-            level, message = DiagnosticStatus.WARN, "tracking; waiting for fps/target"
         else:
-            level, message = DiagnosticStatus.OK, "tracking"
+            parts = [f"HOLDING: {self.hold_text()}"] if plant.holding else []
+            degraded = self.degradations()
+            if degraded:
+                parts.append("degraded: " + "; ".join(degraded))
+            level = DiagnosticStatus.WARN if parts else DiagnosticStatus.OK
+            message = "; ".join(parts) if parts else "tracking"
         self.status.update(level, message)
 
     def _status_values(self) -> dict[str, str]:
         plant = self.plant
         values = {k: str(v) for k, v in self.counts.items()}
-        values.update({f"refused ({r.name.lower()})": str(n) for r, n in plant.refused.items()})
+        for stream in self.inputs.values():
+            values[f"{stream.name} received"] = str(stream.received)
+            values[f"{stream.name} refused"] = str(stream.rejected)
+        values.update({f"refused by the plant ({r.name.lower()})": str(n) for r, n in plant.refused.items()})
         values["accepted commands"] = str(plant.accepted)
+        values["hold reason"] = plant.hold_reason.name.lower()
         values["control law"] = self.control_law
         values["steps"] = str(plant.steps)
         values["skipped steps"] = str(plant.skipped_steps)
         values["limit events"] = str(plant.limit_events)
+        values["drive limit events"] = str(plant.drive_limit_events)
+        values["reference limiter engagements"] = str(plant.limiter.engagements)
         values["voltage clips"] = str(plant.actuator.clip_count)
+        values["suppressed warnings"] = str(self.warnings.suppressed)
         values["worst timer interval [s]"] = f"{self.worst_interval:.6f}"
         values["deviation [m]"] = f"{self.last_deviation:.6g}"
-        values["truth/imu"] = "received" if len(self.body_rates) else "none: torques for a still base"
+        if plant.started:
+            t = plant.time
+            values["command age [s]"] = f"{self._age(plant.latest_stamp, t):.6g}"
+            values["truth age [s]"] = f"{self._age(self.truth.latest_time, t):.6g}"
         if plant.initialized:
             state = plant.state()
             values["tracking error [rad]"] = (

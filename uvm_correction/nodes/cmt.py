@@ -26,16 +26,29 @@ newest samples (Pc linearly from the last two, R by integrating the last body
 rate) if t is at most ``max_extrapolation`` past the newest sample. A target
 is not corrected, and nothing is published for it, when either channel has
 no data or its newest sample is older than ``sensor_timeout`` relative to t
-(status STALE), or when t lies beyond the extrapolation bound or before the
-kept history (status WARN). Each case is logged as a throttled warning naming
-the topic and the age of its newest sample.
+(status STALE, naming the topic; the ages are in the status values), or when
+t lies beyond the extrapolation bound or before the kept history (status
+WARN). Each case is logged as a throttled warning naming the topic and the
+age of its newest sample. A stale sensor therefore stops the corrected
+stream: no target is ever corrected with data older than the timeout.
 
-Bad input is dropped with a throttled warning naming topic, field and value:
-NaN/Inf in a used field, a quaternion whose norm is not 1 within
-:data:`~uvm_correction.core.sensor_sync.QUATERNION_NORM_TOLERANCE` (zero norm
-included), an orientation covariance marked "not provided" (-1), a wrong
-frame id, a sample older than the newest one of its stream. No NaN is ever
-published.
+Bad input is dropped with a warning naming topic, field and value, throttled
+per topic, field and kind (:class:`~uvm_correction.core.stamp_check.FaultLog`),
+and the status is at least WARN, naming the topic, for :data:`FAULT_WINDOW`
+after the last one. The checks, in order, on every input:
+
+* ``header.frame_id`` empty or not the expected frame;
+* NaN/Inf in any numeric field, used or not (an IMU's covariances included);
+* the orientation quaternion (used on gyro/imu, checked on the poses too):
+  zero, or a norm off 1 by more than
+  :data:`~uvm_correction.core.sensor_sync.QUATERNION_NORM_TOLERANCE`, is
+  refused; a near-unit one is normalised and used (a throttled warning says so);
+* gyro/imu only: an orientation covariance marked "not provided" (-1);
+* ``header.stamp`` zero, more than ``max_stamp_future`` ahead of this node's
+  clock, or not newer than the last accepted stamp of its topic
+  (:class:`~uvm_correction.core.stamp_check.StampCheck`).
+
+No NaN is ever published: the message builders refuse one.
 """
 
 from __future__ import annotations
@@ -49,13 +62,20 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from uvm_correction.core.correction import correct
-from uvm_correction.core.sensor_sync import ChannelResult, Failure, SensorSync, check_quaternion
+from uvm_correction.core.sensor_sync import ChannelResult, Failure, SensorSync
+from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,
     NS_PER_S,
+    FieldProblem,
+    frame_problem,
     imu_from_msg,
+    non_finite_problem,
+    orientation_check,
     pose_from_msg,
     pose_to_msg,
+    stamp_to_ns,
+    worse_level,
 )
 from uvm_correction.ros.params import ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS
@@ -64,6 +84,12 @@ from uvm_correction.ros.status import StatusReporter
 
 THROTTLE_S = 1.0
 """Least interval [s] between two warnings of the same kind."""
+
+FAULT_WINDOW = 1.0
+"""[s] the status stays at least WARN this long after a refused input."""
+
+STATUS_CHECK_PERIOD = 0.25
+"""[s] how often the status is re-evaluated between messages (so a fault's WARN expires)."""
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
@@ -86,6 +112,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=1.0,
     ),
     ParameterSpec(
+        "max_stamp_future",
+        DEFAULT_MAX_FUTURE,
+        "[s] an input whose header stamp is more than this ahead of the node's clock is refused",
+        minimum=1e-3,
+        maximum=60.0,
+    ),
+    ParameterSpec(
         "buffer_duration",
         2.0,
         "[s] history of nav/gyro samples kept for pairing",
@@ -100,16 +133,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 _STALE_FAILURES = (Failure.NO_DATA, Failure.STALE)
-
-
-def non_finite(fields: dict[str, np.ndarray]) -> str:
-    """'' if every field is finite, else 'field <name> = <value>' of the first bad one."""
-    for name, value in fields.items():
-        arr = np.asarray(value, dtype=float).reshape(-1)
-        if not np.all(np.isfinite(arr)):
-            shown = float(arr[0]) if arr.size == 1 else arr.tolist()
-            return f"field {name} = {shown}"
-    return ""
+_REJECT = "rejected|"
+_REPAIR = "repaired|"
 
 
 class Cmt(Node):
@@ -126,7 +151,9 @@ class Cmt(Node):
             timeout=float(p["sensor_timeout"]),  # type: ignore[arg-type]
             history=float(p["buffer_duration"]),  # type: ignore[arg-type]
         )
-        self.counts = {"published": 0, "not corrected": 0, "rejected input": 0}
+        self.counts = {"published": 0, "not corrected": 0, "rejected input": 0, "repaired input": 0}
+        self.faults = FaultLog(self.get_logger().warning, throttle=THROTTLE_S)
+        """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._last_ages: dict[str, float | None] = {"position": None, "attitude": None}
         self._last_modes = ""
         self._publisher = self.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
@@ -134,8 +161,16 @@ class Cmt(Node):
         self._nav_sub = self.create_subscription(PoseStamped, "nav/pose", self._on_nav, SENSOR_QOS)
         self._gyro_sub = self.create_subscription(Imu, "gyro/imu", self._on_gyro, SENSOR_QOS)
         self._topics = {"position": self._nav_sub.topic_name, "attitude": self._gyro_sub.topic_name}
+        max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
+        self.stamp_checks = {
+            sub.topic_name: StampCheck(sub.topic_name, max_future)
+            for sub in (self._target_sub, self._nav_sub, self._gyro_sub)
+        }
         self.status = StatusReporter(self, self._status_values)
-        self.status.update(DiagnosticStatus.STALE, f"waiting for {self._target_sub.topic_name}")
+        waiting = f"waiting for {self._target_sub.topic_name}"
+        self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, waiting)
+        self._refresh_status()
+        self.create_timer(STATUS_CHECK_PERIOD, self._refresh_status)
         self.get_logger().info(
             f"correcting {self._target_sub.topic_name} -> {self._publisher.topic_name} "
             f"(correction {'enabled' if self.correction_enabled else 'disabled'})"
@@ -148,61 +183,93 @@ class Cmt(Node):
             self.sync.timeout = float(changed["sensor_timeout"])  # type: ignore[arg-type]
         if "max_extrapolation" in changed:
             self.sync.max_extrapolation = float(changed["max_extrapolation"])  # type: ignore[arg-type]
+        if "max_stamp_future" in changed:
+            for check in self.stamp_checks.values():
+                check.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+
+    # -- status -------------------------------------------------------------------------------
+
+    def _set_state(self, level: bytes, message: str) -> None:
+        self._state = (level, message)
+        self._refresh_status()
+
+    def _refresh_status(self) -> None:
+        """The pipeline state, made at least WARN while inputs were refused within FAULT_WINDOW."""
+        level, message = self._state
+        recent = self.faults.active(FAULT_WINDOW, _REJECT)
+        if recent:
+            topics = sorted({key.split("|")[1] for key in recent})
+            level = worse_level(level, DiagnosticStatus.WARN)
+            message = f"{message}; rejected input on {', '.join(topics)} in the last {FAULT_WINDOW:g} s"
+        self.status.update(level, message)
 
     # -- input --------------------------------------------------------------------------------
 
-    def _reject(self, topic: str, why: str) -> None:
+    def _reject(self, topic: str, kind: str, text: str) -> None:
         self.counts["rejected input"] += 1
-        self.get_logger().warning(f"{topic}: dropped: {why}", throttle_duration_sec=THROTTLE_S)
-        self.status.update(DiagnosticStatus.WARN, f"rejected input on {topic}")
+        self.faults.warn(f"{_REJECT}{topic}|{kind}", f"{text}: message dropped")
+        self._refresh_status()
 
-    def _check_frame(self, topic: str, frame_id: str, expected: str) -> bool:
-        if frame_id != expected:
-            self._reject(topic, f"field header.frame_id = {frame_id!r}, expected {expected!r}")
-            return False
-        return True
+    def _admit(
+        self,
+        topic: str,
+        msg: PoseStamped | Imu,
+        frame: str,
+        quaternion: np.ndarray,
+        field: str,
+        extra: FieldProblem | None = None,
+    ) -> np.ndarray | None:
+        """The unit orientation of an admissible message; None if refused (warning logged)."""
+        problem = frame_problem(msg.header.frame_id, frame) or non_finite_problem(msg)
+        if problem is not None:
+            self._reject(topic, problem.field, problem.text(topic))
+            return None
+        orientation = orientation_check(quaternion, field)
+        if orientation.quaternion is None:
+            assert orientation.problem is not None
+            self._reject(topic, f"{field} quaternion", orientation.problem.text(topic))
+            return None
+        if extra is not None:
+            self._reject(topic, extra.field, extra.text(topic))
+            return None
+        verdict = self.stamp_checks[topic].check(stamp_to_ns(msg.header.stamp), self._now_ns())
+        if verdict is not None:
+            self._reject(topic, f"header.stamp {verdict.fault.name}", verdict.text)
+            return None
+        if orientation.problem is not None:
+            self.counts["repaired input"] += 1
+            self.faults.warn(f"{_REPAIR}{topic}|{field}", f"{orientation.problem.text(topic)}: used")
+        return orientation.quaternion
+
+    def _now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
 
     def _on_nav(self, msg: PoseStamped) -> None:
         topic = self._nav_sub.topic_name
         pose = pose_from_msg(msg)
-        if not self._check_frame(topic, pose.frame_id, self.world_frame):
-            return
-        bad = non_finite({"pose.position": pose.position})
-        if bad:
-            self._reject(topic, bad)
+        if self._admit(topic, msg, self.world_frame, pose.quaternion, "pose.orientation") is None:
             return
         admission = self.sync.add_position(pose.stamp_ns, pose.position)
         if not admission.accepted:
-            self._reject(topic, f"field header.stamp: {admission.reason}")
+            self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
     def _on_gyro(self, msg: Imu) -> None:
         topic = self._gyro_sub.topic_name
         imu = imu_from_msg(msg)
-        if not self._check_frame(topic, imu.frame_id, self.body_frame):
-            return
-        bad = non_finite({"orientation": imu.quaternion, "angular_velocity": imu.angular_velocity})
-        if bad:
-            self._reject(topic, bad)
-            return
+        extra = None
         if imu.orientation_covariance[0] == -1.0:
-            self._reject(topic, "field orientation_covariance[0] = -1 (orientation not provided)")
+            extra = FieldProblem("orientation_covariance[0]", "-1.0", "orientation not provided")
+        quaternion = self._admit(topic, msg, self.body_frame, imu.quaternion, "orientation", extra)
+        if quaternion is None:
             return
-        why = check_quaternion(imu.quaternion)
-        if why:
-            self._reject(topic, f"field orientation: {why}")
-            return
-        admission = self.sync.add_attitude(imu.stamp_ns, imu.quaternion, imu.angular_velocity)
+        admission = self.sync.add_attitude(imu.stamp_ns, quaternion, imu.angular_velocity)
         if not admission.accepted:
-            self._reject(topic, f"field header.stamp: {admission.reason}")
+            self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
     def _on_target(self, msg: PoseStamped) -> None:
         topic = self._target_sub.topic_name
         target = pose_from_msg(msg)
-        if not self._check_frame(topic, target.frame_id, self.world_frame):
-            return
-        bad = non_finite({"pose.position": target.position})
-        if bad:
-            self._reject(topic, bad)
+        if self._admit(topic, msg, self.world_frame, target.quaternion, "pose.orientation") is None:
             return
         if not self.correction_enabled:
             self._publish(target.stamp_ns, target.position, "correction disabled: P* = P")
@@ -228,27 +295,31 @@ class Cmt(Node):
         for topic, c in failing:
             age = "no data" if c.age_s is None else f"age {c.age_s:.3f} s"
             parts.append(f"{topic} ({age}): {c.reason}")
-        text = "; ".join(parts)
-        self.get_logger().warning(
-            f"no cmt/target for the target stamped {stamp_ns / NS_PER_S:.3f} s: {text}",
-            throttle_duration_sec=THROTTLE_S,
+        topics = ", ".join(topic for topic, _ in failing)
+        self.faults.warn(
+            f"not corrected|{topics}",
+            f"no cmt/target for the target stamped {stamp_ns / NS_PER_S:.3f} s: {'; '.join(parts)}",
         )
         stale = any(c.failure in _STALE_FAILURES for _, c in failing)
-        level = DiagnosticStatus.STALE if stale else DiagnosticStatus.WARN
-        topics = ", ".join(topic for topic, _ in failing)
-        kind = "stale or missing" if stale else "not usable at the target stamp"
-        self.status.update(level, f"{topics} {kind}: not correcting")
+        if stale:
+            self._set_state(
+                DiagnosticStatus.STALE,
+                f"{topics} stale or missing (sensor_timeout {self.sync.timeout:g} s): not correcting, "
+                "no cmt/target published",
+            )
+        else:
+            self._set_state(DiagnosticStatus.WARN, f"{topics} not usable at the target stamp: not correcting")
 
     def _publish(self, stamp_ns: int, position: np.ndarray, message: str) -> None:
         try:
             out = pose_to_msg(stamp_ns, self.body_frame, position, IDENTITY_QUATERNION)
         except ValueError as exc:
-            self.get_logger().error(f"cmt/target not published: {exc}", throttle_duration_sec=THROTTLE_S)
-            self.status.update(DiagnosticStatus.ERROR, "corrected target not finite")
+            self.faults.warn("not finite|cmt/target", f"cmt/target not published: {exc}")
+            self._set_state(DiagnosticStatus.ERROR, "corrected target not finite")
             return
         self._publisher.publish(out)
         self.counts["published"] += 1
-        self.status.update(DiagnosticStatus.OK, message)
+        self._set_state(DiagnosticStatus.OK, message)
 
     def _status_values(self) -> dict[str, str]:
         values = {k: str(v) for k, v in self.counts.items()}
@@ -257,6 +328,9 @@ class Cmt(Node):
             age = self._last_ages[name]
             values[f"{topic} age at last target"] = "none" if age is None else f"{age:.4f} s"
         values["pairing"] = self._last_modes or "none yet"
+        recent = self.faults.active(FAULT_WINDOW, _REJECT)
+        if recent:
+            values["last rejected input"] = self.faults.last_text(recent[0])
         return values
 
 

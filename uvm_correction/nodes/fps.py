@@ -7,7 +7,9 @@ the position is the program point ``(gx(y), y, gz(y))`` [m] with
 at most ``max_step``); the orientation is the identity (only the point is
 programmed). The speed v(t) ramps smoothly from 0 to ``speed`` over
 ``ramp_time`` (:meth:`~uvm_correction.core.trajectory.SpeedProfile.ramped`).
-``status`` (DiagnosticArray) at 1 Hz and on change.
+``status`` (DiagnosticArray) at 1 Hz and on change; its value ``fps/target published``
+counts the messages published. The total is logged at shutdown
+(``published at shutdown: <topic> <count>``), so a recording can be checked for losses.
 
 ``gx`` and ``gz`` are expressions in ``y`` (see
 :mod:`uvm_correction.core.expression`); a refused or non-finite expression
@@ -158,10 +160,19 @@ class Fps(Node):
         self.status.update(DiagnosticStatus.OK, message)
 
     def _status_values(self) -> dict[str, str]:
-        values = {"published": str(self.published), "y": f"{self._last_y:.6f} m"}
+        values = {
+            "published": str(self.published),
+            "fps/target published": str(self.published),
+            "y": f"{self._last_y:.6f} m",
+        }
         if self._last_t is not None:
             values["t"] = f"{self._last_t:.3f} s"
         return values
+
+    def destroy_node(self) -> None:
+        """Log the published total (the last status may be up to a period old), then destroy the node."""
+        self.get_logger().info(f"published at shutdown: {self._publisher.topic_name} {self.published}")
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -15,7 +15,10 @@ scenario time ``t = stamp - start_time`` and publishes:
     (what an accelerometer reads: ``+gravity`` on body Z at rest) [m/s^2].
 ``truth/vehicle_pose`` (PoseStamped, ``world_frame``) and ``truth/imu`` (Imu, ``body_frame``)
     the same quantities without noise or latency, at ``truth_rate``, for the plant.
-``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change.
+``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change; its values count the
+    messages published per topic (``<topic> published``). The totals are logged at
+    shutdown (``published at shutdown: <topic> <count>, ...``), so a recording can be
+    checked for losses.
 
 Measurement model: ``position_noise`` [m] per axis, ``attitude_noise`` [rad]
 per angle (alpha, beta, gamma), ``rate_noise`` [rad/s] per body axis,
@@ -239,7 +242,7 @@ class NavGyroSim(Node):
         self._accel_cov = diagonal_covariance(0.0)
         self._exact_cov = diagonal_covariance(0.0)
         self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
-        self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth": 0}
+        self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth/vehicle_pose": 0, "truth/imu": 0}
 
         self._nav_pub = self.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
         self._gyro_pub = self.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
@@ -353,8 +356,9 @@ class NavGyroSim(Node):
                 self._exact_cov,
             )
             self._truth_pose_pub.publish(pose)
+            self.counts["truth/vehicle_pose"] += 1
             self._truth_imu_pub.publish(imu)
-            self.counts["truth"] += 1
+            self.counts["truth/imu"] += 1
 
         self._publish(publish, "truth")
 
@@ -368,6 +372,18 @@ class NavGyroSim(Node):
         if self.time_origin_ns is not None:
             values["t"] = f"{self.scenario_time(self.get_clock().now().nanoseconds):.3f} s"
         return values
+
+    def destroy_node(self) -> None:
+        """Log the published totals (the last status may be up to a period old), then destroy the node."""
+        publishers = {
+            "nav/pose": self._nav_pub,
+            "gyro/imu": self._gyro_pub,
+            "truth/vehicle_pose": self._truth_pose_pub,
+            "truth/imu": self._truth_imu_pub,
+        }
+        totals = ", ".join(f"{publishers[k].topic_name} {v}" for k, v in self.counts.items())
+        self.get_logger().info(f"published at shutdown: {totals}")
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -6,16 +6,38 @@
 * The subscription QoS follows the publishers' offered QoS: best effort if any
   publisher is best effort (a reliable subscription would not match it),
   otherwise reliable; transient local only if every publisher is. The offered
-  QoS of all publishers is stored in the bag metadata.
+  QoS of all publishers is stored in the bag metadata and, as YAML, in the
+  ``offered_qos_profiles`` metadata of each MCAP channel.
 * Messages are subscribed with ``raw=True`` and written exactly as received
   (CDR bytes, never re-encoded); header stamps remain inside the messages.
 * Log time of every message = receive time [ns] on the node clock (system
   time, or ``/clock`` when ``use_sim_time`` is true).
-* MCAP chunks are closed every ``chunk_size`` bytes and at least every
-  ``flush_period`` s and flushed to disk, so a killed recorder loses little
-  (the file then lacks its summary/footer; metadata.yaml is only written on a
-  clean close). SIGINT and SIGTERM close the bag cleanly; the received and
-  written message counts per topic are logged at exit.
+* Messages received and written are counted per topic. The counts are in the
+  ``status`` values (``<topic> received``, ``<topic> written``) and are logged
+  when the bag is closed.
+
+Stopping
+    SIGINT and SIGTERM close the bag cleanly: the messages DDS has already
+    delivered to the subscriptions but the executor has not yet handed over are
+    taken and written too, then the last chunk, the MCAP summary and
+    ``metadata.yaml`` are written. Every message received is then in the bag;
+    the exit code is 1 if one was not (written != received).
+
+SIGKILL, a crash
+    Nothing runs at exit: no summary, no footer, no ``metadata.yaml``, and no
+    reader opens the folder as a bag. The messages are in MCAP chunks, held in
+    memory until the chunk holds more than ``chunk_size`` bytes or the
+    ``flush_period`` timer fires, then written and flushed to the operating
+    system at once. A killed process loses only its memory, so every closed
+    chunk survives and ``bag_recover BAG`` (:mod:`uvm_correction.bag_recover`)
+    turns the folder back into a complete bag. Lost is at most the open chunk:
+    at most ``chunk_size / (31 B + message size)`` messages (the 31 B are the
+    MCAP message record's own fields), and about ``flush_period`` s of
+    recording. Smaller chunks lose less; each chunk costs about 50 B plus 15 B
+    per topic in the file and 75 B plus 10 B per topic in the summary. Messages
+    DDS had delivered but the recorder had not yet taken are lost too. The
+    file is not fsync'ed: after a power cut, what the operating system had not
+    yet written is lost as well.
 
 Message definitions are taken from the ROS 2 Jazzy type store of ``rosbags``;
 a type unknown there is looked up as ``share/<pkg>/msg/<Name>.msg`` through the
@@ -30,6 +52,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
@@ -41,6 +64,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from uvm_correction.ros.conversions import message_class
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.runtime import main_entry, request_shutdown
+from uvm_correction.ros.status import StatusReporter
 
 PIPELINE_TOPICS = [
     "nav/pose",
@@ -90,11 +114,23 @@ class SmallChunkMcapWriter(McapWriter):
 
     chunk_size: int = 65536
 
+    @property
+    def chunks_written(self) -> int:
+        """Chunks closed and written to the file so far."""
+        return len(self.chunks)
+
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Write one message; close the chunk once it exceeds ``chunk_size``."""
-        super().write(connection, timestamp, data)
+        """Write one message; close the chunk once it exceeds ``chunk_size``.
+
+        A closed chunk is flushed to the operating system at once, so that a
+        killed process loses no more than its open chunk.
+        """
+        chunks_before = len(self.chunks)
+        super().write(connection, timestamp, data)  # closes a chunk itself beyond 1 MiB
         if self.chunk.msgs and self.chunk.bio.tell() > self.chunk_size:
-            self.flush()
+            self.close_chunk()
+        if len(self.chunks) != chunks_before:
+            self.bio.flush()
 
     def flush(self) -> None:
         """Close the pending chunk (if it holds messages) and flush the file."""
@@ -127,6 +163,12 @@ class BagWriter(Writer):
         storage = self.storage
         if isinstance(storage, SmallChunkMcapWriter):
             storage.flush()
+
+    @property
+    def chunks_written(self) -> int:
+        """Chunks written to the file so far (0 once closed)."""
+        storage = self.storage
+        return storage.chunks_written if isinstance(storage, SmallChunkMcapWriter) else 0
 
 
 def default_output(now: datetime | None = None) -> Path:
@@ -201,6 +243,8 @@ class Recorder(Node):
         self._pending = list(dict.fromkeys(self._topics))
         self._connections: dict[str, Connection] = {}
         self._received: dict[str, int] = {t: 0 for t in self._pending}
+        self._written: dict[str, int] = {t: 0 for t in self._pending}
+        self._chunks = 0
         self._raw_subs: dict[str, Any] = {}
         self._failed: set[str] = set()
 
@@ -208,6 +252,7 @@ class Recorder(Node):
         self._writer.open()
         self._started = time.monotonic()
         self.get_logger().info(f"recording {self._pending} into {self.output}")
+        self.status = StatusReporter(self, self._status_values)
 
         self._discovery_timer = self.create_timer(float(p["discovery_period"]), self._discover)  # type: ignore[arg-type]
         self._discover()
@@ -275,14 +320,65 @@ class Recorder(Node):
             )
         if not self._pending:
             self._discovery_timer.cancel()
+        self._update_status()
 
     def _make_callback(self, topic: str) -> Any:
+        connection = self._connections[topic]
+
         def _callback(data: bytes) -> None:
             self._received[topic] += 1
-            if self._writer is not None:
-                self._writer.write(self._connections[topic], self.get_clock().now().nanoseconds, data)
+            writer = self._writer
+            if writer is not None:
+                writer.write(connection, self.get_clock().now().nanoseconds, data)
+                self._written[topic] += 1
 
         return _callback
+
+    def _drain(self) -> int:
+        """Take and write what DDS delivered but the executor has not handed over yet.
+
+        At a stop the spin loop ends between callbacks; without this, messages
+        already in a subscription's queue would be lost although they arrived.
+        """
+        taken_total = 0
+        for topic, sub in self._raw_subs.items():
+            callback = sub.callback
+            for _ in range(10 * self._depth):
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                except Exception as exc:  # a subscription already torn down: nothing to take
+                    self._log(f"{topic}: could not take queued messages: {exc}")
+                    break
+                if taken is None:
+                    break
+                callback(taken[0])
+                taken_total += 1
+        return taken_total
+
+    # ------------------------------------------------------------------ status
+
+    def _update_status(self) -> None:
+        recording = len(self._connections)
+        if recording == 0:
+            self.status.update(DiagnosticStatus.STALE, "waiting for publishers")
+        elif self._failed:
+            self.status.update(DiagnosticStatus.WARN, f"recording {recording} topic(s), some not recordable")
+        else:
+            self.status.update(DiagnosticStatus.OK, f"recording {recording} topic(s)")
+
+    def _status_values(self) -> dict[str, str]:
+        values = {"bag": str(self.output)}
+        for topic in self._received:
+            values[f"{topic} received"] = str(self._received[topic])
+            values[f"{topic} written"] = str(self._written[topic])
+        writer = self._writer
+        values["chunks written"] = str(writer.chunks_written if writer is not None else self._chunks)
+        if self._pending:
+            values["waiting for"] = ", ".join(self._pending)
+        if self._failed:
+            values["not recordable"] = ", ".join(sorted(self._failed))
+        return values
 
     # ------------------------------------------------------------------ housekeeping
 
@@ -302,25 +398,27 @@ class Recorder(Node):
 
     @property
     def written_counts(self) -> dict[str, int]:
-        """Messages written to the bag per topic."""
-        if self._writer is None:
-            return {}
-        return {c.topic: self._writer.counts[c.id] for c in self._writer.connections}
+        """Messages handed to the bag writer per topic (on disk once the bag is closed)."""
+        return dict(self._written)
 
     def close_bag(self) -> dict[str, tuple[int, int]]:
         """Stop recording and close the bag (idempotent); return ``{topic: (received, written)}``."""
+        writer = self._writer
+        if writer is None:
+            return {}
+        drained = self._drain()
         for sub in self._raw_subs.values():
             self.destroy_subscription(sub)
         self._raw_subs.clear()
-        writer = self._writer
-        summary: dict[str, tuple[int, int]] = {}
-        if writer is None:
-            return summary
-        written = self.written_counts
+        written = {c.topic: writer.counts[c.id] for c in writer.connections}
         summary = {t: (self._received.get(t, 0), written.get(t, 0)) for t in self._topics}
         self._writer = None
+        storage = writer.storage
         writer.close()
+        if isinstance(storage, SmallChunkMcapWriter):
+            self._chunks = storage.chunks_written
         lines = [f"  {t}: received {r}, written {w}" for t, (r, w) in summary.items()]
+        lines.append(f"  taken from the queues at the stop: {drained}")
         never = [t for t in self._pending if t not in self._failed]
         text = f"bag closed: {self.output}\n" + "\n".join(lines)
         if never:

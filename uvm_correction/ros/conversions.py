@@ -6,6 +6,10 @@ Conventions: time stamps are ``int`` nanoseconds; positions and vectors are
 
 Builders (``*_to_msg``, ``build_*``) refuse NaN/Inf: they raise ``ValueError``
 naming the offending field, so no node publishes a non-finite number.
+
+Input checks (:func:`frame_problem`, :func:`non_finite_problem`,
+:func:`orientation_check`) return a :class:`FieldProblem` naming the field and
+its value, so every node words a refused message the same way.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, JointState
+
+from uvm_correction.core.sensor_sync import QUATERNION_NORM_TOLERANCE, repair_quaternion
 
 NS_PER_S = 1_000_000_000
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
@@ -53,6 +59,96 @@ def all_finite(msg_fields: Mapping[str, Any] | Iterable[Any]) -> bool:
 def non_finite_fields(msg_fields: Mapping[str, Any]) -> list[str]:
     """Names of the entries of ``msg_fields`` that contain NaN or Inf."""
     return [k for k, v in msg_fields.items() if not np.all(np.isfinite(np.asarray(v, dtype=np.float64)))]
+
+
+# --------------------------------------------------------------------------- input checks
+
+
+class FieldProblem(NamedTuple):
+    """One bad field of an incoming message: its dotted name, its value as text, and why."""
+
+    field: str
+    value: str
+    reason: str
+
+    def text(self, topic: str) -> str:
+        """``"<topic>: field <field> = <value> (<reason>)"``, the form of every input warning."""
+        return f"{topic}: field {self.field} = {self.value} ({self.reason})"
+
+
+def _float_values(msg: object) -> np.ndarray | None:
+    """Every float of a PoseStamped or Imu in one array (the pipeline's hot path); None for others."""
+    if isinstance(msg, PoseStamped):
+        p, q = msg.pose.position, msg.pose.orientation
+        return np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+    if isinstance(msg, Imu):
+        q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        vectors = np.array([q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z])
+        covariances = (
+            msg.orientation_covariance,
+            msg.angular_velocity_covariance,
+            msg.linear_acceleration_covariance,
+        )
+        return np.concatenate([vectors, *(np.asarray(c, dtype=np.float64) for c in covariances)])
+    return None
+
+
+def first_non_finite(msg: object) -> tuple[str, float] | None:
+    """Dotted name (``orientation_covariance[4]``) and value of the first NaN/Inf field, or None."""
+    values = _float_values(msg)
+    if values is not None and bool(np.all(np.isfinite(values))):
+        return None  # integers (stamps) are always finite
+    for name, value in msg_fields(msg).items():
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 0:
+            if not np.isfinite(arr):
+                return name, float(arr)
+            continue
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            return f"{name}[{int(bad[0])}]", float(arr[bad[0]])
+    return None
+
+
+def non_finite_problem(msg: object) -> FieldProblem | None:
+    """The first NaN/Inf field of ``msg`` (any numeric field, used or not), or None."""
+    found = first_non_finite(msg)
+    if found is None:
+        return None
+    name, value = found
+    return FieldProblem(name, repr(value), "not finite")
+
+
+def frame_problem(frame_id: str, expected: str) -> FieldProblem | None:
+    """None if ``frame_id`` is ``expected``; else why not (an empty one is an unset header)."""
+    if frame_id == expected:
+        return None
+    reason = f"empty, expected {expected!r}" if not frame_id else f"expected {expected!r}"
+    return FieldProblem("header.frame_id", repr(frame_id), reason)
+
+
+class OrientationCheck(NamedTuple):
+    """The unit quaternion (x, y, z, w) to use, or None when refused; ``problem`` says why.
+
+    With a quaternion and a ``problem``, the input was repaired (normalised) and
+    ``problem`` says so.
+    """
+
+    quaternion: np.ndarray | None
+    problem: FieldProblem | None
+
+
+def orientation_check(
+    quaternion: ArrayLike, field: str = "pose.orientation", tolerance: float = QUATERNION_NORM_TOLERANCE
+) -> OrientationCheck:
+    """Normalise a near-unit quaternion; refuse a zero, non-finite or clearly non-unit one."""
+    result = repair_quaternion(quaternion, tolerance)
+    value = f"{np.asarray(quaternion, dtype=np.float64).reshape(-1).tolist()} (norm {result.norm:.6g})"
+    if result.quaternion is None:
+        return OrientationCheck(None, FieldProblem(field, value, result.reason))
+    if result.repaired:
+        return OrientationCheck(result.quaternion, FieldProblem(field, value, result.reason))
+    return OrientationCheck(result.quaternion, None)
 
 
 # --------------------------------------------------------------------------- stamps
@@ -299,6 +395,11 @@ def bad_fields_text(msg: object) -> str:
     """``"field=value, ..."`` for every non-finite numeric field of ``msg`` ("" if none)."""
     fields = msg_fields(msg)
     return ", ".join(f"{name}={fields[name]}" for name in non_finite_fields(fields))
+
+
+def worse_level(a: bytes, b: bytes) -> bytes:
+    """The worse of two ``DiagnosticStatus`` levels; STALE (3) counts worst, as its value says."""
+    return a if ord(a) >= ord(b) else b
 
 
 def time_origin_ns(start_time: float, now_ns: int) -> int | None:
