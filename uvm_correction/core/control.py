@@ -238,6 +238,11 @@ class ReferenceEstimator:
     max_extrapolation: float = 0.05
     _times: deque[float] = field(init=False, repr=False)
     _positions: deque[FloatArray] = field(init=False, repr=False)
+    _fit: tuple[float, float, float, FloatArray] | None = field(init=False, repr=False, default=None)
+    """(t_first, t_last, span, coefficients) of the window's fit; None until needed after a change.
+
+    The fit changes only when a sample arrives (every 10 ms in the graph) while it is
+    evaluated at every control tick (1 ms), so it is kept between samples."""
 
     def __post_init__(self) -> None:
         if self.joints < 1:
@@ -258,6 +263,7 @@ class ReferenceEstimator:
         """Forget every sample."""
         self._times.clear()
         self._positions.clear()
+        self._fit = None
 
     def add(self, time: float, position: ArrayLike) -> None:
         """Add the sample ``q*(time)`` (shape (joints,))."""
@@ -267,6 +273,7 @@ class ReferenceEstimator:
         q = _as_vector("position", position)
         if q.shape != (self.joints,):
             raise ValueError(f"position must have shape ({self.joints},), got {q.shape}")
+        self._fit = None
         if self._times and t <= self._times[-1]:
             if t == self._times[-1]:
                 self._positions[-1] = q
@@ -283,15 +290,19 @@ class ReferenceEstimator:
         count = len(self._times)
         if count < max(3, self.degree + 1):
             return Reference.hold(latest)
-        times = np.fromiter(self._times, dtype=float, count=count)
-        values = np.stack(list(self._positions))
-        t_last = times[-1]
-        span = t_last - times[0]
+        if self._fit is None:
+            times = np.fromiter(self._times, dtype=float, count=count)
+            values = np.stack(list(self._positions))
+            span = float(times[-1] - times[0])
+            vandermonde = np.vander((times - times[-1]) / span, self.degree + 1, increasing=True)
+            fitted, *_ = np.linalg.lstsq(vandermonde, values, rcond=None)
+            fit = (float(times[0]), float(times[-1]), span, np.asarray(fitted, dtype=float))
+            self._fit = fit
+        else:
+            fit = self._fit
+        t_first, t_last, span, coefficients = fit
         t = float(time) if math.isfinite(time) else t_last
-        t = min(max(t, times[0]), t_last + self.max_extrapolation)
-        tau = (times - t_last) / span
-        vandermonde = np.vander(tau, self.degree + 1, increasing=True)
-        coefficients, *_ = np.linalg.lstsq(vandermonde, values, rcond=None)
+        t = min(max(t, t_first), t_last + self.max_extrapolation)
         x = (t - t_last) / span
         powers = np.array([x**i for i in range(self.degree + 1)])
         d1 = np.array([i * x ** (i - 1) if i >= 1 else 0.0 for i in range(self.degree + 1)]) / span
