@@ -5,12 +5,21 @@
 * 0 after a normal end (the node called :func:`request_shutdown` /
   ``rclpy.shutdown``), SIGINT or SIGTERM;
 * 2 if the node factory raised :class:`~uvm_correction.ros.params.ParameterError`
-  (message printed to stderr);
+  or ``UVM_EXECUTOR`` names no executor (message printed to stderr);
 * a node may set ``node.exit_code`` (int) to choose another code.
+
+Executor: ``single`` (rclpy's SingleThreadedExecutor) unless the caller asks
+for another or the environment variable ``UVM_EXECUTOR`` names one:
+``single``, ``multi`` (MultiThreadedExecutor) or ``events``
+(``rclpy.experimental.EventsExecutor``: timers and subscriptions are dispatched
+from C++, which costs less CPU per callback; experimental in Jazzy). Every
+kind is spun by the same ``spin_once`` loop below, so SIGINT/SIGTERM end it
+the same way (the events executor's own ``spin()`` is never used).
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -18,7 +27,13 @@ from collections.abc import Callable
 from typing import NoReturn
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -28,28 +43,64 @@ EXIT_OK = 0
 EXIT_PARAMETER_ERROR = 2
 SPIN_PERIOD = 0.05
 """[s] longest wait in the spin loop: how soon a stop request is seen."""
+EXECUTOR_ENV = "UVM_EXECUTOR"
+"""Environment variable choosing the executor when the caller does not."""
+EXECUTORS = ("single", "multi", "events")
+
+
+def executor_kind(requested: str | None = None) -> str:
+    """``requested``, else ``$UVM_EXECUTOR``, else ``"single"``; ValueError for an unknown kind."""
+    kind = requested if requested is not None else (os.environ.get(EXECUTOR_ENV, "").strip() or "single")
+    if kind not in EXECUTORS:
+        source = "executor" if requested is not None else EXECUTOR_ENV
+        raise ValueError(f"{source} must be one of {', '.join(EXECUTORS)}; got {kind!r}")
+    return kind
+
+
+def create_executor(kind: str, context: Context | None = None) -> Executor:
+    """A new executor of ``kind`` (see :data:`EXECUTORS`), bound to ``context`` (default context if None)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if kind == "multi":
+        return MultiThreadedExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}; got {kind!r}")
 
 
 def run_node(
     node_factory: Callable[[], Node],
     args: list[str] | None = None,
     *,
-    executor: str = "single",
+    executor: str | None = None,
 ) -> int:
     """Run one node in its own process until shutdown; return the exit code.
 
-    ``executor`` is ``"single"`` or ``"multi"``. SIGINT and SIGTERM both lead
+    ``executor`` is ``"single"``, ``"multi"`` or ``"events"``; None takes
+    :func:`executor_kind` (``$UVM_EXECUTOR``, default single). SIGINT and SIGTERM both lead
     to a clean shutdown:
     the executor stops, ``node.destroy_node()`` runs (so nodes close files there),
     then the context is shut down.
     """
-    if executor not in ("single", "multi"):
-        raise ValueError(f"executor must be 'single' or 'multi', got {executor!r}")
+    if executor is not None:
+        kind = executor_kind(executor)  # a wrong argument is the caller's error: ValueError
+    else:
+        try:
+            kind = executor_kind()
+        except ValueError as exc:  # a wrong environment is the user's: like a parameter error
+            print(f"{exc}", file=sys.stderr)
+            return EXIT_PARAMETER_ERROR
     # SIGINT and SIGTERM only set a flag; the spin loop below sees it within
     # SPIN_PERIOD and leaves between callbacks. rclpy's own handlers would shut
     # the context down asynchronously, possibly in the middle of a callback
     # that is using it (a publish, a graph query), which can crash the process.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as exc:  # rcl's RCLError: a malformed params file or --ros-args, the user's input
+        print(f"command line error: {exc}", file=sys.stderr)
+        return EXIT_PARAMETER_ERROR
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None
@@ -60,7 +111,7 @@ def run_node(
         except ParameterError as exc:
             print(f"parameter error: {exc}", file=sys.stderr)
             return EXIT_PARAMETER_ERROR
-        exe = SingleThreadedExecutor() if executor == "single" else MultiThreadedExecutor()
+        exe = create_executor(kind)
         exe.add_node(node)
         try:
             while not stop.is_set() and node.context.ok():

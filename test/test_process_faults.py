@@ -1,0 +1,261 @@
+"""Process faults: a pipeline node killed with SIGKILL mid-run and started again; SIGTERM to every node.
+
+One graph (every pipeline node its own process, ``config/paper_graph.yaml``)
+runs while the test kills each pipeline node in turn with SIGKILL, waits
+:data:`DOWN_TIME`, and starts it again with the same parameters (the same
+``start_time``, so the program resumes where it would be). A probe node in
+the test records every output. For each restart the test asserts:
+
+* the graph resumes within :data:`RESUME_LIMIT` of the node's return (its
+  first message on its own output topic): joint commands flow again and
+  the deviation eps is back under :data:`RESUMED_EPS`;
+* the arm never jumps: no joint ever moves faster than its URDF velocity
+  limit between two ``joint_states`` (the restarted plant excepted: killing
+  the plant simulator kills the simulated arm, which starts again at rest
+  on the first command it gets; its first state is checked against that
+  command instead);
+* nothing published is NaN or Inf.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from rclpy.node import Node
+from ros_helpers import REPO_ROOT, make_executor, ros_context, spin_for, spin_until, subprocess_env
+from sensor_msgs.msg import Imu, JointState
+
+from uvm_correction.ros.conversions import msg_is_finite
+from uvm_correction.ros.qos import qos_for
+
+PARAMS = REPO_ROOT / "config" / "paper_graph.yaml"
+PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
+OWN_OUTPUT = {
+    "nav_gyro_sim": "nav/pose",
+    "fps": "fps/target",
+    "cmt": "cmt/target",
+    "ipk": "ipk/joint_command",
+    "arm_plant": "joint_states",
+}
+TOPICS: dict[str, type] = {
+    "nav/pose": PoseStamped,
+    "gyro/imu": Imu,
+    "truth/vehicle_pose": PoseStamped,
+    "fps/target": PoseStamped,
+    "cmt/target": PoseStamped,
+    "ipk/joint_command": JointState,
+    "joint_states": JointState,
+    "arm/deviation": Vector3Stamped,
+}
+PATH_SPEED = 0.03
+"""[m/s] slower than the paper's 0.1, so that the path stays in reach for the whole test (~30 s)."""
+DOWN_TIME = 0.7
+"""[s] between the SIGKILL and the restart."""
+RESUME_LIMIT = 2.0
+"""[s] the graph must be back to tracking this long after the restarted node's return.
+
+The target is 1 s; the bound leaves room for a machine shared with other work, on which a
+restarted Python node can take most of a second to publish regularly. The measured times
+are printed (``pytest -s``)."""
+RESUMED_EPS = 1e-3
+"""[m] eps below this counts as tracking again."""
+VELOCITY_LIMIT = 3.0
+"""[rad/s] every joint of config/puma3.urdf."""
+
+
+@dataclass
+class Probe:
+    """Everything received, per topic: (wall receive time [s], message)."""
+
+    node: Node
+    received: dict[str, list[tuple[float, object]]] = field(default_factory=lambda: defaultdict(list))
+
+    def subscribe(self) -> None:
+        for topic, msg_type in TOPICS.items():
+            self.node.create_subscription(
+                msg_type,
+                topic,
+                lambda msg, t=topic: self.received[t].append((time.time(), msg)),
+                qos_for(topic),
+            )
+
+    def first_after(self, topic: str, t: float) -> float | None:
+        return next((rx for rx, _ in self.received[topic] if rx > t), None)
+
+
+def start(name: str, start_time: float, log_dir: Path) -> subprocess.Popen[bytes]:
+    overrides = ["-p", f"start_time:={start_time:.6f}"] if name in ("nav_gyro_sim", "fps") else []
+    if name == "fps":
+        overrides += ["-p", f"speed:={PATH_SPEED}"]
+    command = [
+        sys.executable,
+        "-m",
+        f"uvm_correction.nodes.{name}",
+        "--ros-args",
+        "--params-file",
+        str(PARAMS),
+    ]
+    with (log_dir / f"{name}.log").open("ab") as log:
+        return subprocess.Popen(
+            [*command, *overrides], env=subprocess_env(), cwd=str(REPO_ROOT), stdout=log, stderr=log
+        )
+
+
+def stop(process: subprocess.Popen[bytes], sig: int = signal.SIGINT) -> int:
+    if process.poll() is None:
+        process.send_signal(sig)
+    try:
+        return process.wait(15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+        return -999
+
+
+def joint_jumps(states: list[tuple[float, object]]) -> list[str]:
+    """Consecutive joint_states whose position change needs more than the velocity limit."""
+    jumps = []
+    for (_, a), (_, b) in itertools.pairwise(states):
+        assert isinstance(a, JointState) and isinstance(b, JointState)
+        dt = (b.header.stamp.sec - a.header.stamp.sec) + (
+            b.header.stamp.nanosec - a.header.stamp.nanosec
+        ) * 1e-9
+        step = np.abs(np.asarray(b.position) - np.asarray(a.position))
+        if dt > 0 and np.any(step > VELOCITY_LIMIT * dt * 1.05 + 1e-9):
+            jumps.append(f"{step.max():.4f} rad in {dt:.4f} s")
+    return jumps
+
+
+def eps_trace(probe: Probe, t0: float, t1: float) -> str:
+    """eps [mm] every 0.1 s of receive time in [t0, t1], for failure messages."""
+    rows, next_t = [], t0
+    for rx, msg in probe.received["arm/deviation"]:
+        if t0 <= rx <= t1 and rx >= next_t:
+            v = msg.vector  # type: ignore[attr-defined]
+            rows.append(f"{rx - t0:.2f}s:{1e3 * math.dist((v.x, v.y, v.z), (0, 0, 0)):.2f}")
+            next_t = rx + 0.1
+    return " ".join(rows)
+
+
+def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tmp_path: Path) -> None:
+    start_time = time.time() + 5.0
+    processes = {name: start(name, start_time, tmp_path) for name in PIPELINE}
+    restarts: list[tuple[str, float, float]] = []  # (node, kill time, restart time)
+    try:
+        with ros_context() as ctx:
+            node = rclpy.node.Node("fault_probe", context=ctx)
+            probe = Probe(node)
+            probe.subscribe()
+            executor = make_executor(ctx, node)
+            assert spin_until(
+                executor,
+                lambda: len(probe.received["arm/deviation"]) > 20 and time.time() > start_time + 1.0,
+                40,
+            ), {t: len(v) for t, v in probe.received.items()}
+            for name in PIPELINE:
+                spin_for(executor, 1.0)
+                kill_time = time.time()
+                processes[name].send_signal(signal.SIGKILL)
+                processes[name].wait(5)
+                spin_for(executor, DOWN_TIME)
+                restart_time = time.time()
+                processes[name] = start(name, start_time, tmp_path)
+                topic = OWN_OUTPUT[name]
+                assert spin_until(
+                    executor, lambda t=topic, r=restart_time: probe.first_after(t, r) is not None, 30
+                ), f"{name} did not come back"
+                spin_for(executor, RESUME_LIMIT + 1.0)
+                restarts.append((name, kill_time, restart_time))
+            executor.shutdown()
+            node.destroy_node()
+    finally:
+        codes = {name: stop(p) for name, p in processes.items()}
+    logs = {p.stem: p.read_text(errors="replace")[-2000:] for p in tmp_path.glob("*.log")}
+    assert codes == dict.fromkeys(PIPELINE, 0), (codes, logs)
+
+    for topic, items in probe.received.items():
+        bad = [msg for _, msg in items if not msg_is_finite(msg)]
+        assert not bad, f"{topic}: {len(bad)} non-finite messages, e.g. {bad[0]}"
+
+    resumed: dict[str, float] = {}
+    for name, kill_time, restart_time in restarts:
+        returned = probe.first_after(OWN_OUTPUT[name], restart_time)
+        assert returned is not None
+        tracking = next(
+            (
+                rx
+                for rx, msg in probe.received["arm/deviation"]
+                if rx > returned
+                and math.dist((msg.vector.x, msg.vector.y, msg.vector.z), (0, 0, 0)) < RESUMED_EPS  # type: ignore[attr-defined]
+            ),
+            math.inf,
+        )
+        resumed[name] = tracking - returned
+        assert resumed[name] <= RESUME_LIMIT, (
+            f"after {name} returned: eps not under {RESUMED_EPS * 1e3} mm within {RESUME_LIMIT} s: "
+            + eps_trace(probe, kill_time - 0.2, returned + 2 * RESUME_LIMIT)
+            + "; first after the restart [s after the kill]: "
+            + " ".join(f"{t}={(probe.first_after(t, restart_time) or 0) - kill_time:.2f}" for t in TOPICS)
+        )
+    print("tracking again [s after the restarted node's first message]:", resumed)
+
+    plant_kill, plant_restart = next((k, r) for n, k, r in restarts if n == "arm_plant")
+    states = probe.received["joint_states"]
+    before = [s for s in states if s[0] < plant_kill]
+    after = [s for s in states if s[0] > plant_restart]
+    assert not joint_jumps(before), joint_jumps(before)[:5]
+    assert not joint_jumps(after), joint_jumps(after)[:5]
+    # The restarted plant starts at rest on a command it was given, not somewhere else.
+    first_rx, first_state = after[0]
+    assert isinstance(first_state, JointState)
+    given = [msg for rx, msg in probe.received["ipk/joint_command"] if plant_restart < rx <= first_rx]
+    assert given, "the restarted plant published before any command reached it"
+    miss = min(np.max(np.abs(np.asarray(first_state.position) - np.asarray(m.position))) for m in given)  # type: ignore[attr-defined]
+    assert miss < 0.01, f"the restarted plant's first state is {miss:.4f} rad from every command it was given"
+
+
+@pytest.mark.parametrize("name", [*PIPELINE, "recorder"])
+def test_sigterm_exits_cleanly(name: str, tmp_path: Path) -> None:
+    """SIGTERM (what a process supervisor sends) gives exit status 0 like SIGINT does."""
+    args = ["-p", f"output:={tmp_path / 'bag'}"] if name == "recorder" else []
+    process = subprocess.Popen(
+        [sys.executable, "-m", f"uvm_correction.nodes.{name}", "--ros-args", "--params-file", str(PARAMS)]
+        + args,
+        env=subprocess_env(),
+        cwd=str(REPO_ROOT),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    time.sleep(2.5)
+    assert process.poll() is None, process.stderr.read().decode() if process.stderr else ""
+    code = stop(process, signal.SIGTERM)
+    assert code == 0, process.stderr.read().decode() if process.stderr else ""
+
+
+def test_malformed_params_file_is_a_clean_start_up_error(tmp_path: Path) -> None:
+    """A YAML error in --params-file: exit 2 and rcl's message with the file and line, no traceback."""
+    params = tmp_path / "broken.yaml"
+    params.write_text("cmt:\n  ros__parameters:\n    sensor_timeout: [0.2\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "uvm_correction.nodes.cmt", "--ros-args", "--params-file", str(params)],
+        env=subprocess_env(),
+        cwd=str(REPO_ROOT),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2, result.stderr
+    assert "broken.yaml" in result.stderr and "line" in result.stderr
+    assert "Traceback" not in result.stderr
