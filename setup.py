@@ -15,6 +15,7 @@ NODES = {
     "recorder": "uvm_correction.nodes.recorder:main",
     "replay": "uvm_correction.nodes.replay:main",
     "report": "uvm_correction.nodes.report:main",
+    "composed": "uvm_correction.composed:main",
 }
 TOOLS = {
     "offline_sim": "uvm_correction.offline_sim:main",

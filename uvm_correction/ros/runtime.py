@@ -8,13 +8,17 @@
   or ``UVM_EXECUTOR`` names no executor (message printed to stderr);
 * a node may set ``node.exit_code`` (int) to choose another code.
 
-Executor: ``single`` (rclpy's SingleThreadedExecutor) unless the caller asks
-for another or the environment variable ``UVM_EXECUTOR`` names one:
-``single``, ``multi`` (MultiThreadedExecutor) or ``events``
-(``rclpy.experimental.EventsExecutor``: timers and subscriptions are dispatched
-from C++, which costs less CPU per callback; experimental in Jazzy). Every
-kind is spun by the same ``spin_once`` loop below, so SIGINT/SIGTERM end it
-the same way (the events executor's own ``spin()`` is never used).
+Executor: ``events`` (``rclpy.experimental.EventsExecutor``: timers and
+subscriptions are dispatched from C++) unless the caller asks for another or
+the environment variable ``UVM_EXECUTOR`` names one: ``events``, ``single``
+(rclpy's SingleThreadedExecutor) or ``multi`` (MultiThreadedExecutor). The
+events executor is the default because it costs about half the CPU per
+callback: with it the paper graph's seven processes leave the two cores some
+headroom, with ``single`` they saturate them and scheduling stalls of tens of
+milliseconds put millimetre spikes into eps (README, "Through the node
+graph"). It is experimental in Jazzy; ``UVM_EXECUTOR=single`` is the fallback.
+Every kind is spun by the same ``spin_once`` loop below, so SIGINT/SIGTERM end
+it the same way (the events executor's own ``spin()`` is never used).
 """
 
 from __future__ import annotations
@@ -46,11 +50,15 @@ SPIN_PERIOD = 0.05
 EXECUTOR_ENV = "UVM_EXECUTOR"
 """Environment variable choosing the executor when the caller does not."""
 EXECUTORS = ("single", "multi", "events")
+DEFAULT_EXECUTOR = "events"
 
 
 def executor_kind(requested: str | None = None) -> str:
-    """``requested``, else ``$UVM_EXECUTOR``, else ``"single"``; ValueError for an unknown kind."""
-    kind = requested if requested is not None else (os.environ.get(EXECUTOR_ENV, "").strip() or "single")
+    """``requested``, else ``$UVM_EXECUTOR``, else ``DEFAULT_EXECUTOR``; ValueError for an unknown kind."""
+    if requested is not None:
+        kind = requested
+    else:
+        kind = os.environ.get(EXECUTOR_ENV, "").strip() or DEFAULT_EXECUTOR
     if kind not in EXECUTORS:
         source = "executor" if requested is not None else EXECUTOR_ENV
         raise ValueError(f"{source} must be one of {', '.join(EXECUTORS)}; got {kind!r}")
@@ -79,7 +87,7 @@ def run_node(
     """Run one node in its own process until shutdown; return the exit code.
 
     ``executor`` is ``"single"``, ``"multi"`` or ``"events"``; None takes
-    :func:`executor_kind` (``$UVM_EXECUTOR``, default single). SIGINT and SIGTERM both lead
+    :func:`executor_kind` (``$UVM_EXECUTOR``, default events). SIGINT and SIGTERM both lead
     to a clean shutdown:
     the executor stops, ``node.destroy_node()`` runs (so nodes close files there),
     then the context is shut down.

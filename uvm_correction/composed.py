@@ -1,0 +1,144 @@
+"""``composed``: several of the pipeline's nodes in one process, spun by one executor.
+
+Each node of the graph normally runs as its own process. That costs one
+Python interpreter per node, and every message between two nodes is
+serialised, handed to the DDS transport and woken up in another process.
+Composing nodes that talk to each other at the input rate (``cmt`` -> ``ipk``
+-> ``arm_plant``) saves those wake-ups and the CPU they take on a small
+machine. The price: the nodes share one thread, so one node's long callback
+delays the others, and a crash takes them all down.
+
+Usage::
+
+    composed [NODE ...] --ros-args --params-file config/paper_graph.yaml
+
+``NODE`` is one of :data:`NODE_CLASSES` (default: ``cmt ipk arm_plant``);
+``all`` stands for the whole pipeline ``nav_gyro_sim fps cmt ipk arm_plant``.
+Every node keeps its own class and name, so a params file keyed by node name
+gives each node its own parameters, as with separate processes. A plain
+``-p name:=value`` reaches every node in the process that declares ``name``.
+The executor is the one of :func:`~uvm_correction.ros.runtime.executor_kind`
+(``UVM_EXECUTOR=events|single|multi``, default events).
+
+Exit codes as :func:`~uvm_correction.ros.runtime.run_node`: 0 after SIGINT,
+SIGTERM or a node's own shutdown request; 2 for an unknown node name or a
+parameter error (message on stderr); otherwise the first non-zero
+``node.exit_code``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import signal
+import sys
+import threading
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+
+from uvm_correction.ros.params import ParameterError
+from uvm_correction.ros.runtime import (
+    EXIT_OK,
+    EXIT_PARAMETER_ERROR,
+    SPIN_PERIOD,
+    create_executor,
+    executor_kind,
+)
+
+NODE_CLASSES: dict[str, str] = {
+    "nav_gyro_sim": "uvm_correction.nodes.nav_gyro_sim:NavGyroSim",
+    "fps": "uvm_correction.nodes.fps:Fps",
+    "cmt": "uvm_correction.nodes.cmt:Cmt",
+    "ipk": "uvm_correction.nodes.ipk:Ipk",
+    "arm_plant": "uvm_correction.nodes.arm_plant:ArmPlantNode",
+    "recorder": "uvm_correction.nodes.recorder:Recorder",
+}
+"""Composable nodes: executable name -> ``module:class``."""
+DEFAULT_NODES = ("cmt", "ipk", "arm_plant")
+PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
+
+
+def node_names(argv: list[str]) -> list[str]:
+    """The node names asked for on the command line (ROS arguments removed); ValueError if unknown."""
+    parser = argparse.ArgumentParser(prog="composed", description=__doc__.splitlines()[0])
+    parser.add_argument("nodes", nargs="*", help=f"{', '.join(NODE_CLASSES)} or all")
+    names = parser.parse_args(remove_ros_args(argv)[1:]).nodes or list(DEFAULT_NODES)
+    expanded: list[str] = []
+    for name in names:
+        expanded += list(PIPELINE) if name == "all" else [name]
+    unknown = [name for name in expanded if name not in NODE_CLASSES]
+    if unknown:
+        raise ValueError(f"unknown node(s) {unknown}; choose from {', '.join(NODE_CLASSES)} or all")
+    duplicated = sorted({name for name in expanded if expanded.count(name) > 1})
+    if duplicated:
+        raise ValueError(f"node(s) {duplicated} given twice: two nodes of one name cannot share a process")
+    return expanded
+
+
+def node_class(name: str) -> Callable[[], Node]:
+    """The class of node ``name`` (imported only when asked for); it takes no positional argument."""
+    module, _, cls = NODE_CLASSES[name].partition(":")
+    result: Callable[[], Node] = getattr(importlib.import_module(module), cls)
+    return result
+
+
+def run_composed(argv: list[str]) -> int:
+    """Build the named nodes in one context and spin them with one executor until shutdown."""
+    try:
+        names = node_names(argv)
+        kind = executor_kind()
+    except ValueError as exc:
+        print(f"composed: {exc}", file=sys.stderr)
+        return EXIT_PARAMETER_ERROR
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    nodes: list[Node] = []
+    code = EXIT_OK
+    try:
+        try:
+            for name in names:
+                nodes.append(node_class(name)())
+        except ParameterError as exc:
+            print(f"parameter error: {exc}", file=sys.stderr)
+            code = EXIT_PARAMETER_ERROR
+            return code
+        executor = create_executor(kind)
+        for node in nodes:
+            executor.add_node(node)
+        context = nodes[0].context
+        try:
+            while not stop.is_set() and context.ok():
+                executor.spin_once(timeout_sec=SPIN_PERIOD)
+        except ExternalShutdownException:
+            pass
+        finally:
+            executor.shutdown(timeout_sec=1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for node in reversed(nodes):
+            try:
+                node.destroy_node()
+            except Exception as exc:
+                print(f"error while destroying node {node.get_name()}: {exc}", file=sys.stderr)
+                code = code or 1
+            code = code or int(getattr(node, "exit_code", EXIT_OK))
+        rclpy.try_shutdown()
+    return code
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console entry point ``composed``."""
+    sys.exit(run_composed(args if args is not None else sys.argv))
+
+
+if __name__ == "__main__":
+    main()
