@@ -248,8 +248,8 @@ DEFINITIONS = (
     "  shipped 100 Hz. CPU: utime + stime from `/proc/<pid>/stat` over the window, probe excluded.",
     "- Layouts: `processes` = one process per node (installed executables); `composed2` = `cmt` and",
     "  `ipk` in one `composed` process; `composed3` = `cmt`, `ipk` and `arm_plant` in one;",
-    "  `composed5` = all five in one. Executor: `UVM_EXECUTOR=single` (SingleThreadedExecutor, the",
-    "  default) or `events` (rclpy.experimental.EventsExecutor).",
+    "  `composed5` = all five in one. Executor: `UVM_EXECUTOR=single` (SingleThreadedExecutor) or",
+    "  `events` (rclpy.experimental.EventsExecutor, the nodes' default since these figures showed it).",
     "- Keeps up: fewer than 0.1 % of the targets late or lost. Screening windows are short; the",
     "  sustained figure is a full-window run.",
 )
