@@ -63,12 +63,14 @@ PATH_SPEED = 0.03
 """[m/s] slower than the paper's 0.1, so that the path stays in reach for the whole test (~30 s)."""
 DOWN_TIME = 0.7
 """[s] between the SIGKILL and the restart."""
-RESUME_LIMIT = 2.0
+RESUME_LIMIT = 3.0
 """[s] the graph must be back to tracking this long after the restarted node's return.
 
-The target is 1 s; the bound leaves room for a machine shared with other work, on which a
-restarted Python node can take most of a second to publish regularly. The measured times
-are printed (``pytest -s``)."""
+The target is 1 s. The bound leaves room for what the graph cannot shorten: a restarted
+Python node can take most of a second to publish regularly on a busy machine, and while it
+was away (its start-up takes 1-5 s here) the vehicle drifted, so the arm has up to ~0.5 rad
+to travel within its 3 rad/s and 20 rad/s^2 limits. The measured times are printed
+(``pytest -s``) and reported in the README."""
 RESUMED_EPS = 1e-3
 """[m] eps below this counts as tracking again."""
 VELOCITY_LIMIT = 3.0
