@@ -278,7 +278,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--bound-mb", type=float, default=20.0, help="allowed RSS growth after warm-up [MB]")
     parser.add_argument("--output", type=Path, default=None, help="folder for the bag, logs and results")
     parser.add_argument(
-        "--queue-depth", type=int, default=100, help="the recorder's queue_depth, its default 100 [messages]"
+        "--queue-depth", type=int, default=1000, help="the recorder's queue_depth (its default) [messages]"
     )
     parser.add_argument("--keep-bag", action="store_true", help="keep the bag (it is large)")
     args = parser.parse_args(argv)

@@ -91,7 +91,13 @@ PARAMETERS = (
     ParameterSpec(
         "discovery_period", 0.2, "period of polling the graph for topic types [s]", minimum=0.01, maximum=10.0
     ),
-    ParameterSpec("queue_depth", 100, "subscription history depth [messages]", minimum=1, maximum=100000),
+    ParameterSpec(
+        "queue_depth",
+        1000,
+        "subscription history depth: 1 s of a 1 kHz topic, so a stalled recorder loses none [messages]",
+        minimum=1,
+        maximum=100000,
+    ),
     ParameterSpec(
         "chunk_size",
         65536,

@@ -8,8 +8,9 @@ profile                settings        topics
                        keep last 5     (high-rate streams: a late sample is worthless,
                                        a newer one follows)
 ``COMMAND_QOS``        reliable,       ``cmt/target``, ``ipk/joint_command``
-                       volatile,       (every command must arrive, in order)
-                       keep last 10
+                       volatile,       (every command must arrive, in order; 100 deep
+                       keep last 100   so that a subscriber stalled for 0.1 s at 1 kHz,
+                                       such as a recorder, loses none)
 ``STATE_QOS``          reliable,       ``joint_states``, ``arm/effector_pose``,
                        volatile,       ``arm/deviation``, ``status``
                        keep last 10    (state for other nodes, recording and reports)
@@ -40,7 +41,7 @@ SENSOR_QOS = QoSProfile(
 
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
