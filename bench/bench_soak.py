@@ -37,7 +37,6 @@ import argparse
 import json
 import os
 import re
-import signal
 import struct
 import subprocess
 import sys
@@ -48,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
+from uvm_correction.graph_run import stop_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
@@ -156,22 +157,6 @@ def start_node(name: str, params: Path, overrides: dict[str, str], log_dir: Path
             command, stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=REPO, start_new_session=True
         )
     return NodeProcess(name, process, log)
-
-
-def stop(nodes: list[NodeProcess], timeout: float) -> dict[str, int]:
-    """SIGINT each node, wait for all; kill what does not end within ``timeout`` s."""
-    for node in nodes:
-        if node.process.poll() is None:
-            node.process.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + timeout
-    codes = {}
-    for node in nodes:
-        try:
-            codes[node.name] = node.process.wait(max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            node.process.kill()
-            codes[node.name] = node.process.wait()
-    return codes
 
 
 # --------------------------------------------------------------------------------------------
@@ -327,8 +312,9 @@ def run(args: argparse.Namespace, out: Path) -> tuple[list[NodeProcess], dict[st
             node.sample_rss(time.time() - start_time)
             node.cpu_share = (cpu_seconds(node.process.pid) - node.cpu_start) / args.duration
     finally:
-        codes = stop(nodes[1:], timeout=30.0)  # the recorder goes last, so it sees every message
-        codes.update(stop(nodes[:1], timeout=120.0))
+        # The recorder goes last, so that it sees every message.
+        codes = stop_nodes(nodes[1:], timeout=30.0)  # type: ignore[arg-type]
+        codes.update(stop_nodes(nodes[:1], timeout=120.0))  # type: ignore[arg-type]
     return nodes, codes, start_time
 
 

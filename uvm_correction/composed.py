@@ -30,25 +30,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
-import threading
 from collections.abc import Callable
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from uvm_correction.ros.params import ParameterError
-from uvm_correction.ros.runtime import (
-    EXIT_OK,
-    EXIT_PARAMETER_ERROR,
-    SPIN_PERIOD,
-    create_executor,
-    executor_kind,
-)
+from uvm_correction.ros.runtime import EXIT_PARAMETER_ERROR, executor_kind, run_nodes
 
 NODE_CLASSES: dict[str, str] = {
     "nav_gyro_sim": "uvm_correction.nodes.nav_gyro_sim:NavGyroSim",
@@ -91,48 +79,11 @@ def run_composed(argv: list[str]) -> int:
     """Build the named nodes in one context and spin them with one executor until shutdown."""
     try:
         names = node_names(argv)
-        kind = executor_kind()
+        executor_kind()
     except ValueError as exc:
         print(f"composed: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    nodes: list[Node] = []
-    code = EXIT_OK
-    try:
-        try:
-            for name in names:
-                nodes.append(node_class(name)())
-        except ParameterError as exc:
-            print(f"parameter error: {exc}", file=sys.stderr)
-            code = EXIT_PARAMETER_ERROR
-            return code
-        executor = create_executor(kind)
-        for node in nodes:
-            executor.add_node(node)
-        context = nodes[0].context
-        try:
-            while not stop.is_set() and context.ok():
-                executor.spin_once(timeout_sec=SPIN_PERIOD)
-        except ExternalShutdownException:
-            pass
-        finally:
-            executor.shutdown(timeout_sec=1.0)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        for node in reversed(nodes):
-            try:
-                node.destroy_node()
-            except Exception as exc:
-                print(f"error while destroying node {node.get_name()}: {exc}", file=sys.stderr)
-                code = code or 1
-            code = code or int(getattr(node, "exit_code", EXIT_OK))
-        rclpy.try_shutdown()
-    return code
+    return run_nodes([node_class(name) for name in names], argv)
 
 
 def main(args: list[str] | None = None) -> None:

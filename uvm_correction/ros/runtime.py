@@ -27,7 +27,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 import rclpy
@@ -84,13 +84,24 @@ def run_node(
     *,
     executor: str | None = None,
 ) -> int:
-    """Run one node in its own process until shutdown; return the exit code.
+    """Run one node in its own process until shutdown; return the exit code (see :func:`run_nodes`)."""
+    return run_nodes([node_factory], args, executor=executor)
+
+
+def run_nodes(
+    node_factories: Sequence[Callable[[], Node]],
+    args: list[str] | None = None,
+    *,
+    executor: str | None = None,
+) -> int:
+    """Build the nodes in one context, spin them with one executor until shutdown; return the exit code.
 
     ``executor`` is ``"single"``, ``"multi"`` or ``"events"``; None takes
-    :func:`executor_kind` (``$UVM_EXECUTOR``, default events). SIGINT and SIGTERM both lead
-    to a clean shutdown:
-    the executor stops, ``node.destroy_node()`` runs (so nodes close files there),
-    then the context is shut down.
+    :func:`executor_kind` (``$UVM_EXECUTOR``, default events). SIGINT and
+    SIGTERM both lead to a clean shutdown: the executor stops, every node's
+    ``destroy_node()`` runs (last built first; nodes close files there), then
+    the context is shut down. The code is that of the first node that set a
+    non-zero ``exit_code``.
     """
     if executor is not None:
         kind = executor_kind(executor)  # a wrong argument is the caller's error: ValueError
@@ -111,18 +122,20 @@ def run_node(
         return EXIT_PARAMETER_ERROR
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node: Node | None = None
+    nodes: list[Node] = []
     code = EXIT_OK
     try:
         try:
-            node = node_factory()
+            for factory in node_factories:
+                nodes.append(factory())
         except ParameterError as exc:
             print(f"parameter error: {exc}", file=sys.stderr)
             return EXIT_PARAMETER_ERROR
         exe = create_executor(kind)
-        exe.add_node(node)
+        for node in nodes:
+            exe.add_node(node)
         try:
-            while not stop.is_set() and node.context.ok():
+            while not stop.is_set() and nodes[0].context.ok():
                 exe.spin_once(timeout_sec=SPIN_PERIOD)
         except ExternalShutdownException:
             pass
@@ -133,12 +146,12 @@ def run_node(
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        if node is not None:
+        for node in reversed(nodes):
             try:
                 node.destroy_node()
             except Exception as exc:
-                print(f"error while destroying node: {exc}", file=sys.stderr)
-                code = 1
+                print(f"error while destroying node {node.get_name()}: {exc}", file=sys.stderr)
+                code = code or 1
             code = code or int(getattr(node, "exit_code", EXIT_OK))
         rclpy.try_shutdown()
     return code
