@@ -93,6 +93,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
 from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter
+from uvm_correction.core.sensor_sync import slerp
 
 FloatArray = NDArray[np.float64]
 
@@ -587,43 +588,6 @@ class PointHistory:
         return result
 
 
-def _quaternion_log(q: FloatArray) -> FloatArray:
-    """Rotation vector of the unit quaternion (x, y, z, w), the shorter way round."""
-    v, w = q[:3], float(q[3])
-    if w < 0.0:
-        v, w = -v, -w
-    s = float(np.linalg.norm(v))
-    if s < 1e-12:
-        small: FloatArray = 2.0 * v
-        return small
-    result: FloatArray = 2.0 * math.atan2(s, w) * v / s
-    return result
-
-
-def _quaternion_exp(r: FloatArray) -> FloatArray:
-    """Unit quaternion (x, y, z, w) of the rotation vector ``r``."""
-    angle = float(np.linalg.norm(r))
-    if angle < 1e-12:
-        q = np.array([0.5 * r[0], 0.5 * r[1], 0.5 * r[2], 1.0])
-        small: FloatArray = q / np.linalg.norm(q)
-        return small
-    half = 0.5 * angle
-    return np.concatenate([math.sin(half) * r / angle, [math.cos(half)]])
-
-
-def _multiply(a: FloatArray, b: FloatArray) -> FloatArray:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
-
-
 class PoseHistory:
     """Position [m] and orientation (unit quaternion x, y, z, w) at any time, like :class:`PointHistory`.
 
@@ -691,8 +655,4 @@ class PoseHistory:
         a, b = quaternions._values[i], quaternions._values[j]
         if i == j or f == 0.0:
             return position, a.copy()
-        conjugate_a = np.array([-a[0], -a[1], -a[2], a[3]])
-        delta = _quaternion_log(_multiply(conjugate_a, b))
-        q = _multiply(a, _quaternion_exp(f * delta))
-        result: FloatArray = q / np.linalg.norm(q)
-        return position, result
+        return position, slerp(a, b, f)  # f > 1: on along the same great circle
