@@ -454,3 +454,36 @@ def test_pose_history_extrapolation_bound_can_change() -> None:
     with pytest.raises(ValueError):
         h.max_extrapolation = -1.0
     assert h.max_extrapolation == 0.5
+
+
+def _arrival_run(delay: float, arrival_lag: np.ndarray) -> np.ndarray:
+    """Positions after commands at 100 Hz, each handed over ``arrival_lag[k]`` s after its stamp."""
+    plant = ArmPlant(
+        FeedforwardControl(PARAMS, H), period=H, command_timeout=0.25, command_delay=delay, estimator_degree=3
+    )
+    stamps = np.arange(0.0, 1.0, 0.01)
+    arrivals = np.maximum.accumulate(stamps + arrival_lag)  # one publisher, reliable: in order
+    plant.advance_to(0.0)
+    positions = []
+    for k in range(stamps.size):
+        plant.advance_to(float(arrivals[k]))
+        plant.command(float(stamps[k]), np.array([0.3 * math.sin(2 * stamps[k]), 0.2 * stamps[k], -0.5]))
+    for t in np.arange(1.0, 1.2, 0.01):
+        plant.advance_to(float(t))
+        positions.append(plant.state().position)
+    return np.array(positions)
+
+
+def test_command_delay_makes_the_arm_independent_of_arrival_times() -> None:
+    rng = np.random.default_rng(3)
+    jitter = rng.uniform(0.0, 0.015, 100)  # every command within 15 ms of its stamp
+    prompt = np.full(100, 1e-4)
+    with_delay = (_arrival_run(0.02, prompt), _arrival_run(0.02, jitter))
+    np.testing.assert_array_equal(with_delay[0], with_delay[1])  # to the last bit
+    without = (_arrival_run(0.0, prompt), _arrival_run(0.0, jitter))
+    assert np.max(np.abs(without[0] - without[1])) > 1e-9  # arrival times show without the delay
+
+
+def test_command_delay_must_be_below_the_command_timeout() -> None:
+    with pytest.raises(ValueError, match="command_delay"):
+        ArmPlant(FeedforwardControl(PARAMS, H), period=H, command_timeout=0.1, command_delay=0.1)

@@ -26,6 +26,11 @@ Commands
     reference at ``t_k`` uses only the commands stamped at or before ``t_k``
     (causal in the commands' own time, and independent of their arrival time).
     A command that arrives late (stamp already passed) enters at the next step.
+    With ``command_delay`` D > 0 a command enters at its stamp + D instead:
+    as long as every command arrives within D of its stamp, the plant's states
+    are then a function of the command stream alone, not of when the messages
+    happened to arrive (a jitter buffer: a recorded run and its replay give the
+    same arm), at the price of extrapolating the fit D further.
     Because the estimator extrapolates its fit to ``t_k`` (at most
     ``command_timeout`` beyond the latest stamp), the reference is the command
     stream predicted to the plant's own time: a pipeline latency shorter than
@@ -210,6 +215,7 @@ class ArmPlant:
         max_lead: float = 1.0,
         estimator_window: int = 5,
         estimator_degree: int = 2,
+        command_delay: float = 0.0,
     ) -> None:
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"period must be finite and > 0, got {period!r}")
@@ -217,6 +223,8 @@ class ArmPlant:
             raise ValueError(f"command_timeout must be finite and > 0, got {command_timeout!r}")
         if not (math.isfinite(max_lead) and max_lead >= 0.0):
             raise ValueError(f"max_lead must be finite and >= 0, got {max_lead!r}")
+        if not (math.isfinite(command_delay) and 0.0 <= command_delay < command_timeout):
+            raise ValueError(f"command_delay must be in [0, command_timeout), got {command_delay!r}")
         if not (math.isfinite(max_age) and max_age >= command_timeout):
             raise ValueError(f"max_age must be finite and >= command_timeout, got {max_age!r}")
         self.controller = controller
@@ -227,6 +235,7 @@ class ArmPlant:
         if self.limits.joints != self.joints:
             raise ValueError(f"limits are for {self.limits.joints} joints, the plant has {self.joints}")
         self.command_timeout = float(command_timeout)
+        self.command_delay = float(command_delay)
         self.max_lead = float(max_lead)
         self.max_age = float(max_age)
         self.actuator = DiscreteActuator(self.params, self.period, joints=self.joints)
@@ -234,7 +243,7 @@ class ArmPlant:
             joints=self.joints,
             window=estimator_window,
             degree=estimator_degree,
-            max_extrapolation=self.command_timeout,
+            max_extrapolation=self.command_timeout + self.command_delay,
         )
         lim = self.limits
         self.limiter = ReferenceLimiter(lim.lower, lim.upper, lim.velocity, lim.acceleration, self.period)
@@ -290,11 +299,11 @@ class ArmPlant:
     def set_command_timeout(self, seconds: float) -> None:
         """Change ``command_timeout`` [s] at run time (``max_age`` grows with it if needed)."""
         value = float(seconds)
-        if not (math.isfinite(value) and value > 0.0):
-            raise ValueError(f"command_timeout must be finite and > 0, got {seconds!r}")
+        if not (math.isfinite(value) and value > self.command_delay):
+            raise ValueError(f"command_timeout must be finite and > command_delay, got {seconds!r}")
         self.command_timeout = value
         self.max_age = max(self.max_age, value)
-        self.estimator.max_extrapolation = value
+        self.estimator.max_extrapolation = value + self.command_delay
 
     @property
     def latest_stamp(self) -> float:
@@ -443,13 +452,14 @@ class ArmPlant:
         return self._q.copy()
 
     def _current_reference(self, now: float) -> Reference:
-        while self._queue and self._queue[0][0] <= now:
+        due = now - self.command_delay
+        while self._queue and self._queue[0][0] <= due:
             stamp, q = self._queue.popleft()
             if self._hold_position is not None and stamp > self._applied_stamp + self.max_age:
                 self.estimator.reset()  # a new stream: do not fit it together with the old one
             self.estimator.add(stamp, q)
             self._applied_stamp = stamp
-        fresh = len(self.estimator) > 0 and now <= self._applied_stamp + self.command_timeout
+        fresh = len(self.estimator) > 0 and due <= self._applied_stamp + self.command_timeout
         if fresh:
             self._hold_position = None
             self.hold_reason = HoldReason.NONE

@@ -247,6 +247,15 @@ PARAMETERS = (
         maximum=1.0,
     ),
     ParameterSpec(
+        "command_delay",
+        0.0,
+        "each joint command enters the reference at its stamp + this: with every command arriving "
+        "within it, the arm's motion depends on the command stream only, not on arrival times [s]",
+        minimum=0.0,
+        maximum=0.2,
+        read_only=True,
+    ),
+    ParameterSpec(
         "reference_degree",
         2,
         "degree of the reference estimator's polynomial: 3 follows q*'' of clean 100 Hz commands "
@@ -384,6 +393,11 @@ class ArmPlantNode(Node):
             np.full(len(self.joint_names), float(p["acceleration_limit"])),  # type: ignore[arg-type]
         )
         command_timeout = float(p["command_timeout"])  # type: ignore[arg-type]
+        if float(p["command_delay"]) >= command_timeout:  # type: ignore[arg-type]
+            raise ParameterError(
+                f"parameter 'command_delay' = {p['command_delay']}: must be less than "
+                f"command_timeout = {command_timeout} s"
+            )
         self.plant = ArmPlant(
             controller,
             period=period,
@@ -395,6 +409,7 @@ class ArmPlantNode(Node):
             max_age=max(MAX_COMMAND_AGE, command_timeout),
             estimator_window=int(p["reference_window"]),  # type: ignore[call-overload]
             estimator_degree=int(p["reference_degree"]),  # type: ignore[call-overload]
+            command_delay=float(p["command_delay"]),  # type: ignore[arg-type]
         )
         self.max_catch_up_steps = max(1, round(MAX_CATCH_UP / period))
         self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
@@ -449,7 +464,13 @@ class ArmPlantNode(Node):
                 check.last_ns = stream.stamps.last_ns
                 stream.stamps = check
         if "command_timeout" in changed:
-            self.plant.set_command_timeout(float(changed["command_timeout"]))  # type: ignore[arg-type]
+            try:
+                self.plant.set_command_timeout(float(changed["command_timeout"]))  # type: ignore[arg-type]
+            except ValueError as exc:
+                self.get_logger().error(
+                    f"parameter 'command_timeout' not applied ({exc}); "
+                    f"the plant keeps {self.plant.command_timeout} s"
+                )
         if "max_extrapolation" in changed:
             self.max_extrapolation = float(changed["max_extrapolation"])  # type: ignore[arg-type]
             self.truth.max_extrapolation = self.max_extrapolation
