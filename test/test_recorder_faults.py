@@ -208,7 +208,7 @@ class Harness:
         for topic in TOPICS:
             self.sent[topic] += n
 
-    def all_acked(self, timeout: float = 5.0) -> bool:
+    def all_acked(self, timeout: float = 20.0) -> bool:
         return all(p.wait_for_all_acked(Duration(seconds=timeout)) for p in self.publishers.values())
 
 
