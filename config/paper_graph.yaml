@@ -48,7 +48,8 @@ arm_plant:
     command_timeout: 0.25 # [s] hold only after this long without a command
     reference_window: 5   # [samples] reference estimator
     reference_degree: 3   # cubic fit: no lag in q*'' at 100 Hz commands (bench/gap_analysis.py)
-    command_delay: 0.02   # [s] commands enter at stamp + 20 ms: the arm then depends on the command stream only
+    command_delay: 0.0    # [s] 0.02 makes the arm a function of the command stream only (replays reproduce
+                          # runs) but, measured, more sensitive to scheduling stalls: README, node graph
     control_law: feedforward
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]

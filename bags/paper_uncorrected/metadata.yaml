@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 13459957267
+    nanoseconds: 13467707358
   files:
   - duration:
-      nanoseconds: 13459957267
-    message_count: 12864
+      nanoseconds: 13467707358
+    message_count: 12884
     path: paper_uncorrected.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797232388982074942
-  message_count: 12864
+      nanoseconds_since_epoch: 1797233426772368520
+  message_count: 12884
   relative_file_paths:
   - paper_uncorrected.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797232388982074942
+    nanoseconds_since_epoch: 1797233426772368520
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 674
+  - message_count: 675
     topic_metadata:
       name: /nav/pose
       offered_qos_profiles:
@@ -42,7 +42,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1348
+  - message_count: 1349
     topic_metadata:
       name: /gyro/imu
       offered_qos_profiles:
@@ -65,7 +65,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 1347
+  - message_count: 1350
     topic_metadata:
       name: /truth/vehicle_pose
       offered_qos_profiles:
@@ -88,7 +88,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1346
+  - message_count: 1350
     topic_metadata:
       name: /truth/imu
       offered_qos_profiles:
@@ -111,7 +111,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 1347
+  - message_count: 1350
     topic_metadata:
       name: /fps/target
       offered_qos_profiles:
@@ -134,7 +134,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1346
+  - message_count: 1348
     topic_metadata:
       name: /cmt/target
       offered_qos_profiles:
@@ -157,7 +157,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1354
+  - message_count: 1348
     topic_metadata:
       name: /ipk/joint_command
       offered_qos_profiles:
@@ -180,7 +180,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1340
+  - message_count: 1347
     topic_metadata:
       name: /joint_states
       offered_qos_profiles:
@@ -203,7 +203,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1340
+  - message_count: 1346
     topic_metadata:
       name: /arm/effector_pose
       offered_qos_profiles:
@@ -249,7 +249,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
         RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-  - message_count: 82
+  - message_count: 81
     topic_metadata:
       name: /status
       offered_qos_profiles:
