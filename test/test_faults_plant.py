@@ -21,14 +21,15 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from ros_helpers import spin_for
 from test_node_arm_plant import NAMES, NS, Q_COMMAND, QUATERNION, STEP_NS, Graph, plant_graph
 
+from uvm_correction.core.stamp_check import FaultLog
 from uvm_correction.nodes.arm_plant import (
     COMMAND,
     INPUTS,
     TARGET,
     TRUTH_IMU,
     TRUTH_POSE,
+    WARN_THROTTLE,
     ArmPlantNode,
-    WarningLog,
 )
 from uvm_correction.ros.conversions import imu_to_msg, joint_state_to_msg
 
@@ -260,7 +261,7 @@ def shared() -> Iterator[Graph]:
 def table_graph(shared: Graph) -> Graph:
     """The shared node with a fresh warning log and no recent refusal (each row stands alone)."""
     node = shared.node
-    node.warnings = WarningLog(node.get_logger())
+    node.warnings = FaultLog(node.get_logger().warning, throttle=WARN_THROTTLE, keep=200)
     for stream in node.inputs.values():
         stream.last_rejected = -math.inf
     shared.step()
@@ -323,7 +324,7 @@ def test_warnings_are_throttled_per_topic_and_field_and_reach_the_ros_log(
     graph: Graph, capfd: pytest.CaptureFixture[str]
 ) -> None:
     node = graph.node
-    node.warnings.period = 0.5  # [s] shorter than the node's 1 s, to keep the test short
+    node.warnings.throttle = 0.5  # [s] shorter than the node's 1 s, to keep the test short
     graph.advance(0.02)
     nan = next(f for f in FAULTS if f.id == "ipk-joint-command-nan-in-position")
     frame = next(f for f in FAULTS if f.id == "ipk-joint-command-unexpected-frame-id")
@@ -337,7 +338,7 @@ def test_warnings_are_throttled_per_topic_and_field_and_reach_the_ros_log(
     spin_for(graph.executor, 0.55)
     inject(graph, nan)
     lines = graph.warned("field position[1] = nan")
-    assert len(lines) == 2 and lines[1].endswith("(9 more like it since the last one)")
+    assert len(lines) == 2 and lines[1].endswith("(and 9 more since the last report)")
     graph.step()
     err = capfd.readouterr().err  # rclpy's console log of this process
     for line in graph.warned("rejected"):

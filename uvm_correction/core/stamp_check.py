@@ -135,6 +135,8 @@ class FaultLog:
         """The last lines emitted, oldest first."""
         self.counts: dict[str, int] = {}
         """Occurrences per key, emitted or not."""
+        self.suppressed = 0
+        """Occurrences held back by the throttle so far, all keys."""
         self._emitted_at: dict[str, float] = {}
         self._suppressed: dict[str, int] = {}
         self._seen_at: dict[str, float] = {}
@@ -149,6 +151,7 @@ class FaultLog:
         last = self._emitted_at.get(key)
         if last is not None and now - last < self.throttle:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
+            self.suppressed += 1
             return False
         suppressed = self._suppressed.pop(key, 0)
         line = text if not suppressed else f"{text} (and {suppressed} more since the last report)"

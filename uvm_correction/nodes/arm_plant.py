@@ -75,7 +75,7 @@ Stale truth: never extrapolated beyond ``max_extrapolation``
     the torques for a still base. Publishing resumes with the next fresh sample.
 
 Input checks (every subscription; each refusal is a warning naming topic,
-field and value, throttled per topic and field, see :class:`WarningLog`)
+field and value, throttled per topic and field, see :class:`~uvm_correction.core.stamp_check.FaultLog`)
     - NaN or Inf in any numeric field;
     - frame id: ``world_frame`` for truth/vehicle_pose and fps/target,
       ``body_frame`` for truth/imu, empty for ipk/joint_command (joint space
@@ -121,8 +121,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -131,7 +129,6 @@ import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from numpy.typing import NDArray
-from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -142,7 +139,7 @@ from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
 from uvm_correction.core.plant import ArmPlant, HoldReason, PlantLimits, PointHistory, PoseHistory
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
-from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, StampCheck
+from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     NS_PER_S,
@@ -300,49 +297,6 @@ def rotation_to_quaternion(rotation: FloatArray) -> FloatArray:
     return result
 
 
-class WarningLog:
-    """Warnings through a node's logger, throttled per key; the emitted lines are kept in :attr:`recent`.
-
-    Why not rclpy's ``throttle_duration_sec``: it throttles per call site, so
-    one fault would hide every other fault logged through the same line. Here
-    each key (topic and field) has its own throttle; a line emitted after
-    suppressed ones says how many. :attr:`recent` lets the status and tests
-    see what was logged.
-    """
-
-    def __init__(
-        self,
-        logger: RcutilsLogger,
-        period: float = WARN_THROTTLE,
-        keep: int = 200,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
-        self._logger = logger
-        self.period = float(period)
-        self._clock = clock
-        self._last: dict[str, float] = {}
-        self._pending: dict[str, int] = {}
-        self.recent: deque[str] = deque(maxlen=keep)
-        """The last emitted warnings, oldest first."""
-        self.suppressed = 0
-        """Warnings held back by the throttle so far."""
-
-    def warn(self, key: str, text: str) -> bool:
-        """Log ``text`` unless ``key`` was logged less than ``period`` [s] ago; True if logged."""
-        now = self._clock()
-        last = self._last.get(key)
-        if last is not None and now - last < self.period:
-            self._pending[key] = self._pending.get(key, 0) + 1
-            self.suppressed += 1
-            return False
-        more = self._pending.pop(key, 0)
-        line = f"{text} ({more} more like it since the last one)" if more else text
-        self._last[key] = now
-        self._logger.warning(line)
-        self.recent.append(line)
-        return True
-
-
 @dataclass
 class InputStream:
     """One subscribed topic: its resolved name, stamp check and counters."""
@@ -418,7 +372,7 @@ class ArmPlantNode(Node):
         self.specific_force = PointHistory(max_extrapolation=self.max_extrapolation)
         self.desired = PointHistory(max_extrapolation=self.max_extrapolation)
         self.water = WaterProperties()
-        self.warnings = WarningLog(self.get_logger())
+        self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE, keep=200)
         self._epoch_ns: int | None = None
         self._last_clock_ns: int | None = None
         self.counts = {"ticks": 0, "published": 0, "effector poses": 0, "deviations": 0, "clock jumps": 0}
