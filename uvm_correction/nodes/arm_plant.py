@@ -412,11 +412,8 @@ class ArmPlantNode(Node):
     def _on_parameters(self, changed: dict[str, object]) -> None:
         """Apply accepted runtime changes (the refused ones never reach here)."""
         if "max_stamp_future" in changed:
-            seconds = float(changed["max_stamp_future"])  # type: ignore[arg-type]
             for stream in self.inputs.values():
-                check = StampCheck(stream.name, seconds)
-                check.last_ns = stream.stamps.last_ns
-                stream.stamps = check
+                stream.stamps.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
         if "command_timeout" in changed:
             try:
                 self.plant.set_command_timeout(float(changed["command_timeout"]))  # type: ignore[arg-type]
