@@ -36,7 +36,7 @@ from collections.abc import Callable
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from uvm_correction.ros.runtime import EXIT_PARAMETER_ERROR, executor_kind, run_nodes
+from uvm_correction.ros.runtime import EXIT_PARAMETER_ERROR, run_nodes
 
 NODE_CLASSES: dict[str, str] = {
     "nav_gyro_sim": "uvm_correction.nodes.nav_gyro_sim:NavGyroSim",
@@ -79,7 +79,6 @@ def run_composed(argv: list[str]) -> int:
     """Build the named nodes in one context and spin them with one executor until shutdown."""
     try:
         names = node_names(argv)
-        executor_kind()
     except ValueError as exc:
         print(f"composed: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
