@@ -10,7 +10,10 @@ The graph runs under a namespace of its own, so that other graphs sharing
 the ROS domain on this machine cannot reach the probe; the file is then
 ``config/paper_graph.yaml`` with its node sections keyed by the nodes' full
 names. The shipped file as it is reaches each node too (a second test). Bad
-node names and a bad ``UVM_EXECUTOR`` exit with code 2.
+node names and a bad ``UVM_EXECUTOR`` exit with code 2. The topics between
+the nodes are served in-process (the probe, outside, still gets
+``ipk/joint_command`` and ``arm/deviation`` from DDS), or with
+``--no-intra-process`` through DDS.
 """
 
 from __future__ import annotations
@@ -96,11 +99,18 @@ def assert_file_rates(lines: list[str]) -> None:
     assert "gyro/imu at 100 Hz" in sim, sim
 
 
-@pytest.mark.parametrize("executor", ["single", "events"])
-def test_whole_pipeline_in_one_process_tracks_and_stops_on_sigint(executor: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("executor", "intra_process"), [("single", True), ("events", True), ("events", False)]
+)
+def test_whole_pipeline_in_one_process_tracks_and_stops_on_sigint(
+    executor: str, intra_process: bool, tmp_path: Path
+) -> None:
     namespace = f"/composed_test_{os.getpid()}"
     params = namespaced_params(tmp_path, namespace)
-    graph = Composed(tmp_path / "composed.log", "all", executor=executor, params=params, ns=namespace)
+    options = () if intra_process else ("--no-intra-process",)
+    graph = Composed(
+        tmp_path / "composed.log", "all", *options, executor=executor, params=params, ns=namespace
+    )
     try:
         with ros_context() as ctx:
             probe = Node("composed_probe", namespace=namespace, context=ctx)
@@ -128,6 +138,9 @@ def test_whole_pipeline_in_one_process_tracks_and_stops_on_sigint(executor: str,
         assert float(np.median(eps[-50:])) < EPS_LIMIT
         assert graph.interrupt() == 0, graph.output()[-3000:]
         assert_file_rates(graph.started_lines())
+        routes = [line for line in graph.output().splitlines() if "in-process:" in line]
+        # cmt's three inputs, cmt -> ipk, ipk -> plant, the plant's truth and path inputs
+        assert len(routes) == (7 if intra_process else 0), routes
     finally:
         graph.kill()
 

@@ -10,12 +10,17 @@ delays the others, and a crash takes them all down.
 
 Usage::
 
-    composed [NODE ...] --ros-args --params-file config/paper_graph.yaml
+    composed [NODE ...] [--no-intra-process] --ros-args --params-file config/paper_graph.yaml
 
 ``NODE`` is one of :data:`NODE_CLASSES` (default: ``cmt ipk arm_plant``);
 ``all`` stands for the whole pipeline ``nav_gyro_sim fps cmt ipk arm_plant``.
-Every node keeps its own class and name, so a params file keyed by node name
-gives each node its own parameters, as with separate processes. A plain
+Topics that one of the nodes publishes to another are delivered in-process,
+without DDS (:mod:`uvm_correction.ros.intra_process`), and written to DDS
+only while a subscriber outside the process listens; ``--no-intra-process``
+sends them through DDS as between processes.
+
+Every node keeps its own class and name, so a params file keyed by node
+name gives each node its own parameters, as with separate processes. A plain
 ``-p name:=value`` reaches every node in the process that declares ``name``.
 The executor is the one of :func:`~uvm_correction.ros.runtime.executor_kind`
 (``UVM_EXECUTOR=events|single|multi``, default events).
@@ -51,11 +56,20 @@ DEFAULT_NODES = ("cmt", "ipk", "arm_plant")
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
 
 
-def node_names(argv: list[str]) -> list[str]:
-    """The node names asked for on the command line (ROS arguments removed); ValueError if unknown."""
+def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="composed", description=__doc__.splitlines()[0])
     parser.add_argument("nodes", nargs="*", help=f"{', '.join(NODE_CLASSES)} or all")
-    names = parser.parse_args(remove_ros_args(argv)[1:]).nodes or list(DEFAULT_NODES)
+    parser.add_argument(
+        "--no-intra-process",
+        action="store_true",
+        help="topics between the nodes go through DDS, as between processes",
+    )
+    return parser.parse_args(remove_ros_args(argv)[1:])
+
+
+def node_names(argv: list[str]) -> list[str]:
+    """The node names asked for on the command line (ROS arguments removed); ValueError if unknown."""
+    names = _parse(argv).nodes or list(DEFAULT_NODES)
     expanded: list[str] = []
     for name in names:
         expanded += list(PIPELINE) if name == "all" else [name]
@@ -82,7 +96,8 @@ def run_composed(argv: list[str]) -> int:
     except ValueError as exc:
         print(f"composed: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
-    return run_nodes([node_class(name) for name in names], argv)
+    intra_process = not _parse(argv).no_intra_process
+    return run_nodes([node_class(name) for name in names], argv, intra_process=intra_process)
 
 
 def main(args: list[str] | None = None) -> None:

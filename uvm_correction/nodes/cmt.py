@@ -160,19 +160,24 @@ class Cmt(Node):
         self._target_sub = self.create_subscription(PoseStamped, "fps/target", self._on_target, SENSOR_QOS)
         self._nav_sub = self.create_subscription(PoseStamped, "nav/pose", self._on_nav, SENSOR_QOS)
         self._gyro_sub = self.create_subscription(Imu, "gyro/imu", self._on_gyro, SENSOR_QOS)
-        self._topics = {"position": self._nav_sub.topic_name, "attitude": self._gyro_sub.topic_name}
+        # Resolved names, kept: they name the inputs in every message, and in a composed process
+        # the subscriptions may be served in-process with their DDS readers destroyed.
+        self._target_topic = self._target_sub.topic_name
+        self._nav_topic = self._nav_sub.topic_name
+        self._gyro_topic = self._gyro_sub.topic_name
+        self._topics = {"position": self._nav_topic, "attitude": self._gyro_topic}
         max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
         self.stamp_checks = {
-            sub.topic_name: StampCheck(sub.topic_name, max_future)
-            for sub in (self._target_sub, self._nav_sub, self._gyro_sub)
+            topic: StampCheck(topic, max_future)
+            for topic in (self._target_topic, self._nav_topic, self._gyro_topic)
         }
         self.status = StatusReporter(self, self._status_values)
-        waiting = f"waiting for {self._target_sub.topic_name}"
+        waiting = f"waiting for {self._target_topic}"
         self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, waiting)
         self._refresh_status()
         self.create_timer(STATUS_CHECK_PERIOD, self._refresh_status)
         self.get_logger().info(
-            f"correcting {self._target_sub.topic_name} -> {self._publisher.topic_name} "
+            f"correcting {self._target_topic} -> {self._publisher.topic_name} "
             f"(correction {'enabled' if self.correction_enabled else 'disabled'})"
         )
 
@@ -245,7 +250,7 @@ class Cmt(Node):
         return int(self.get_clock().now().nanoseconds)
 
     def _on_nav(self, msg: PoseStamped) -> None:
-        topic = self._nav_sub.topic_name
+        topic = self._nav_topic
         pose = pose_from_msg(msg)
         if self._admit(topic, msg, self.world_frame, pose.quaternion, "pose.orientation") is None:
             return
@@ -254,7 +259,7 @@ class Cmt(Node):
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
     def _on_gyro(self, msg: Imu) -> None:
-        topic = self._gyro_sub.topic_name
+        topic = self._gyro_topic
         imu = imu_from_msg(msg)
         extra = None
         if imu.orientation_covariance[0] == -1.0:
@@ -267,7 +272,7 @@ class Cmt(Node):
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
     def _on_target(self, msg: PoseStamped) -> None:
-        topic = self._target_sub.topic_name
+        topic = self._target_topic
         target = pose_from_msg(msg)
         if self._admit(topic, msg, self.world_frame, target.quaternion, "pose.orientation") is None:
             return

@@ -41,6 +41,7 @@ from rclpy.executors import (
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from uvm_correction.ros.intra_process import connect as intra_process_connect
 from uvm_correction.ros.params import ParameterError
 
 EXIT_OK = 0
@@ -93,8 +94,13 @@ def run_nodes(
     args: list[str] | None = None,
     *,
     executor: str | None = None,
+    intra_process: bool = False,
 ) -> int:
     """Build the nodes in one context, spin them with one executor until shutdown; return the exit code.
+
+    ``intra_process``: serve the topics one of these nodes publishes to
+    another in-process (:mod:`uvm_correction.ros.intra_process`), except
+    with the ``multi`` executor.
 
     ``executor`` is ``"single"``, ``"multi"`` or ``"events"``; None takes
     :func:`executor_kind` (``$UVM_EXECUTOR``, default events). SIGINT and
@@ -131,6 +137,13 @@ def run_nodes(
         except ParameterError as exc:
             print(f"parameter error: {exc}", file=sys.stderr)
             return EXIT_PARAMETER_ERROR
+        if intra_process and len(nodes) > 1:
+            if kind == "multi":
+                nodes[0].get_logger().info(
+                    "multi-threaded executor: topics between these nodes go through DDS"
+                )
+            else:
+                intra_process_connect(nodes)
         exe = create_executor(kind)
         for node in nodes:
             exe.add_node(node)
