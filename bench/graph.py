@@ -61,9 +61,20 @@ LAYOUTS: dict[str, tuple[tuple[str, ...], ...]] = {
     "processes": (("nav_gyro_sim",), ("fps",), ("cmt",), ("ipk",), ("arm_plant",)),
     "composed2": (("nav_gyro_sim",), ("fps",), ("cmt", "ipk"), ("arm_plant",)),
     "composed3": (("nav_gyro_sim",), ("fps",), ("cmt", "ipk", "arm_plant")),
+    "composed4": (("nav_gyro_sim", "fps", "cmt", "ipk"), ("arm_plant",)),
     "composed5": (("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant"),),
 }
-"""Processes of each layout: one node each, or several in one ``composed`` process."""
+"""Processes of each layout: one node each, or several in one ``composed`` process. A composed
+process serves the topics between its nodes in-process; the layout's name with :data:`DDS_SUFFIX`
+runs it with ``--no-intra-process`` (every topic through DDS)."""
+DDS_SUFFIX = "-dds"
+
+
+def layout_groups(layout: str) -> tuple[tuple[tuple[str, ...], ...], list[str]]:
+    """The process groups of ``layout`` and the extra ``composed`` options; KeyError if unknown."""
+    if layout.endswith(DDS_SUFFIX):
+        return LAYOUTS[layout[: -len(DDS_SUFFIX)]], ["--no-intra-process"]
+    return LAYOUTS[layout], []
 HOPS = 3
 """Transport hops from fps to the probe: fps/target, cmt/target, ipk/joint_command."""
 SETTLE = 4.0
@@ -173,9 +184,11 @@ def _start_graph(
     config: GraphConfig, params: Path, namespace: str, env: dict[str, str], log_dir: Path
 ) -> list[Proc]:
     procs = []
-    for group in LAYOUTS[config.layout]:
+    groups, composed_options = layout_groups(config.layout)
+    for group in groups:
         single = len(group) == 1
-        command = [str(executable(group[0]))] if single else [str(executable("composed")), *group]
+        composed = [str(executable("composed")), *group, *composed_options]
+        command = [str(executable(group[0]))] if single else composed
         command += ["--ros-args", "--params-file", str(params), "-r", f"__ns:={namespace}"]
         procs.append(start("+".join(group), command, env, log_dir))
     if config.record is not None:

@@ -124,6 +124,22 @@ def test_kinematics_with_a_speed_expression_and_a_3d_curve():
     assert position.shape == velocity.shape == acceleration.shape == (7, 3)
 
 
+@pytest.mark.parametrize(
+    "speed",
+    [SpeedProfile.ramped(0.1, 1.0), SpeedProfile.from_expression("0.1 + 0.05*sin(2*t)")],
+    ids=["ramp", "expression"],
+)
+def test_scalar_kinematics_equal_the_array_kinematics(speed: SpeedProfile) -> None:
+    trajectory = ProgramTrajectory(
+        compile_expression("0.2*y + 0.1*sin(3*y)"), compile_expression("0.5*y**2"), speed
+    )
+    rng = np.random.default_rng(3)
+    for t, y in zip(rng.uniform(0.0, 2.0, 50), rng.uniform(-1.0, 1.0, 50), strict=True):
+        for scalar, array in zip(trajectory.kinematics_at(t, y), trajectory.kinematics(t, y), strict=True):
+            assert scalar.shape == array.shape == (3,)
+            np.testing.assert_allclose(scalar, array, rtol=1e-13, atol=1e-15)
+
+
 def _normals(trajectory: ProgramTrajectory, y: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     _, c1, _ = trajectory._curve_jets(y)
     tangent = c1 / np.linalg.norm(c1, axis=1, keepdims=True)

@@ -16,7 +16,11 @@ from numpy.typing import ArrayLike, NDArray
 def correct(target_world: ArrayLike, vehicle_position: ArrayLike, rotation: ArrayLike) -> NDArray[np.float64]:
     """Body-frame target ``R^T (P - Pc)`` [m]."""
     offset = np.asarray(target_world, dtype=float) - np.asarray(vehicle_position, dtype=float)
-    return np.einsum("...ji,...j->...i", np.asarray(rotation, dtype=float), offset)
+    r = np.asarray(rotation, dtype=float)
+    if r.ndim == 2 and offset.ndim == 1:  # one sample, the node's case: a plain product is cheapest
+        corrected: NDArray[np.float64] = offset @ r
+        return corrected
+    return np.einsum("...ji,...j->...i", r, offset)
 
 
 def uncorrect(

@@ -202,15 +202,21 @@ def integrate_body_rate(
 
 def check_quaternion(quaternion: ArrayLike, tolerance: float = QUATERNION_NORM_TOLERANCE) -> str:
     """Empty string if ``quaternion`` is finite with norm within ``tolerance`` of 1, else a reason."""
-    q = np.asarray(quaternion, dtype=float).reshape(-1)
-    if q.shape != (4,):
-        return f"quaternion must have 4 elements, got {q.size}"
-    if not np.all(np.isfinite(q)):
-        return f"quaternion is not finite: {q.tolist()}"
-    norm = float(np.linalg.norm(q))
+    values = _floats(quaternion)
+    if len(values) != 4:
+        return f"quaternion must have 4 elements, got {len(values)}"
+    if not all(map(math.isfinite, values)):
+        return f"quaternion is not finite: {values}"
+    norm = math.hypot(*values)
     if abs(norm - 1.0) > tolerance:
-        return f"quaternion norm {norm:.6g} is not 1 (tolerance {tolerance:g}): {q.tolist()}"
+        return f"quaternion norm {norm:.6g} is not 1 (tolerance {tolerance:g}): {values}"
     return ""
+
+
+def _floats(value: ArrayLike) -> list[float]:
+    """``value`` flattened to plain floats: the per-sample checks on them are cheaper than numpy's."""
+    values: list[float] = np.asarray(value, dtype=float).reshape(-1).tolist()
+    return values
 
 
 @dataclass(frozen=True)
@@ -234,12 +240,12 @@ def repair_quaternion(
     too seldom) and its direction is still the rotation it meant; further off, the
     direction cannot be trusted, and a zero quaternion is no rotation at all.
     """
-    q = np.asarray(quaternion, dtype=float).reshape(-1)
-    if q.shape != (4,):
-        return QuaternionRepair(None, math.nan, False, f"quaternion must have 4 elements, got {q.size}")
-    if not np.all(np.isfinite(q)):
-        return QuaternionRepair(None, math.nan, False, f"quaternion is not finite: {q.tolist()}")
-    norm = float(np.linalg.norm(q))
+    values = _floats(quaternion)
+    if len(values) != 4:
+        return QuaternionRepair(None, math.nan, False, f"quaternion must have 4 elements, got {len(values)}")
+    if not all(map(math.isfinite, values)):
+        return QuaternionRepair(None, math.nan, False, f"quaternion is not finite: {values}")
+    norm = math.hypot(*values)
     if norm == 0.0:
         return QuaternionRepair(None, norm, False, "zero quaternion (no rotation)")
     deviation = abs(norm - 1.0)
@@ -249,7 +255,7 @@ def repair_quaternion(
         )
     repaired = deviation > QUATERNION_UNIT_TOLERANCE
     reason = f"quaternion norm {norm:.9g} normalised to 1" if repaired else ""
-    return QuaternionRepair(q / norm, norm, repaired, reason)
+    return QuaternionRepair(np.array(values) / norm, norm, repaired, reason)
 
 
 def _seconds(ns: int) -> str:
@@ -416,26 +422,26 @@ class SensorSync:
 
     def add_position(self, stamp_ns: int, position: ArrayLike) -> Admission:
         """Offer a navigation sample: Pc [m] in the world frame at ``stamp_ns``."""
-        p = np.array(position, dtype=float).reshape(-1)
-        if p.shape != (3,):
-            return Admission(False, f"position must have 3 elements, got {p.size}")
-        if not np.all(np.isfinite(p)):
-            return Admission(False, f"position is not finite: {p.tolist()}")
-        return self._position.admit(stamp_ns, (p,))
+        p = _floats(position)
+        if len(p) != 3:
+            return Admission(False, f"position must have 3 elements, got {len(p)}")
+        if not all(map(math.isfinite, p)):
+            return Admission(False, f"position is not finite: {p}")
+        return self._position.admit(stamp_ns, (np.array(p),))
 
     def add_attitude(self, stamp_ns: int, quaternion: ArrayLike, angular_velocity: ArrayLike) -> Admission:
         """Offer a gyro sample: R of eq. (4) as (x, y, z, w) and body rates [rad/s]."""
         reason = check_quaternion(quaternion)
         if reason:
             return Admission(False, reason)
-        w = np.array(angular_velocity, dtype=float).reshape(-1)
-        if w.shape != (3,):
-            return Admission(False, f"angular velocity must have 3 elements, got {w.size}")
-        if not np.all(np.isfinite(w)):
-            return Admission(False, f"angular velocity is not finite: {w.tolist()}")
-        q = np.array(quaternion, dtype=float).reshape(-1)
-        q = canonical_quaternion(q / np.linalg.norm(q))
-        return self._attitude.admit(stamp_ns, (q, w))
+        w = _floats(angular_velocity)
+        if len(w) != 3:
+            return Admission(False, f"angular velocity must have 3 elements, got {len(w)}")
+        if not all(map(math.isfinite, w)):
+            return Admission(False, f"angular velocity is not finite: {w}")
+        q = _floats(quaternion)
+        scale = (1.0 if q[3] >= 0.0 else -1.0) / math.hypot(*q)  # unit, w >= 0 (canonical)
+        return self._attitude.admit(stamp_ns, (np.array(q) * scale, np.array(w)))
 
     def clear(self) -> None:
         """Forget all samples (e.g. after the clock jumped back)."""

@@ -119,6 +119,15 @@ class SpeedProfile:
         u = min(max(t / self.ramp_time, 0.0), 1.0)
         return self.speed * u**3 * (10.0 + u * (-15.0 + 6.0 * u))
 
+    def derivative_at(self, t: float) -> float:
+        """Scalar fast path of :meth:`derivative`."""
+        if self._expression is not None:
+            return self._expression.derivatives_at(t)[1]
+        if self.ramp_time == 0.0:
+            return 0.0
+        u = min(max(t / self.ramp_time, 0.0), 1.0)
+        return self.speed * 30.0 * u**2 * (1.0 - u) ** 2 / self.ramp_time
+
     def travelled(self, times: FloatArray, max_step: float = DEFAULT_MAX_STEP) -> FloatArray:
         """``s(t) = int_{times[0]}^{t} v dt`` [m] at each of the increasing ``times``.
 
@@ -297,6 +306,22 @@ class ProgramTrajectory:
         velocity = np.stack([gx1 * ydot, ydot, gz1 * ydot], -1)
         acceleration = np.stack([gx2 * ydot * ydot + gx1 * yddot, yddot, gz2 * ydot * ydot + gz1 * yddot], -1)
         return position, velocity, acceleration
+
+    def kinematics_at(self, t: float, y: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`kinematics` of one sample on Python floats (a node's per-sample path), each (3,)."""
+        gx, gx1, gx2 = self._gx.derivatives_at(y)
+        gz, gz1, gz2 = self._gz.derivatives_at(y)
+        v = self._speed.value_at(t)
+        dv = self._speed.derivative_at(t)
+        phi = math.sqrt(gx1 * gx1 + gz1 * gz1 + 1.0)
+        dphi = (gx1 * gx2 + gz1 * gz2) / phi
+        ydot = v / phi
+        yddot = dv / phi - v * dphi * ydot / (phi * phi)
+        return (
+            np.array([gx, y, gz]),
+            np.array([gx1 * ydot, ydot, gz1 * ydot]),
+            np.array([gx2 * ydot * ydot + gx1 * yddot, yddot, gz2 * ydot * ydot + gz1 * yddot]),
+        )
 
     def ydot_at(self, t: float, y: float) -> float:
         """``v(t) / Phi(y)`` on Python floats (the right-hand side integrated for y)."""
@@ -530,5 +555,5 @@ class TrajectoryIntegrator:
             raise ValueError(f"time went back: asked for t = {t} s after t = {self._time} s")
         self._y = self._trajectory.advance(self._time, self._y, t, self._max_step)
         self._time = t
-        position, velocity, acceleration = self._trajectory.kinematics(t, self._y)
+        position, velocity, acceleration = self._trajectory.kinematics_at(t, self._y)
         return self._y, position, velocity, acceleration

@@ -15,6 +15,7 @@ its value, so every node words a refused message the same way.
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -22,12 +23,14 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Header
 
 from uvm_correction.core.sensor_sync import QUATERNION_NORM_TOLERANCE, repair_quaternion
 
 NS_PER_S = 1_000_000_000
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 """(x, y, z, w) of no rotation: the orientation of point-only poses (nav/pose, fps/target)."""
+_ZERO_COVARIANCE = [0.0] * 9
 
 ArrayLike = Sequence[float] | np.ndarray
 
@@ -35,11 +38,16 @@ ArrayLike = Sequence[float] | np.ndarray
 # --------------------------------------------------------------------------- checks
 
 
-def _as_vector(name: str, value: ArrayLike, size: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    if arr.shape != (size,):
+def _finite_floats(name: str, value: ArrayLike, size: int) -> list[float]:
+    """``value`` as ``size`` plain floats for a message field; ValueError naming ``name`` if the size
+    is wrong or an element is NaN/Inf. (Plain floats: the message setters take them without
+    conversion, and ``math.isfinite`` on them is cheaper than numpy on a 3-vector.)"""
+    values: list[float] = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+    if len(values) != size:
         raise ValueError(f"field '{name}' must have {size} elements, got shape {np.shape(value)}")
-    return arr
+    if not all(map(math.isfinite, values)):
+        require_finite(name, values)  # raises, naming the bad elements
+    return values
 
 
 def require_finite(name: str, value: float | ArrayLike) -> None:
@@ -76,27 +84,37 @@ class FieldProblem(NamedTuple):
         return f"{topic}: field {self.field} = {self.value} ({self.reason})"
 
 
-def _float_values(msg: object) -> np.ndarray | None:
-    """Every float of a PoseStamped or Imu in one array (the pipeline's hot path); None for others."""
+def _float_values(msg: object) -> list[float] | None:
+    """Every float of a PoseStamped, Imu or JointState in one list (the hot path); None for others."""
     if isinstance(msg, PoseStamped):
         p, q = msg.pose.position, msg.pose.orientation
-        return np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+        return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
     if isinstance(msg, Imu):
         q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-        vectors = np.array([q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z])
-        covariances = (
-            msg.orientation_covariance,
-            msg.angular_velocity_covariance,
-            msg.linear_acceleration_covariance,
-        )
-        return np.concatenate([vectors, *(np.asarray(c, dtype=np.float64) for c in covariances)])
+        return [
+            q.x,
+            q.y,
+            q.z,
+            q.w,
+            w.x,
+            w.y,
+            w.z,
+            a.x,
+            a.y,
+            a.z,
+            *msg.orientation_covariance,
+            *msg.angular_velocity_covariance,
+            *msg.linear_acceleration_covariance,
+        ]
+    if isinstance(msg, JointState):
+        return [*msg.position, *msg.velocity, *msg.effort]
     return None
 
 
 def first_non_finite(msg: object) -> tuple[str, float] | None:
     """Dotted name (``orientation_covariance[4]``) and value of the first NaN/Inf field, or None."""
     values = _float_values(msg)
-    if values is not None and bool(np.all(np.isfinite(values))):
+    if values is not None and all(map(math.isfinite, values)):
         return None  # integers (stamps) are always finite
     for name, value in msg_fields(msg).items():
         arr = np.asarray(value, dtype=np.float64)
@@ -143,15 +161,20 @@ def orientation_check(
 ) -> OrientationCheck:
     """Normalise a near-unit quaternion; refuse a zero, non-finite or clearly non-unit one."""
     result = repair_quaternion(quaternion, tolerance)
+    if result.quaternion is not None and not result.repaired:
+        return OrientationCheck(result.quaternion, None)
     value = f"{np.asarray(quaternion, dtype=np.float64).reshape(-1).tolist()} (norm {result.norm:.6g})"
-    if result.quaternion is None:
-        return OrientationCheck(None, FieldProblem(field, value, result.reason))
-    if result.repaired:
-        return OrientationCheck(result.quaternion, FieldProblem(field, value, result.reason))
-    return OrientationCheck(result.quaternion, None)
+    return OrientationCheck(result.quaternion, FieldProblem(field, value, result.reason))
 
 
 # --------------------------------------------------------------------------- stamps
+
+
+def _set_header(header: Header, stamp_ns: int, frame_id: str) -> None:
+    """Fill a new message's header in place (its default ``Time`` is reused, not replaced)."""
+    stamp = header.stamp
+    stamp.sec, stamp.nanosec = _stamp_fields(stamp_ns)
+    header.frame_id = frame_id
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -161,13 +184,19 @@ def stamp_to_ns(stamp: Time) -> int:
 
 def ns_to_stamp(ns: int) -> Time:
     """int nanoseconds (>= 0) -> ``builtin_interfaces/Time``."""
+    sec, nanosec = _stamp_fields(ns)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _stamp_fields(ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of a stamp; ValueError naming the field if it does not fit ``Time``."""
     ns = int(ns)
     if ns < 0:
         raise ValueError(f"field 'stamp' must be >= 0 ns, got {ns}")
     sec, nanosec = divmod(ns, NS_PER_S)
     if sec > 2**31 - 1:
         raise ValueError(f"field 'stamp' out of range for builtin_interfaces/Time: {ns} ns")
-    return Time(sec=sec, nanosec=nanosec)
+    return sec, nanosec
 
 
 # --------------------------------------------------------------------------- PoseStamped
@@ -196,16 +225,13 @@ def pose_from_msg(msg: PoseStamped) -> PoseData:
 
 def pose_to_msg(stamp_ns: int, frame_id: str, position: ArrayLike, quaternion: ArrayLike) -> PoseStamped:
     """Build a ``PoseStamped``; quaternion in xyzw order. Refuses NaN/Inf."""
-    pos = _as_vector("pose.position", position, 3)
-    quat = _as_vector("pose.orientation", quaternion, 4)
-    require_finite("pose.position", pos)
-    require_finite("pose.orientation", quat)
+    p = _finite_floats("pose.position", position, 3)
+    q = _finite_floats("pose.orientation", quaternion, 4)
     msg = PoseStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pos)
-    o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    _set_header(msg.header, stamp_ns, frame_id)
+    point, orientation = msg.pose.position, msg.pose.orientation
+    point.x, point.y, point.z = p
+    orientation.x, orientation.y, orientation.z, orientation.w = q
     return msg
 
 
@@ -255,31 +281,26 @@ def imu_to_msg(
     ROS convention: a covariance whose first element is -1 means "not provided";
     -1 is finite and therefore allowed.
     """
-    fields: dict[str, np.ndarray] = {
-        "orientation": _as_vector("orientation", quaternion, 4),
-        "angular_velocity": _as_vector("angular_velocity", angular_velocity, 3),
-        "linear_acceleration": _as_vector("linear_acceleration", linear_acceleration, 3),
-    }
-    for name, cov in (
-        ("orientation_covariance", orientation_covariance),
-        ("angular_velocity_covariance", angular_velocity_covariance),
-        ("linear_acceleration_covariance", linear_acceleration_covariance),
-    ):
-        fields[name] = np.zeros(9) if cov is None else _as_vector(name, np.asarray(cov).reshape(-1), 9)
-    for name, arr in fields.items():
-        require_finite(name, arr)
+    q = _finite_floats("orientation", quaternion, 4)
+    w = _finite_floats("angular_velocity", angular_velocity, 3)
+    a = _finite_floats("linear_acceleration", linear_acceleration, 3)
+    covariances = [
+        _ZERO_COVARIANCE if cov is None else _finite_floats(name, cov, 9)
+        for name, cov in (
+            ("orientation_covariance", orientation_covariance),
+            ("angular_velocity_covariance", angular_velocity_covariance),
+            ("linear_acceleration_covariance", linear_acceleration_covariance),
+        )
+    ]
     msg = Imu()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
-    q = fields["orientation"]
-    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
-    w = fields["angular_velocity"]
-    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in w)
-    a = fields["linear_acceleration"]
-    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (float(v) for v in a)
-    msg.orientation_covariance = fields["orientation_covariance"]
-    msg.angular_velocity_covariance = fields["angular_velocity_covariance"]
-    msg.linear_acceleration_covariance = fields["linear_acceleration_covariance"]
+    _set_header(msg.header, stamp_ns, frame_id)
+    o, av, la = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    o.x, o.y, o.z, o.w = q
+    av.x, av.y, av.z = w
+    la.x, la.y, la.z = a
+    msg.orientation_covariance = covariances[0]
+    msg.angular_velocity_covariance = covariances[1]
+    msg.linear_acceleration_covariance = covariances[2]
     return msg
 
 
@@ -322,20 +343,22 @@ def joint_state_to_msg(
     Every non-empty array must have one entry per name.
     """
     n = len(names)
-    arrays: dict[str, np.ndarray] = {}
+    arrays: dict[str, list[float]] = {}
     for name, value in (("position", positions), ("velocity", velocities), ("effort", efforts)):
-        arr = np.zeros(0) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
-        if arr.size not in (0, n) or (name == "position" and arr.size != n):
-            raise ValueError(f"field '{name}' must have {n} elements (one per name), got {arr.size}")
-        require_finite(name, arr)
-        arrays[name] = arr
+        values: list[float] = (
+            [] if value is None else np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+        )
+        if len(values) not in (0, n) or (name == "position" and len(values) != n):
+            raise ValueError(f"field '{name}' must have {n} elements (one per name), got {len(values)}")
+        if not all(map(math.isfinite, values)):
+            require_finite(name, values)  # raises, naming the bad elements
+        arrays[name] = values
     msg = JointState()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frame_id
+    _set_header(msg.header, stamp_ns, frame_id)
     msg.name = [str(s) for s in names]
-    msg.position = arrays["position"].tolist()
-    msg.velocity = arrays["velocity"].tolist()
-    msg.effort = arrays["effort"].tolist()
+    msg.position = arrays["position"]
+    msg.velocity = arrays["velocity"]
+    msg.effort = arrays["effort"]
     return msg
 
 
