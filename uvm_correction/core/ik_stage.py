@@ -235,43 +235,51 @@ class IkStage:
         if h is None:
             q, text = self._limit_step(prev, solution)
             return q, np.zeros(3), None, False, text
-        direct = (solution - prev) / h
         # The solution's own rate and the lag behind it (the gap left if the command moved
         # at that rate); a fresh start (first interval, or after a hold) knows no rate.
-        v_prev, h_prev = np.zeros(3), h
-        v_solution, gap = np.zeros(3), solution - prev
+        # Per joint on plain floats: three joints, where numpy's per-call cost would dominate.
+        sol, before = solution.tolist(), prev.tolist()
+        direct_list = [(s - p) / h for s, p in zip(sol, before, strict=True)]
+        v_prev, h_prev = [0.0, 0.0, 0.0], h
+        v_solution, gap = [0.0, 0.0, 0.0], [s - p for s, p in zip(sol, before, strict=True)]
         if not resumed and self._interval is not None:
-            v_prev, h_prev = self._velocity, self._interval
+            v_prev, h_prev = self._velocity.tolist(), self._interval
             if self._previous_solution is not None:
-                v_solution = (solution - self._previous_solution) / h
-                gap = self._previous_solution - prev
-        lo, hi = np.full(3, -math.inf), np.full(3, math.inf)
-        if self.limit_velocity:
-            vmax = self.arm.limits.velocity
-            lo, hi = -vmax, vmax.copy()
-        a = self.max_acceleration
-        if a is not None:
-            window = a * 0.5 * (h + h_prev)
-            lo_a, hi_a = v_prev - window, v_prev + window
-            # Where the two windows do not overlap, the velocity limit wins.
-            lo, hi = (
-                np.where(lo_a > hi, hi, np.where(hi_a < lo, lo, np.maximum(lo, lo_a))),
-                np.where(lo_a > hi, hi, np.where(hi_a < lo, lo, np.minimum(hi, hi_a))),
-            )
-        # A joint takes its solution when that is within the window and, with an acceleration
-        # limit, when the next command can match the solution's rate again (|gap| <= a h^2).
-        ok = (direct >= lo) & (direct <= hi)
-        wanted = direct
-        if a is not None:
-            ok &= np.abs(gap) <= a * h * h
-            # Catching up, the relative speed u is one that can still stop within the gap
-            # left after this step at a_max: u h + u^2 / (2 a) <= |gap|, so no overshoot.
-            u = np.sign(gap) * (np.sqrt((a * h) ** 2 + 2.0 * a * np.abs(gap)) - a * h)
-            wanted = v_solution + u
-        if np.all(ok) and self.max_joint_step == 0.0:
+                earlier = self._previous_solution.tolist()
+                v_solution = [(s - e) / h for s, e in zip(sol, earlier, strict=True)]
+                gap = [e - p for e, p in zip(earlier, before, strict=True)]
+        vmax = self.arm.limits.velocity.tolist() if self.limit_velocity else [math.inf] * 3
+        accelerations = None if self.max_acceleration is None else self.max_acceleration.tolist()
+        lo_list, hi_list, ok_list, wanted_list = [], [], [], []
+        for j in range(3):
+            lo, hi, d = -vmax[j], vmax[j], direct_list[j]
+            a = None if accelerations is None else accelerations[j]
+            if a is not None:
+                window = a * 0.5 * (h + h_prev)
+                lo_a, hi_a = v_prev[j] - window, v_prev[j] + window
+                # Where the two windows do not overlap, the velocity limit wins.
+                lo, hi = (hi, hi) if lo_a > hi else (lo, lo) if hi_a < lo else (max(lo, lo_a), min(hi, hi_a))
+            # A joint takes its solution when that is within the window and, with an acceleration
+            # limit, when the next command can match the solution's rate again (|gap| <= a h^2).
+            ok = lo <= d <= hi
+            wanted = d
+            if a is not None:
+                g = gap[j]
+                ok = ok and abs(g) <= a * h * h
+                # Catching up, the relative speed u is one that can still stop within the gap
+                # left after this step at a_max: u h + u^2 / (2 a) <= |gap|, so no overshoot.
+                u = (math.sqrt((a * h) ** 2 + 2.0 * a * abs(g)) - a * h) if g != 0.0 else 0.0
+                wanted = v_solution[j] + math.copysign(u, g)
+            lo_list.append(lo)
+            hi_list.append(hi)
+            ok_list.append(ok)
+            wanted_list.append(wanted)
+        direct = np.array(direct_list)
+        if all(ok_list) and self.max_joint_step == 0.0:
             return solution.copy(), direct, h, resumed, ""
-        velocity = np.where(ok, direct, np.clip(wanted, lo, hi))
-        q = np.where(ok, solution, prev + velocity * h)
+        ok_mask = np.array(ok_list)
+        velocity = np.where(ok_mask, direct, np.clip(np.array(wanted_list), lo_list, hi_list))
+        q = np.where(ok_mask, solution, prev + velocity * h)
         q, step_text = self._limit_step(prev, q)
         q = self.arm.limits.clip(q)
         velocity = (q - prev) / h
