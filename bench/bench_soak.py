@@ -29,6 +29,7 @@ not a CI test: it takes ``--duration`` s plus about 30 s, and keeps both cores b
 
     .venv/bin/python bench/bench_soak.py                  # 300 s
     .venv/bin/python bench/bench_soak.py --duration 180
+    .venv/bin/python bench/bench_soak.py --layout composed4   # nav, fps, cmt, ipk in one process
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ from uvm_correction.graph_run import stop_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
+LAYOUTS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "processes": tuple((name,) for name in PIPELINE),
+    "composed4": (("nav_gyro_sim", "fps", "cmt", "ipk"), ("arm_plant",)),
+    "composed5": (PIPELINE,),
+}
+"""The pipeline's processes: one per node, or nodes in one ``composed`` process (in-process topics)."""
 SETTLE_TIME = 8.0
 """[s] from launch to the program's start: six Python processes import and discover on two cores."""
 PATH_SPAN = 0.54
@@ -146,8 +153,14 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def start_node(name: str, params: Path, overrides: dict[str, str], log_dir: Path) -> NodeProcess:
-    command = [sys.executable, "-m", f"uvm_correction.nodes.{name}"]
+def start_node(
+    name: str, params: Path, overrides: dict[str, str], log_dir: Path, group: tuple[str, ...] = ()
+) -> NodeProcess:
+    """One node's process, or with ``group`` a ``composed`` process of those nodes named ``name``."""
+    if group:
+        command = [sys.executable, "-m", "uvm_correction.composed", *group]
+    else:
+        command = [sys.executable, "-m", f"uvm_correction.nodes.{name}"]
     command += ["--ros-args", "--params-file", str(params)]
     for key, value in overrides.items():
         command += ["-p", f"{key}:={value}"]
@@ -266,6 +279,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--queue-depth", type=int, default=1000, help="the recorder's queue_depth (its default) [messages]"
     )
     parser.add_argument("--keep-bag", action="store_true", help="keep the bag (it is large)")
+    parser.add_argument(
+        "--layout", choices=sorted(LAYOUTS), default="processes", help="the pipeline's processes"
+    )
     args = parser.parse_args(argv)
     if args.warmup >= args.duration:
         parser.error("--warmup must be shorter than --duration")
@@ -285,9 +301,12 @@ def run(args: argparse.Namespace, out: Path) -> tuple[list[NodeProcess], dict[st
     nodes = [recorder]
     codes: dict[str, int] = {}
     try:
-        for name in PIPELINE:
-            overrides = {"start_time": f"{start_time:.6f}"} if name in ("nav_gyro_sim", "fps") else {}
-            nodes.append(start_node(name, params, overrides, log_dir))
+        for group in LAYOUTS[args.layout]:
+            # -p reaches every node of a composed process that declares the name: only these two do.
+            timed = any(name in ("nav_gyro_sim", "fps") for name in group)
+            overrides = {"start_time": f"{start_time:.6f}"} if timed else {}
+            composed = group if len(group) > 1 else ()
+            nodes.append(start_node("+".join(group), params, overrides, log_dir, composed))
         time.sleep(max(0.0, start_time - time.time()))
         LOAD["start"] = os.getloadavg()[0]
         for node in nodes:
@@ -328,10 +347,12 @@ def report(
 ) -> dict[str, object]:
     """Print the figures; return them for results.json."""
     results: dict[str, object] = {"duration_s": args.duration, "rate_hz": args.rate, "exit_codes": codes}
+    results["layout"] = args.layout
     results["recorder_queue_depth"] = args.queue_depth
     results["load_average"] = LOAD
     print(
-        f"\nsoak of {args.duration:g} s at {args.rate:g} Hz inputs, recorder queue_depth {args.queue_depth}; "
+        f"\nsoak of {args.duration:g} s at {args.rate:g} Hz inputs, layout {args.layout}, "
+        f"recorder queue_depth {args.queue_depth}; "
         f"exit codes {codes}"
     )
     print(
@@ -341,7 +362,7 @@ def report(
 
     bound_kb = args.bound_mb * 1024
     print(f"\nmemory (VmRSS, MB; growth from t = {args.warmup:g} s to the end; bound {args.bound_mb:g} MB)")
-    print(f"{'node':14s} {'start':>8s} {'warm':>8s} {'end':>8s} {'max':>8s} {'growth':>8s} {'cpu %':>6s} met")
+    print(f"{'process':36s} {'start':>8s} {'warm':>8s} {'end':>8s} {'max':>8s} {'growth':>8s} {'cpu %':>6s} met")
     memory = {}
     all_met = True
     for node in nodes:
@@ -352,7 +373,7 @@ def report(
         all_met &= met
         memory[node.name] = {"start_kb": start, "warm_kb": warm, "end_kb": end, "max_kb": peak}
         print(
-            f"{node.name:14s} {start / 1024:8.1f} {warm / 1024:8.1f} {end / 1024:8.1f} {peak / 1024:8.1f} "
+            f"{node.name:36s} {start / 1024:8.1f} {warm / 1024:8.1f} {end / 1024:8.1f} {peak / 1024:8.1f} "
             f"{growth / 1024:+8.1f} {100 * node.cpu_share:6.0f}  {'yes' if met else 'NO'}"
         )
     verdict = "met" if all_met else "NOT met"
@@ -368,7 +389,7 @@ def report(
     except BagNotClosedError as exc:
         print(f"\n{exc}")
         return results
-    by_name = {n.name: n for n in nodes}
+    by_name = {name: n for n in nodes for name in n.name.split("+")}  # a composed process per node
     received = recorder_counts(by_name["recorder"].log)
     print(
         "\nmessages: published vs in the bag, the whole run and a steady window after warm-up "
