@@ -1,11 +1,12 @@
 """End-to-end latency through the node graph, against a bare hop measured in the same run.
 
 First the baseline (:mod:`bench_hop`: bare publisher -> subscriber between
-two processes). Then, for each input rate, the graph of separate processes
-(installed executables, one node each) with nav/pose, gyro/imu and
-fps/target at that rate; a probe measures each joint target's arrival on
-``ipk/joint_command`` minus its header stamp, which is the stamp of the fps
-target and of the nav/gyro state that CMT paired with it (see
+two processes). Then, for each layout (default: separate processes, one
+installed executable per node, and all five nodes in one ``composed``
+process with in-process topics) and each input rate, the graph with
+nav/pose, gyro/imu and fps/target at that rate on the events executor; a
+probe measures each joint target's arrival on ``ipk/joint_command`` minus
+its header stamp, which is the stamp of the fps target and of the nav/gyro state that CMT paired with it (see
 :mod:`graph`). The plant's own receipt is not observable without a change
 to ``arm_plant`` (no per-command stamp leaves it), so the figure is the IPK
 hop; the plant's command counter shows whether it received them all.
@@ -13,7 +14,7 @@ hop; the plant's command counter shows whether it received them all.
 Target: median <= 2 x (3 hops x bare hop median), and p99 <= 3 ms at 500 Hz.
 Run from the repository root (after ``bash scripts/build_ws.sh``)::
 
-    .venv/bin/python bench/bench_latency.py [--quick] [--rates 100 500 1000]
+    .venv/bin/python bench/bench_latency.py [--quick] [--rates 100 500 1000] [--layouts processes composed5]
 """
 
 from __future__ import annotations
@@ -50,8 +51,13 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="short runs (about a minute)")
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0, 1000.0], help="[Hz]")
     parser.add_argument("--duration", type=float, default=None, help="[s] window per rate (8, quick 3)")
-    parser.add_argument("--layout", default="processes", help="processes, composed2, composed3 or composed5")
-    parser.add_argument("--executor", default="single", help="single or events")
+    parser.add_argument(
+        "--layouts",
+        nargs="+",
+        default=["processes", "composed5"],
+        help="of graph.LAYOUTS (composed ones in-process), or with -dds (composed through DDS)",
+    )
+    parser.add_argument("--executor", default="events", help="events (the nodes' default) or single")
     parser.add_argument("--stages", action="store_true", help="also probe fps/target and cmt/target")
     parser.add_argument("--json", type=Path, default=None, help="write the results here")
     args = parser.parse_args()
@@ -61,13 +67,14 @@ def main() -> None:
         print_hops(hops)
         bare = path_median(hops)
         runs = []
-        for rate in args.rates:
-            config = GraphConfig(rate, duration, args.layout, args.executor, stages=args.stages)
-            result = try_run_graph(config, tmp / f"graph_{rate:g}")
-            runs.append(result)
-            print(verdict(result, bare), flush=True)
-            for topic, s in result.stages.items():
-                print(f"    stage {topic}: {s.ms()}")
+        for layout in args.layouts:
+            for rate in args.rates:
+                config = GraphConfig(rate, duration, layout, args.executor, stages=args.stages)
+                result = try_run_graph(config, tmp / f"graph_{layout}_{rate:g}")
+                runs.append(result)
+                print(verdict(result, bare), flush=True)
+                for topic, s in result.stages.items():
+                    print(f"    stage {topic}: {s.ms()}")
     write_json(args.json, {"hops": hops, "bare_hop_median": bare, "runs": [run_json(r) for r in runs]})
 
 

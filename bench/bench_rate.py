@@ -1,16 +1,17 @@
 """Sustained input rate of the node graph, CPU per node, and the executor and composition options.
 
-1. Ladder: the graph of separate processes (shipped layout, single-threaded
-   executor) is screened at rising input rates (short runs); the highest
+1. Ladder: the graph of separate processes (shipped layout, events
+   executor, the nodes' default) is screened at rising input rates (short runs); the highest
    rate that keeps up is then run for the full window (60 s). "Keeps up":
    fewer than 0.1 % of the expected fps targets lost or late at the probe on
    ``ipk/joint_command`` (definitions in :mod:`graph`).
 2. CPU per node at 500 Hz, from ``/proc/<pid>/stat`` (utime + stime over the
    window), as a fraction of one core and in CPU-microseconds per input sample.
-3. Options at 100 Hz, 500 Hz and 1 kHz: rclpy's experimental events executor
-   (``UVM_EXECUTOR=events``) and the ``composed`` executable holding several
-   nodes in one process (layouts in :data:`graph.LAYOUTS`); the best one that
-   keeps up at 1 kHz in screening is run for the full window too.
+3. Options at 100 Hz, 500 Hz and 1 kHz: the SingleThreadedExecutor
+   (``UVM_EXECUTOR=single``) and the ``composed`` executable holding several
+   nodes in one process (layouts in :data:`graph.LAYOUTS`), with its
+   in-process topics and, as ``-dds``, without; the best one that keeps up
+   at 1 kHz in screening is run for the full window too.
 
 Run from the repository root (after ``bash scripts/build_ws.sh``)::
 
@@ -36,14 +37,15 @@ CPU_RATE = 500.0
 OPTION_RATES = (100.0, CPU_RATE, TARGET_RATE)
 """[Hz] the shipped rate, the CPU figure's and the target."""
 VARIANTS = (
-    ("processes", "events"),
+    ("processes", "single"),
     ("composed2", "events"),
-    ("composed3", "single"),
     ("composed3", "events"),
-    ("composed5", "single"),
+    ("composed4", "events"),
     ("composed5", "events"),
+    ("composed5-dds", "events"),
+    ("composed5", "single"),
 )
-QUICK_VARIANTS = (("processes", "events"), ("composed3", "events"), ("composed5", "events"))
+QUICK_VARIANTS = (("processes", "single"), ("composed4", "events"), ("composed5", "events"))
 
 
 def keeps_up(result: GraphResult) -> bool:
@@ -111,11 +113,11 @@ def main() -> None:
     with log_root("bench_rate_") as tmp:
         run = Runner(tmp)
         rates = QUICK_LADDER if args.quick else LADDER
-        best = ladder(run, rates, screen, "processes", "single")
+        best = ladder(run, rates, screen, "processes", "events")
         passed = [r.config.rate for r in run.results if keeps_up(r)]
-        sustained, confirmed = confirm(run, passed or [rates[0]], window, "processes", "single")
+        sustained, confirmed = confirm(run, passed or [rates[0]], window, "processes", "events")
         at_cpu = next(r for r in run.results if r.config.rate == CPU_RATE)
-        print(f"sustained (processes/single, {window:g} s): {sustained:g} Hz (screening: {best:g} Hz)")
+        print(f"sustained (processes/events, {window:g} s): {sustained:g} Hz (screening: {best:g} Hz)")
         print(f"CPU per node at {CPU_RATE:g} Hz ({at_cpu.config.label}):", *cpu_lines(at_cpu), sep="\n")
         options: list[GraphResult] = []
         for layout, executor in QUICK_VARIANTS if args.quick else VARIANTS:

@@ -362,7 +362,9 @@ def report(
 
     bound_kb = args.bound_mb * 1024
     print(f"\nmemory (VmRSS, MB; growth from t = {args.warmup:g} s to the end; bound {args.bound_mb:g} MB)")
-    print(f"{'process':36s} {'start':>8s} {'warm':>8s} {'end':>8s} {'max':>8s} {'growth':>8s} {'cpu %':>6s} met")
+    print(
+        f"{'process':36s} {'start':>8s} {'warm':>8s} {'end':>8s} {'max':>8s} {'growth':>8s} {'cpu %':>6s} met"
+    )
     memory = {}
     all_met = True
     for node in nodes:

@@ -75,6 +75,8 @@ def layout_groups(layout: str) -> tuple[tuple[tuple[str, ...], ...], list[str]]:
     if layout.endswith(DDS_SUFFIX):
         return LAYOUTS[layout[: -len(DDS_SUFFIX)]], ["--no-intra-process"]
     return LAYOUTS[layout], []
+
+
 HOPS = 3
 """Transport hops from fps to the probe: fps/target, cmt/target, ipk/joint_command."""
 SETTLE = 4.0

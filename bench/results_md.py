@@ -66,7 +66,8 @@ def target_rows(results: dict[str, Any]) -> list[Row]:
         m = run["latency"]
         rows.append(
             (
-                f"latency fps stamp -> `ipk/joint_command`, median, {run['config']['rate']:g} Hz",
+                f"latency fps stamp -> `ipk/joint_command`, median, {run['config']['rate']:g} Hz, "
+                f"{label(run)}",
                 f"<= 2 x 3 hops x {ms(bare)} = {ms(budget)}",
                 f"{ms(m['median'])} ({m['median'] / bare:.1f} bare hops)",
                 yes(m["median"] <= budget),
@@ -77,13 +78,15 @@ def target_rows(results: dict[str, Any]) -> list[Row]:
             p99 = run["latency"]["p99"]
             rows.append(
                 (
-                    "latency p99, 500 Hz",
+                    f"latency p99, 500 Hz, {label(run)}",
                     "<= 3 ms",
                     f"{ms(p99)} ({p99 / bare:.1f} bare hops)",
                     yes(p99 <= P99_TARGET),
                 )
             )
-    got = ", ".join(f"{percent(r['plant_received'])} at {r['config']['rate']:g} Hz" for r in lat["runs"])
+    got = ", ".join(
+        f"{percent(r['plant_received'])} at {r['config']['rate']:g} Hz ({label(r)})" for r in lat["runs"]
+    )
     rows.append(
         (
             "latency to the plant's receipt",
@@ -96,7 +99,7 @@ def target_rows(results: dict[str, Any]) -> list[Row]:
     confirmed = rate["confirmed"]
     rows.append(
         (
-            f"sustained input rate, {rate['window']:g} s, separate processes, single executor",
+            f"sustained input rate, {rate['window']:g} s, {label(confirmed)}",
             f">= {RATE_TARGET:g} Hz with < 0.1 % late or lost",
             f"{rate['sustained']:g} Hz ({confirmed['bad_fraction']:.3%} late or lost at "
             f"{confirmed['config']['rate']:g} Hz; screening {rate['screened_best']:g} Hz)",
@@ -248,8 +251,11 @@ DEFINITIONS = (
     "  shipped 100 Hz. CPU: utime + stime from `/proc/<pid>/stat` over the window, probe excluded.",
     "- Layouts: `processes` = one process per node (installed executables); `composed2` = `cmt` and",
     "  `ipk` in one `composed` process; `composed3` = `cmt`, `ipk` and `arm_plant` in one;",
-    "  `composed5` = all five in one. Executor: `UVM_EXECUTOR=single` (SingleThreadedExecutor) or",
-    "  `events` (rclpy.experimental.EventsExecutor, the nodes' default since these figures showed it).",
+    "  `composed4` = `nav_gyro_sim`, `fps`, `cmt` and `ipk` in one, the plant apart; `composed5` = all",
+    "  five in one. A composed process delivers the topics between its nodes in-process (written to",
+    "  DDS only for subscribers outside, here the probe's `ipk/joint_command`); `-dds` = the same",
+    "  with `--no-intra-process`, every topic through DDS. Executor: `UVM_EXECUTOR=events`",
+    "  (rclpy.experimental.EventsExecutor, the nodes' default) or `single` (SingleThreadedExecutor).",
     "- Keeps up: fewer than 0.1 % of the targets late or lost. Screening windows are short; the",
     "  sustained figure is a full-window run.",
 )
@@ -294,7 +300,7 @@ def details(results: dict[str, Any]) -> list[str]:
         "",
         f"Bare hop median along the path: {lat['bare_hop_median'] * 1e3:.3f} ms.",
         "",
-        "## Latency through the graph (separate processes)",
+        "## Latency through the graph",
         "",
         *table(RUN_HEADER, [run_row(r, lat["bare_hop_median"]) for r in lat["runs"]]),
         "",
