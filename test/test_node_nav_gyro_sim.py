@@ -18,7 +18,7 @@ from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import angles_from_quaternion, rotation_matrix
 from uvm_correction.core.vehicle_motion import SineSeries, SineTerm, VehicleMotion
-from uvm_correction.nodes.nav_gyro_sim import EXACT_VARIANCE, NavGyroSim
+from uvm_correction.nodes.nav_gyro_sim import EXACT_VARIANCE, NavGyroSim, exact_reading
 from uvm_correction.ros.conversions import NS_PER_S, stamp_to_ns
 from uvm_correction.ros.params import ParameterError
 from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
@@ -226,3 +226,55 @@ def test_remapped_topic_in_a_separate_process() -> None:
         if process.poll() is None:
             process.kill()
             process.wait()
+
+
+def test_exact_reading_is_the_motion_law() -> None:
+    motion = VehicleMotion.paper()
+    for t in (-3.0, 0.0, 1.234, 5.0, 1e4):
+        reading, e = exact_reading(motion, t, 9.81), _expected(motion, t)
+        for name, value in (("position", reading.position), ("angles", reading.angles)):
+            np.testing.assert_allclose(value, e[name], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(reading.rates, e["rates"], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(reading.force, e["force"], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(angles_from_quaternion(reading.quaternion), e["angles"], atol=1e-12)
+        assert reading.quaternion[3] >= 0.0
+
+
+def test_timers_of_one_stamp_share_one_reading_and_keep_the_noise_off_the_truth() -> None:
+    with ros_context() as ctx:
+        sim = NavGyroSim(
+            context=ctx,
+            parameter_overrides=_params(
+                start_time=1.0, position_noise=0.01, attitude_noise=0.01, rate_noise=0.001
+            ),
+        )
+        try:
+            published: dict[str, list[Any]] = {topic: [] for topic in TOPICS}
+            for publisher in (sim._nav_pub, sim._gyro_pub, sim._truth_pose_pub, sim._truth_imu_pub):
+                publisher.publish = published[publisher.topic_name.lstrip("/")].append  # type: ignore[method-assign]
+            stamp = 3 * NS_PER_S + 1234
+            # One tick under sim time: every timer asks for the same stamp.
+            sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]
+            for _ in range(2):
+                sim._on_nav_timer()
+                sim._on_gyro_timer()
+                sim._on_truth_timer()
+            assert sim._reading(stamp) is sim._reading(stamp)
+        finally:
+            sim.destroy_node()
+
+    e = _expected(VehicleMotion.paper(), 2.0 + 1234e-9)
+    assert all(len(messages) == 2 for messages in published.values())
+    for pose, imu in zip(published["truth/vehicle_pose"], published["truth/imu"], strict=True):
+        p, w, a = pose.pose.position, imu.angular_velocity, imu.linear_acceleration
+        np.testing.assert_allclose([p.x, p.y, p.z], e["position"], rtol=0, atol=1e-15)
+        o = imu.orientation
+        np.testing.assert_allclose(angles_from_quaternion([o.x, o.y, o.z, o.w]), e["angles"], atol=1e-12)
+        np.testing.assert_allclose([w.x, w.y, w.z], e["rates"], rtol=0, atol=1e-15)
+        np.testing.assert_allclose([a.x, a.y, a.z], e["force"], rtol=0, atol=1e-13)
+    navs = [[m.pose.position.x, m.pose.position.y, m.pose.position.z] for m in published["nav/pose"]]
+    gyro_rates = [
+        [m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z] for m in published["gyro/imu"]
+    ]
+    for noisy, exact in ((navs, e["position"]), (gyro_rates, e["rates"])):  # fresh noise on each message
+        assert not np.allclose(noisy[0], exact, rtol=0, atol=1e-6) and not np.allclose(noisy[0], noisy[1])

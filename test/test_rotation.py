@@ -15,7 +15,11 @@ from uvm_correction.core.rotation import (
     canonical_quaternion,
     matrix_from_quaternion,
     quaternion_from_angles,
+    quaternion_multiply,
     rotation_matrix,
+    rotation_x,
+    rotation_y,
+    rotation_z,
 )
 
 RNG = np.random.default_rng(20150401)
@@ -146,3 +150,87 @@ def test_angular_velocity_matches_finite_differences() -> None:
     np.testing.assert_allclose(
         angular_acceleration_body(angles, rates, accels), (ahead - behind) / (2 * h), atol=1e-7
     )
+
+
+def elementary_product(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """Eq. (4) as the product of the elementary rotations of eq. (3)."""
+    return rotation_z(beta) @ rotation_x(alpha) @ rotation_y(gamma)
+
+
+def axis_quaternion(axis: int, angle: np.ndarray) -> np.ndarray:
+    half = 0.5 * np.asarray(angle, dtype=float)
+    q = np.zeros((*half.shape, 4))
+    q[..., axis] = np.sin(half)
+    q[..., 3] = np.cos(half)
+    return q
+
+
+def product_quaternion(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """``qz(beta) * qx(alpha) * qy(gamma)`` as Hamilton products, with w >= 0."""
+    q = quaternion_multiply(
+        quaternion_multiply(axis_quaternion(2, beta), axis_quaternion(0, alpha)), axis_quaternion(1, gamma)
+    )
+    return canonical_quaternion(q)
+
+
+@pytest.mark.parametrize("shape", [(), (1,), (300,), (4, 5)])
+def test_closed_forms_equal_the_elementary_products(shape: tuple[int, ...]) -> None:
+    alpha, beta, gamma = RNG.uniform(-4.0, 4.0, (3, *shape))  # every quadrant, both signs of w
+    rotations = rotation_matrix(alpha, beta, gamma)
+    quaternions = quaternion_from_angles(alpha, beta, gamma)
+    assert rotations.shape == (*shape, 3, 3) and quaternions.shape == (*shape, 4)
+    np.testing.assert_allclose(rotations, elementary_product(alpha, beta, gamma), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(quaternions, product_quaternion(alpha, beta, gamma), rtol=0, atol=1e-15)
+    assert np.all(quaternions[..., 3] >= 0.0)
+    # One sample given as Python floats or numpy float64 takes the plain-math path: same values.
+    for index in list(np.ndindex(shape))[:50]:
+        for angles in (
+            [float(x[index]) for x in (alpha, beta, gamma)],
+            [x[index] for x in (alpha, beta, gamma)],
+        ):
+            rotation, quaternion = rotation_matrix(*angles), quaternion_from_angles(*angles)
+            assert rotation.shape == (3, 3) and rotation.dtype == np.float64
+            assert quaternion.shape == (4,) and quaternion.dtype == np.float64 and quaternion[3] >= 0.0
+            np.testing.assert_allclose(rotation, rotations[index], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(quaternion, quaternions[index], rtol=0, atol=1e-15)
+
+
+def test_closed_forms_take_any_scalar_and_broadcast() -> None:
+    alpha, beta = RNG.uniform(-2.0, 2.0, (5, 1)), RNG.uniform(-2.0, 2.0, (1, 4))
+    gamma = 0.3
+    assert rotation_matrix(alpha, beta, gamma).shape == (5, 4, 3, 3)
+    np.testing.assert_allclose(
+        rotation_matrix(alpha, beta, gamma), elementary_product(alpha, beta, gamma), rtol=0, atol=1e-15
+    )
+    np.testing.assert_allclose(
+        quaternion_from_angles(alpha, beta, gamma), product_quaternion(alpha, beta, gamma), rtol=0, atol=1e-15
+    )
+    for scalars in ((1, 0, 2), (np.float32(0.5), 0.1, -0.2), (np.asarray(0.5), 0.1, -0.2), (True, 0.0, 0.0)):
+        expected = elementary_product(*(np.asarray(s, dtype=float) for s in scalars))
+        np.testing.assert_allclose(rotation_matrix(*scalars), expected, rtol=0, atol=1e-15)
+        assert rotation_matrix(*scalars).shape == (3, 3) and quaternion_from_angles(*scalars).shape == (4,)
+    np.testing.assert_array_equal(rotation_matrix(0, 0, 0), np.eye(3))
+    np.testing.assert_array_equal(quaternion_from_angles(0, 0, 0), [0.0, 0.0, 0.0, 1.0])
+    with pytest.raises(ValueError):
+        rotation_matrix(np.zeros(2), np.zeros(3), 0.0)
+
+
+def test_angular_velocity_of_one_sample_equals_the_batch() -> None:
+    angles, rates = random_angles(100), RNG.uniform(-1, 1, (100, 3))
+    batch = angular_velocity_body(angles, rates)
+    assert batch.shape == (100, 3)
+    for i in range(0, 100, 7):
+        one = angular_velocity_body(angles[i], rates[i])
+        assert one.shape == (3,) and one.dtype == np.float64
+        np.testing.assert_allclose(one, batch[i], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            angular_velocity_body(list(angles[i]), tuple(rates[i])), batch[i], atol=1e-15
+        )
+    # One attitude with many rates broadcasts like the batch.
+    np.testing.assert_allclose(
+        angular_velocity_body(angles[3], rates),
+        angular_velocity_body(np.broadcast_to(angles[3], (100, 3)), rates),
+        rtol=0,
+        atol=0,
+    )
+    assert angular_velocity_body(angles.reshape(4, 25, 3), rates.reshape(4, 25, 3)).shape == (4, 25, 3)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -138,3 +140,57 @@ def test_config_error_prefix_and_direct_validation():
     with pytest.raises(ValueError, match="amplitude"):
         SineTerm(math.nan, 1.0)
     assert SineSeries(terms=[SineTerm(1.0, 1.0)]).terms == (SineTerm(1.0, 1.0),)  # type: ignore[arg-type]
+
+
+_SAMPLE_FIELDS = ("position", "velocity", "acceleration", "angles", "angle_rates", "angle_accelerations")
+
+
+def _mixed_motion() -> VehicleMotion:
+    """Several terms on one axis, a zero frequency, an offset-only axis and still axes."""
+    return VehicleMotion(
+        x=SineSeries(0.2, (SineTerm(0.05, 2.0), SineTerm(0.01, 7.0, 0.3), SineTerm(-0.02, 0.5, -2.0))),
+        z=SineSeries(-0.5),
+        alpha=SineSeries(terms=(SineTerm(0.06, 2.5),)),
+        beta=SineSeries(0.1, (SineTerm(0.04, 0.0, 0.7),)),
+        gamma=SineSeries(terms=(SineTerm(0.06, 2.0, math.pi / 2), SineTerm(0.01, 11.0))),
+    )
+
+
+@pytest.mark.parametrize("motion", [VehicleMotion.paper(), _mixed_motion(), VehicleMotion.still()])
+def test_sample_equals_the_series_one_by_one(motion):
+    t = np.concatenate([[0.0, -1.5], np.random.default_rng(2).uniform(-100.0, 100.0, 300)])
+    s = motion.sample(t)
+    for getter, fields in (
+        (SineSeries.value, ("position", "angles")),
+        (SineSeries.rate, ("velocity", "angle_rates")),
+        (SineSeries.acceleration, ("acceleration", "angle_accelerations")),
+    ):
+        expected = np.stack([getter(series, t) for series in motion.series()], -1)
+        np.testing.assert_allclose(np.hstack([getattr(s, f) for f in fields]), expected, rtol=0, atol=1e-14)
+    for i in (0, 1, 7):  # one time, as a scalar or a list, is the same row
+        for one in (motion.sample(t[i]), motion.sample([t[i]]), motion.sample(float(t[i]))):
+            assert one.times.shape == (1,) and one.angles.shape == (1, 3)
+            for name in _SAMPLE_FIELDS:
+                np.testing.assert_allclose(getattr(one, name)[0], getattr(s, name)[i], rtol=0, atol=1e-15)
+    assert motion.sample(np.zeros(0)).position.shape == (0, 3)
+
+
+def test_axes_without_terms_do_not_depend_on_time():
+    s = _mixed_motion().sample([np.nan, 1.0])
+    assert np.isnan(s.position[0, 0]) and np.isnan(s.angles[0]).all()
+    np.testing.assert_array_equal(
+        [s.position[0, 1:], s.velocity[0, 1:], s.acceleration[0, 1:]], [[0.0, -0.5], [0.0, 0.0], [0.0, 0.0]]
+    )
+    np.testing.assert_array_equal(VehicleMotion.still().sample([np.inf]).angles, [[0.0, 0.0, 0.0]])
+
+
+def test_cached_terms_leave_equality_hashing_and_pickling_alone():
+    motion, twin = _mixed_motion(), _mixed_motion()
+    before = motion.sample([0.3]).angles
+    assert motion == twin and hash(motion) == hash(twin)
+    restored = pickle.loads(pickle.dumps(motion))
+    assert restored == motion
+    np.testing.assert_array_equal(restored.sample([0.3]).angles, before)
+    changed = dataclasses.replace(motion, z=SineSeries(terms=(SineTerm(1.0, 1.0),)))
+    assert changed.sample([math.pi / 2]).position[0, 2] == pytest.approx(1.0)
+    assert changed.to_config()["x"] == motion.to_config()["x"]

@@ -35,6 +35,9 @@ arrays of shape ``S + (3, 3)``, ``S + (4,)`` or ``S + (3,)``.
 
 from __future__ import annotations
 
+import math
+from typing import Any, TypeGuard, TypeVar
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -42,6 +45,15 @@ FloatArray = NDArray[np.float64]
 
 GIMBAL_LOCK_COS = 1e-9
 """Below this cos(alpha) yaw and roll are not separable (see module docstring)."""
+
+_F = TypeVar("_F", float, NDArray[np.floating[Any]])
+"""A float or an array of floats: one closed form serves the scalar and the array paths."""
+
+
+def _is_scalar(value: object) -> TypeGuard[float]:
+    """A Python int or float (numpy float64 is one): such inputs take the plain ``math`` paths,
+    which cost a fraction of numpy's per-call overhead for one sample."""
+    return isinstance(value, float | int)
 
 
 def rotation_x(angle: ArrayLike) -> FloatArray:
@@ -78,16 +90,32 @@ def rotation_z(angle: ArrayLike) -> FloatArray:
 
 
 def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:
-    """Body-to-world rotation of eq. (4): ``Rz(beta) @ Rx(alpha) @ Ry(gamma)``."""
-    return rotation_z(beta) @ rotation_x(alpha) @ rotation_y(gamma)
+    """Body-to-world rotation of eq. (4): ``Rz(beta) @ Rx(alpha) @ Ry(gamma)``.
+
+    Multiplied out entry by entry (with plain ``math`` for three scalars) rather than built
+    from the elementary matrices: the nodes evaluate it per sample at up to 1 kHz, the
+    offline simulator per time series.
+    """
+    if _is_scalar(alpha) and _is_scalar(beta) and _is_scalar(gamma):
+        ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+        return np.array(_matrix_entries(ca, sa, cb, sb, math.cos(gamma), math.sin(gamma)))
+    a, b, g = np.asarray(alpha, dtype=float), np.asarray(beta, dtype=float), np.asarray(gamma, dtype=float)
+    entries = _matrix_entries(np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g))
+    out = np.empty((*np.broadcast_shapes(a.shape, b.shape, g.shape), 3, 3))
+    for i, row in enumerate(entries):
+        for j, entry in enumerate(row):
+            out[..., i, j] = entry
+    return out
 
 
-def _axis_quaternion(axis: int, angle: ArrayLike) -> FloatArray:
-    half = 0.5 * np.asarray(angle, dtype=float)
-    q = np.zeros((*half.shape, 4))
-    q[..., axis] = np.sin(half)
-    q[..., 3] = np.cos(half)
-    return q
+def _matrix_entries(ca: _F, sa: _F, cb: _F, sb: _F, cg: _F, sg: _F) -> tuple[tuple[_F, _F, _F], ...]:
+    """Rows of eq. (4) from the cosines and sines of alpha, beta and gamma."""
+    sb_sa, cb_sa = sb * sa, cb * sa
+    return (
+        (cb * cg - sb_sa * sg, -(sb * ca), cb * sg + sb_sa * cg),
+        (sb * cg + cb_sa * sg, cb * ca, sb * sg - cb_sa * cg),
+        (-(ca * sg), sa, ca * cg),
+    )
 
 
 def quaternion_multiply(left: ArrayLike, right: ArrayLike) -> FloatArray:
@@ -113,12 +141,28 @@ def canonical_quaternion(quaternion: ArrayLike) -> FloatArray:
 
 
 def quaternion_from_angles(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:
-    """Unit quaternion (x, y, z, w) of eq. (4): ``qz(beta) * qx(alpha) * qy(gamma)``."""
-    q = quaternion_multiply(
-        quaternion_multiply(_axis_quaternion(2, beta), _axis_quaternion(0, alpha)),
-        _axis_quaternion(1, gamma),
-    )
-    return canonical_quaternion(q)
+    """Unit quaternion (x, y, z, w) of eq. (4): ``qz(beta) * qx(alpha) * qy(gamma)``.
+
+    The product is multiplied out (with plain ``math`` for three scalars), for the same
+    reason as :func:`rotation_matrix`.
+    """
+    if _is_scalar(alpha) and _is_scalar(beta) and _is_scalar(gamma):
+        a, b, g = 0.5 * alpha, 0.5 * beta, 0.5 * gamma
+        ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+        q = _quaternion_entries(ca, sa, cb, sb, math.cos(g), math.sin(g))
+        return np.array([-v for v in q] if q[3] < 0.0 else q)
+    ha, hb, hg = (0.5 * np.asarray(angle, dtype=float) for angle in (alpha, beta, gamma))
+    entries = _quaternion_entries(np.cos(ha), np.sin(ha), np.cos(hb), np.sin(hb), np.cos(hg), np.sin(hg))
+    out = np.empty((*np.broadcast_shapes(ha.shape, hb.shape, hg.shape), 4))
+    for i, entry in enumerate(entries):
+        out[..., i] = entry
+    return canonical_quaternion(out)
+
+
+def _quaternion_entries(ca: _F, sa: _F, cb: _F, sb: _F, cg: _F, sg: _F) -> tuple[_F, _F, _F, _F]:
+    """(x, y, z, w) of ``qz(beta) * qx(alpha) * qy(gamma)`` from the half angles' cosines and sines."""
+    px, py, pz, pw = cb * sa, sb * sa, sb * ca, cb * ca  # qz(beta) * qx(alpha)
+    return (px * cg - pz * sg, pw * sg + py * cg, px * sg + pz * cg, pw * cg - py * sg)
 
 
 def matrix_from_quaternion(quaternion: ArrayLike) -> FloatArray:
@@ -161,12 +205,21 @@ def angular_velocity_body(angles: ArrayLike, angle_rates: ArrayLike) -> FloatArr
 
     ``omega_body = alpha' [cg, 0, sg] + beta' [-sg ca, sa, cg ca] + gamma' [0, 1, 0]``.
     ``angles`` and ``angle_rates`` have shape ``S + (3,)`` in the order
-    (alpha, beta, gamma).
+    (alpha, beta, gamma). One sample (both of shape (3,)) is computed with plain ``math``.
     """
-    a, _, g = np.moveaxis(np.asarray(angles, dtype=float), -1, 0)
-    da, db, dg = np.moveaxis(np.asarray(angle_rates, dtype=float), -1, 0)
-    ca, sa, cg, sg = np.cos(a), np.sin(a), np.cos(g), np.sin(g)
-    return np.stack([da * cg - db * sg * ca, db * sa + dg, da * sg + db * cg * ca], -1)
+    angle_array, rate_array = np.asarray(angles, dtype=float), np.asarray(angle_rates, dtype=float)
+    if angle_array.shape == rate_array.shape == (3,):
+        alpha, _, gamma = angle_array.tolist()
+        ca, sa, cg, sg = math.cos(alpha), math.sin(alpha), math.cos(gamma), math.sin(gamma)
+        return np.array(_body_rate_entries(ca, sa, cg, sg, *rate_array.tolist()))
+    a, _, g = np.moveaxis(angle_array, -1, 0)
+    da, db, dg = np.moveaxis(rate_array, -1, 0)
+    return np.stack(_body_rate_entries(np.cos(a), np.sin(a), np.cos(g), np.sin(g), da, db, dg), -1)
+
+
+def _body_rate_entries(ca: _F, sa: _F, cg: _F, sg: _F, da: _F, db: _F, dg: _F) -> tuple[_F, _F, _F]:
+    """The components of :func:`angular_velocity_body` from cos/sin of alpha, gamma and the rates."""
+    return (da * cg - db * sg * ca, db * sa + dg, da * sg + db * cg * ca)
 
 
 def angular_acceleration_body(

@@ -30,6 +30,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -133,6 +135,23 @@ class VehicleSamples:
         return rotation.angular_acceleration_body(self.angles, self.angle_rates, self.angle_accelerations)
 
 
+class _TermTable(NamedTuple):
+    """The K terms of a :class:`VehicleMotion` as arrays, for :meth:`VehicleMotion.sample`.
+
+    A sample is one row of 18 columns: the values, then the rates, then the accelerations
+    of the six coordinates in :data:`AXES` order, ``[sin(phase), cos(phase)] @ gain + offset``
+    with ``phase = angular_frequency t + phase``. The columns of a coordinate without terms
+    (``standing``) are set to the offset afterwards, so that they do not depend on t at all,
+    as in :class:`SineSeries`.
+    """
+
+    angular_frequency: FloatArray  # (K,) [rad/s]
+    phase: FloatArray  # (K,) [rad]
+    gain: FloatArray  # (2K, 18): amplitude (value), amplitude w (rate), -amplitude w^2 (acceleration)
+    offset: FloatArray  # (18,)
+    standing: NDArray[np.intp]  # columns of the coordinates without terms
+
+
 @dataclass(frozen=True)
 class VehicleMotion:
     """Displacement laws of the vehicle: position of C [m] and attitude angles [rad]."""
@@ -170,18 +189,44 @@ class VehicleMotion:
         ta = np.atleast_1d(np.asarray(times, dtype=float))
         if ta.ndim != 1:
             raise ValueError(f"times must be 1-D, got shape {ta.shape}")
-        series = self.series()
-        value = np.stack([s.value(ta) for s in series], -1)
-        rate = np.stack([s.rate(ta) for s in series], -1)
-        acceleration = np.stack([s.acceleration(ta) for s in series], -1)
+        table = self._terms
+        phase = np.multiply.outer(ta, table.angular_frequency)
+        phase += table.phase
+        out = np.concatenate((np.sin(phase), np.cos(phase)), 1) @ table.gain
+        out += table.offset
+        if table.standing.size:  # exactly the offset, even where a NaN time made sin @ gain NaN
+            out[:, table.standing] = table.offset[table.standing]
         return VehicleSamples(
             times=ta,
-            position=value[:, :3],
-            velocity=rate[:, :3],
-            acceleration=acceleration[:, :3],
-            angles=value[:, 3:],
-            angle_rates=rate[:, 3:],
-            angle_accelerations=acceleration[:, 3:],
+            position=out[:, 0:3],
+            angles=out[:, 3:6],
+            velocity=out[:, 6:9],
+            angle_rates=out[:, 9:12],
+            acceleration=out[:, 12:15],
+            angle_accelerations=out[:, 15:18],
+        )
+
+    @cached_property
+    def _terms(self) -> _TermTable:
+        """Every term of the six series as arrays, so that :meth:`sample` is a few numpy calls
+        for any number of times (a loop over 18 series costs ~0.1 ms even for one time)."""
+        terms = [(axis, term) for axis, s in enumerate(self.series()) for term in s.terms]
+        count = len(terms)
+        gain = np.zeros((2 * count, 18))  # rows: sin of each term, then cos; columns: see _TermTable
+        for i, (axis, term) in enumerate(terms):
+            amplitude, w = term.amplitude, term.angular_frequency
+            gain[i, axis] = amplitude
+            gain[count + i, 6 + axis] = amplitude * w
+            gain[i, 12 + axis] = -(amplitude * w * w)
+        standing = [axis for axis, s in enumerate(self.series()) if not s.terms]
+        offset = np.zeros(18)
+        offset[:6] = [s.offset for s in self.series()]
+        return _TermTable(
+            angular_frequency=np.array([term.angular_frequency for _, term in terms]),
+            phase=np.array([term.phase for _, term in terms]),
+            gain=gain,
+            offset=offset,
+            standing=np.array([block + axis for block in (0, 6, 12) for axis in standing], dtype=np.intp),
         )
 
     def to_config(self) -> dict[str, object]:

@@ -41,7 +41,7 @@ start-up (or the first non-zero clock reading, with ``use_sim_time`` before
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -50,8 +50,8 @@ from numpy.typing import NDArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from uvm_correction.core.rotation import quaternion_from_angles
-from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion, VehicleSamples
+from uvm_correction.core.rotation import angular_velocity_body, quaternion_from_angles, rotation_matrix
+from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion
 from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,
     NS_PER_S,
@@ -214,6 +214,30 @@ def diagonal_covariance(std: float) -> FloatArray:
     return np.diag([variance] * 3).reshape(-1)
 
 
+class ExactReading(NamedTuple):
+    """What the navigation system and the gyros would read at one stamp without noise."""
+
+    position: FloatArray  # (3,) Pc in the world frame [m]
+    angles: FloatArray  # (3,) (alpha, beta, gamma) [rad]
+    quaternion: FloatArray  # (4,) of R (body to world), (x, y, z, w)
+    rates: FloatArray  # (3,) body angular velocity [rad/s]
+    force: FloatArray  # (3,) specific force in the body frame [m/s^2]
+
+
+def exact_reading(motion: VehicleMotion, t: float, gravity: float) -> ExactReading:
+    """The noise-free readings of the motion law at scenario time ``t`` [s]."""
+    s = motion.sample(t)
+    angles = s.angles[0]
+    alpha, beta, gamma = angles.tolist()  # floats: the rotation functions' plain-math path
+    return ExactReading(
+        position=s.position[0],
+        angles=angles,
+        quaternion=quaternion_from_angles(alpha, beta, gamma),
+        rates=angular_velocity_body(angles, s.angle_rates[0]),
+        force=specific_force_body(rotation_matrix(alpha, beta, gamma), s.acceleration[0], gravity),
+    )
+
+
 # --------------------------------------------------------------------------------------------
 # The node.
 # --------------------------------------------------------------------------------------------
@@ -243,6 +267,7 @@ class NavGyroSim(Node):
         self._exact_cov = diagonal_covariance(0.0)
         self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
         self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth/vehicle_pose": 0, "truth/imu": 0}
+        self._last_reading: tuple[int, ExactReading] | None = None
 
         self._nav_pub = self.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
         self._gyro_pub = self.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
@@ -276,8 +301,23 @@ class NavGyroSim(Node):
         stamp = now - delay_ns
         return stamp if stamp >= 0 else None
 
-    def _sample(self, stamp_ns: int) -> VehicleSamples:
-        return self.motion.sample([self.scenario_time(stamp_ns)])
+    def _reading(self, stamp_ns: int) -> ExactReading:
+        """The exact readings at a stamp. The last one is kept: under sim time the timers that fire
+        on one clock tick ask for the same stamp (nav and gyro, and truth too without latency)."""
+        last = self._last_reading
+        if last is not None and last[0] == stamp_ns:
+            return last[1]
+        reading = exact_reading(self.motion, self.scenario_time(stamp_ns), self._gravity)
+        self._last_reading = (stamp_ns, reading)
+        return reading
+
+    def _position(self, stamp_ns: int) -> FloatArray:
+        """Pc at a stamp: from the kept reading if it is of that stamp, else from the motion law
+        alone (the rest of a reading would cost as much again)."""
+        last = self._last_reading
+        if last is not None and last[0] == stamp_ns:
+            return last[1].position
+        return self.motion.sample(self.scenario_time(stamp_ns)).position[0]
 
     # -- publication --------------------------------------------------------------------------
 
@@ -294,7 +334,7 @@ class NavGyroSim(Node):
         stamp = self._stamp(self._latency_ns)
         if stamp is None:
             return
-        position = self._sample(stamp).position[0]
+        position = self._position(stamp)
         if self._position_noise > 0.0:
             position = position + self._nav_rng.normal(0.0, self._position_noise, 3)
 
@@ -308,16 +348,13 @@ class NavGyroSim(Node):
         stamp = self._stamp(self._latency_ns)
         if stamp is None:
             return
-        s = self._sample(stamp)
-        true_quaternion = quaternion_from_angles(*s.angles[0])
-        angles = s.angles[0]
-        rates = s.angular_velocity_body()[0]
+        exact = self._reading(stamp)
+        quaternion, rates, force = exact.quaternion, exact.rates, exact.force
         if self._attitude_noise > 0.0:
-            angles = angles + self._gyro_rng.normal(0.0, self._attitude_noise, 3)
+            angles = exact.angles + self._gyro_rng.normal(0.0, self._attitude_noise, 3)
+            quaternion = quaternion_from_angles(*angles.tolist())
         if self._rate_noise > 0.0:
             rates = rates + self._gyro_rng.normal(0.0, self._rate_noise, 3)
-        quaternion = quaternion_from_angles(*angles) if self._attitude_noise > 0.0 else true_quaternion
-        force = specific_force_body(s.rotation()[0], s.acceleration[0], self._gravity)
 
         def publish() -> None:
             msg = imu_to_msg(
@@ -339,18 +376,16 @@ class NavGyroSim(Node):
         stamp = self._stamp(0)
         if stamp is None:
             return
-        s = self._sample(stamp)
-        quaternion = quaternion_from_angles(*s.angles[0])
-        force = specific_force_body(s.rotation()[0], s.acceleration[0], self._gravity)
+        exact = self._reading(stamp)
 
         def publish() -> None:
-            pose = pose_to_msg(stamp, self.world_frame, s.position[0], quaternion)
+            pose = pose_to_msg(stamp, self.world_frame, exact.position, exact.quaternion)
             imu = imu_to_msg(
                 stamp,
                 self.body_frame,
-                quaternion,
-                s.angular_velocity_body()[0],
-                force,
+                exact.quaternion,
+                exact.rates,
+                exact.force,
                 self._exact_cov,
                 self._exact_cov,
                 self._exact_cov,
