@@ -112,6 +112,11 @@ def test_quaternion_follows_eq4_and_round_trips() -> None:
     assert np.all(quaternions[:, 3] >= 0.0)
     rotations = rotation_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
     np.testing.assert_allclose(matrix_from_quaternion(quaternions), rotations, atol=1e-14)
+    for i in (0, 1000, 1999):  # one quaternion takes the plain-float path: the same matrix
+        np.testing.assert_array_equal(
+            matrix_from_quaternion(quaternions[i]), matrix_from_quaternion(quaternions)[i]
+        )
+    assert matrix_from_quaternion(quaternions.reshape(40, 50, 4)).shape == (40, 50, 3, 3)
     recovered = np.stack(angles_from_quaternion(quaternions), -1)
     np.testing.assert_allclose(recovered, angles, atol=1e-12)
     # -q is the same rotation and gives the same angles.

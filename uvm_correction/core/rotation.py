@@ -166,15 +166,20 @@ def _quaternion_entries(ca: _F, sa: _F, cb: _F, sb: _F, cg: _F, sg: _F) -> tuple
 
 
 def matrix_from_quaternion(quaternion: ArrayLike) -> FloatArray:
-    """Rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = np.moveaxis(np.asarray(quaternion, dtype=float), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
+    """Rotation matrix of a unit quaternion (x, y, z, w); one quaternion (shape (4,)) in plain floats."""
+    q = np.asarray(quaternion, dtype=float)
+    if q.shape == (4,):  # cmt's case, per target: numpy's per-call cost would dominate
+        return np.array(_quaternion_matrix_entries(*q.tolist()))
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([np.stack(row, -1) for row in _quaternion_matrix_entries(x, y, z, w)], -2)
+
+
+def _quaternion_matrix_entries(x: _F, y: _F, z: _F, w: _F) -> tuple[tuple[_F, _F, _F], ...]:
+    """Rows of the rotation matrix of the unit quaternion (x, y, z, w)."""
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
     )
 
 
