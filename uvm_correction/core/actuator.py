@@ -126,6 +126,13 @@ class DiscreteActuator:
         self.period = float(period)
         self.joints = int(joints)
         self.A, self.B = discretize(params, self.period)
+        self._zoh = (
+            float(self.A[0, 0]),
+            float(self.A[0, 1]),
+            float(self.A[1, 1]),
+            float(self.B[0]),
+            float(self.B[1]),
+        )
         self.clipped: NDArray[np.bool_] = np.zeros(self.joints, dtype=bool)
         self.clip_count = 0
 
@@ -133,7 +140,7 @@ class DiscreteActuator:
         array = np.asarray(value, dtype=float)
         if array.shape != (self.joints,):
             raise ValueError(f"{name} must have shape ({self.joints},), got {array.shape}")
-        if not np.all(np.isfinite(array)):
+        if not np.isfinite(array).all():
             raise ValueError(f"{name} must be finite, got {array}")
         return array
 
@@ -147,11 +154,18 @@ class DiscreteActuator:
         limit = self.params.voltage_limit
         self.clipped = np.abs(u) > limit
         self.clip_count += int(np.count_nonzero(self.clipped))
-        u = np.clip(u, -limit, limit)
-        a, b = self.A, self.B
-        q_next = a[0, 0] * q + a[0, 1] * w + b[0] * u
-        w_next = a[1, 1] * w + b[1] * u
-        return q_next, w_next
+        u = np.minimum(np.maximum(u, -limit), limit)  # np.clip, without its dispatch cost
+        a00, a01, a11, b0, b1 = self._zoh
+        return a00 * q + a01 * w + b0 * u, a11 * w + b1 * u
+
+    def advance(self, position: float, velocity: float, voltage: float) -> tuple[float, float]:
+        """One joint over one period on floats: the arithmetic of :meth:`step`, without its checks.
+
+        For a caller stepping joint by joint that has already clipped ``voltage``
+        to the limit (nothing is clipped or counted here).
+        """
+        a00, a01, a11, b0, b1 = self._zoh
+        return a00 * position + a01 * velocity + b0 * voltage, a11 * velocity + b1 * voltage
 
     def reset_clip_count(self) -> None:
         """Forget the clipping history."""

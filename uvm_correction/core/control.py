@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,13 +67,32 @@ from uvm_correction.core.actuator import ActuatorParameters, discretize
 FloatArray = NDArray[np.float64]
 
 
+def _all_finite(*vectors: FloatArray) -> bool:
+    """Whether every element of the joint vectors is finite.
+
+    On Python floats: for a handful of elements several times cheaper than ``np.isfinite(...).all()``.
+    """
+    return all(map(math.isfinite, [v for vector in vectors for v in vector.tolist()]))
+
+
 def _as_vector(name: str, value: ArrayLike) -> FloatArray:
-    array = np.array(value, dtype=float).reshape(-1) if np.ndim(value) == 0 else np.array(value, dtype=float)
+    """A finite (n,) float copy of ``value`` (a scalar gives (1,)); else ``ValueError`` naming ``name``."""
+    array = np.array(value, dtype=float)
+    if array.ndim == 0:
+        array = array.reshape(1)
     if array.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not _all_finite(array):
         raise ValueError(f"{name} must be finite, got {array}")
     return array
+
+
+def clamp(value: float, lower: float, upper: float) -> float:
+    """``value`` clipped to ``[lower, upper]`` (``lower <= upper``), as ``np.clip`` does, for one float.
+
+    For the per-joint loops: several times cheaper than ``min(max(...))``.
+    """
+    return lower if value < lower else upper if value > upper else value
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +120,19 @@ class Reference:
     def hold(cls, position: ArrayLike) -> Reference:
         """Stand still at ``position``."""
         q = _as_vector("position", position)
-        return cls(q, np.zeros_like(q), np.zeros_like(q))
+        return cls._unchecked(q, np.zeros_like(q), np.zeros_like(q))
+
+    @classmethod
+    def _unchecked(cls, position: FloatArray, velocity: FloatArray, acceleration: FloatArray) -> Reference:
+        """Without the checks and copies of ``__init__``: for this module's per-tick paths.
+
+        The caller guarantees three finite float (n,) arrays that nothing else will modify.
+        """
+        reference = object.__new__(cls)
+        object.__setattr__(reference, "position", position)
+        object.__setattr__(reference, "velocity", velocity)
+        object.__setattr__(reference, "acceleration", acceleration)
+        return reference
 
 
 class Controller(Protocol):
@@ -122,7 +153,7 @@ def _state(reference: Reference, position: ArrayLike, velocity: ArrayLike) -> tu
 
 def _clip(u: FloatArray, limit: float) -> tuple[FloatArray, NDArray[np.bool_]]:
     saturated = np.abs(u) > limit
-    return np.clip(u, -limit, limit), saturated
+    return np.minimum(np.maximum(u, -limit), limit), saturated  # np.clip, without its dispatch cost
 
 
 def critically_damped_gain(params: ActuatorParameters) -> float:
@@ -287,33 +318,41 @@ class ReferenceEstimator:
         if not self._times:
             raise LookupError("ReferenceEstimator has no samples yet")
         latest = self._positions[-1]
-        count = len(self._times)
-        if count < max(3, self.degree + 1):
+        if len(self._times) < max(3, self.degree + 1):
             return Reference.hold(latest)
-        if self._fit is None:
-            times = np.fromiter(self._times, dtype=float, count=count)
-            values = np.stack(list(self._positions))
-            span = float(times[-1] - times[0])
-            vandermonde = np.vander((times - times[-1]) / span, self.degree + 1, increasing=True)
-            fitted, *_ = np.linalg.lstsq(vandermonde, values, rcond=None)
-            fit = (float(times[0]), float(times[-1]), span, np.asarray(fitted, dtype=float))
-            self._fit = fit
-        else:
-            fit = self._fit
+        fit = self._fit if self._fit is not None else self._fitted()
         t_first, t_last, span, coefficients = fit
         t = float(time) if math.isfinite(time) else t_last
-        t = min(max(t, t_first), t_last + self.max_extrapolation)
+        t = clamp(t, t_first, t_last + self.max_extrapolation)
         x = (t - t_last) / span
-        powers = np.array([x**i for i in range(self.degree + 1)])
-        d1 = np.array([i * x ** (i - 1) if i >= 1 else 0.0 for i in range(self.degree + 1)]) / span
-        d2 = np.array([i * (i - 1) * x ** (i - 2) if i >= 2 else 0.0 for i in range(self.degree + 1)])
-        d2 = d2 / (span * span)
-        position = powers @ coefficients
-        velocity = d1 @ coefficients
-        acceleration = d2 @ coefficients
-        if not all(np.all(np.isfinite(v)) for v in (position, velocity, acceleration)):
+        degrees = range(self.degree + 1)
+        # Row by row: one matrix product would cost less but round differently in the last bit.
+        position = np.array([x**i for i in degrees]) @ coefficients
+        velocity = np.array([i * x ** (i - 1) / span if i >= 1 else 0.0 for i in degrees]) @ coefficients
+        acceleration = (
+            np.array([i * (i - 1) * x ** (i - 2) / (span * span) if i >= 2 else 0.0 for i in degrees])
+            @ coefficients
+        )
+        if not _all_finite(position, velocity, acceleration):
             return Reference.hold(latest)
-        return Reference(position, velocity, acceleration)
+        return Reference._unchecked(position, velocity, acceleration)
+
+    def _fitted(self) -> tuple[float, float, float, FloatArray]:
+        """Fit the window (see :attr:`_fit`) and keep the fit until the next sample."""
+        times = list(self._times)
+        t_first, t_last = times[0], times[-1]
+        span = t_last - t_first
+        rows = []
+        for t in times:
+            x = (t - t_last) / span
+            row, power = [1.0], 1.0
+            for _ in range(self.degree):
+                power *= x
+                row.append(power)
+            rows.append(row)
+        fitted, *_ = np.linalg.lstsq(np.array(rows), np.array(self._positions), rcond=None)
+        self._fit = (t_first, t_last, span, np.asarray(fitted, dtype=float))
+        return self._fit
 
     UNIFORM_TOLERANCE = 1e-9
     """Relative spread of the sample steps below which :meth:`reference_series` uses a fixed filter."""
@@ -414,73 +453,128 @@ class ReferenceLimiter:
             raise ValueError(f"period must be finite and > 0, got {period!r}")
         self.period = float(period)
         self.brake = self.BRAKE_FRACTION * self.acceleration
-        self._position: FloatArray | None = None
-        self._velocity = np.zeros_like(self.lower)
-        self.engaged: NDArray[np.bool_] = np.zeros(self.lower.shape, dtype=bool)
-        """Per joint: True while the output differs from the reference."""
+        h = self.period
+        self._bounds = [
+            _JointBounds(
+                lower=lo,
+                upper=hi,
+                velocity=v,
+                acceleration=a,
+                position_step=self.STEP_FACTOR * v * h,
+                velocity_step=self.VELOCITY_STEP_FACTOR * a * h,
+                velocity_change=a * h,
+                brake2=2.0 * b,
+                reach=min(a * h, v) * h,
+            )
+            for lo, hi, v, a, b in zip(
+                *(x.tolist() for x in (self.lower, self.upper, self.velocity, self.acceleration, self.brake)),
+                strict=True,
+            )
+        ]
+        self._position: list[float] | None = None
+        self._velocity = [0.0] * len(self._bounds)
+        self._engaged = [False] * len(self._bounds)
         self.engagements = 0
         """Joint-steps on which a step of the reference engaged the limiter."""
 
     @property
+    def engaged(self) -> NDArray[np.bool_]:
+        """Per joint: True while the output differs from the reference."""
+        return np.array(self._engaged, dtype=bool)
+
+    @property
     def position(self) -> FloatArray | None:
         """The last output position [rad] (None before the first)."""
-        return None if self._position is None else self._position.copy()
+        return None if self._position is None else np.array(self._position)
 
     def reset(self, position: ArrayLike | None = None) -> None:
         """Forget the state; with ``position``, start there at rest."""
-        self.engaged = np.zeros(self.lower.shape, dtype=bool)
-        self._velocity = np.zeros_like(self.lower)
+        self._engaged = [False] * len(self._bounds)
+        self._velocity = [0.0] * len(self._bounds)
         if position is None:
             self._position = None
         else:
-            self._position = np.clip(_as_vector("position", position), self.lower, self.upper)
+            self._position = np.clip(_as_vector("position", position), self.lower, self.upper).tolist()
 
     def stop_point(self) -> FloatArray | None:
         """Where the output comes to rest braking at ``BRAKE_FRACTION * acceleration`` (None before any)."""
         if self._position is None:
             return None
-        v = self._velocity
-        with np.errstate(invalid="ignore", divide="ignore"):
-            travel = np.where(v == 0.0, 0.0, v * np.abs(v) / (2.0 * self.brake))
-        result: FloatArray = np.clip(self._position + travel, self.lower, self.upper)
-        return result
+        stops = []
+        for bounds, p, v in zip(self._bounds, self._position, self._velocity, strict=True):
+            travel = v * abs(v) / bounds.brake2 if v != 0.0 else 0.0
+            stops.append(clamp(p + travel, bounds.lower, bounds.upper))
+        return np.array(stops)
 
     def limit(self, reference: Reference) -> Reference:
-        """The limited reference for this step (see the class text)."""
-        lower, upper, vmax, amax, h = self.lower, self.upper, self.velocity, self.acceleration, self.period
-        target = np.clip(reference.position, lower, upper)
-        clipped = target != reference.position
-        target_velocity = np.where(clipped, 0.0, np.clip(reference.velocity, -vmax, vmax))
-        target_acceleration = np.where(clipped, 0.0, np.clip(reference.acceleration, -amax, amax))
-        if self._position is None:
-            self._position, self._velocity = target.copy(), target_velocity.copy()
-            return Reference(target, target_velocity, target_acceleration)
-        p, v = self._position, self._velocity
-        stepped = (np.abs(target - p) > self.STEP_FACTOR * vmax * h) | (
-            np.abs(target_velocity - v) > self.VELOCITY_STEP_FACTOR * amax * h
-        )
-        self.engagements += int(np.count_nonzero(stepped & ~self.engaged))
-        engaged = self.engaged | stepped
-        position, velocity, acceleration = target.copy(), target_velocity.copy(), target_acceleration.copy()
-        if np.any(engaged):
-            with np.errstate(invalid="ignore", over="ignore"):
-                # Where this step would end moving at the reference's velocity.
-                x = p + target_velocity * h - target
-                distance = np.abs(x)
-                braking = np.where(distance == 0.0, 0.0, np.sqrt(2.0 * self.brake * distance))
-                approach = -np.sign(x) * np.minimum(braking, distance / h)
-                wanted = np.clip(target_velocity + approach, -vmax, vmax)
-                v_new = v + np.clip(wanted - v, -amax * h, amax * h)
-                p_new = np.clip(p + v_new * h, lower, upper)
-                a_new = (v_new - v) / h
-                reached = (np.abs(p_new - target) <= np.minimum(amax * h, vmax) * h) & (
-                    np.abs(target_velocity - v) <= amax * h
-                )
-            follow = engaged & ~reached
-            position = np.where(follow, p_new, position)
-            velocity = np.where(follow, v_new, velocity)
-            acceleration = np.where(follow, a_new, acceleration)
-            engaged = follow
-        self.engaged = engaged
-        self._position, self._velocity = position, velocity
-        return Reference(position, velocity, acceleration)
+        """The limited reference for this step (see the class text).
+
+        Joint by joint on floats: the joints are independent and, for a
+        handful of them, Python arithmetic costs less than numpy's per-call overhead.
+        """
+        h = self.period
+        previous = self._position
+        positions, velocities, accelerations, engaged = [], [], [], []
+        for j, (bounds, q_ref, v_ref, a_ref) in enumerate(
+            zip(
+                self._bounds,
+                reference.position.tolist(),
+                reference.velocity.tolist(),
+                reference.acceleration.tolist(),
+                strict=True,
+            )
+        ):
+            lower, upper, vmax, amax, position_step, velocity_step, velocity_change, brake2, reach = bounds
+            target = clamp(q_ref, lower, upper)
+            if target != q_ref:  # beyond a position limit: stop on it
+                target_velocity = target_acceleration = 0.0
+            else:
+                target_velocity = clamp(v_ref, -vmax, vmax)
+                target_acceleration = clamp(a_ref, -amax, amax)
+            out = (target, target_velocity, target_acceleration)
+            follow = False
+            if previous is not None:
+                p, v, was_engaged = previous[j], self._velocity[j], self._engaged[j]
+                stepped = abs(target - p) > position_step or abs(target_velocity - v) > velocity_step
+                self.engagements += stepped and not was_engaged
+                if stepped or was_engaged:
+                    # Where this step would end moving at the reference's velocity.
+                    x = p + target_velocity * h - target
+                    distance = abs(x)
+                    braking = math.sqrt(brake2 * distance) if distance != 0.0 else 0.0
+                    approach = math.copysign(min(braking, distance / h), -x)
+                    wanted = clamp(target_velocity + approach, -vmax, vmax)
+                    v_new = v + clamp(wanted - v, -velocity_change, velocity_change)
+                    p_new = clamp(p + v_new * h, lower, upper)
+                    follow = not (
+                        abs(p_new - target) <= reach and abs(target_velocity - v) <= velocity_change
+                    )
+                    if follow:
+                        out = (p_new, v_new, (v_new - v) / h)
+            positions.append(out[0])
+            velocities.append(out[1])
+            accelerations.append(out[2])
+            engaged.append(follow)
+        if previous is not None:
+            self._engaged = engaged
+        self._position, self._velocity = positions, velocities
+        return Reference._unchecked(np.array(positions), np.array(velocities), np.array(accelerations))
+
+
+class _JointBounds(NamedTuple):
+    """One joint's limits and the :class:`ReferenceLimiter` thresholds derived from them, as floats."""
+
+    lower: float
+    upper: float
+    velocity: float
+    acceleration: float
+    position_step: float
+    """``STEP_FACTOR * velocity * period``: a larger position step engages."""
+    velocity_step: float
+    """``VELOCITY_STEP_FACTOR * acceleration * period``: a larger velocity step engages."""
+    velocity_change: float
+    """``acceleration * period``: the largest velocity change in one step."""
+    brake2: float
+    """``2 * BRAKE_FRACTION * acceleration``."""
+    reach: float
+    """``min(acceleration * period, velocity) * period``: close enough to disengage."""

@@ -104,10 +104,22 @@ DEFAULT_WATER = WaterProperties()
 
 def _vector(value: ArrayLike, name: str) -> FloatArray:
     v = np.array(value, dtype=float).reshape(3)
-    if not np.all(np.isfinite(v)):
+    if not all(map(math.isfinite, v.tolist())):  # for 3 floats, cheaper than np.isfinite(v).all()
         raise ValueError(f"{name} is not finite: {v}")
     v.setflags(write=False)
     return v
+
+
+_ORTHONORMAL_TOLERANCE = 1e-9 + 1e-5 * np.eye(3)
+"""|R^T R - I| bound per element: ``np.allclose(R.T @ R, np.eye(3), atol=1e-9)``'s, precomputed."""
+
+
+def _is_rotation(R: FloatArray) -> bool:
+    """Whether the 3x3 ``R`` is orthonormal (within :data:`_ORTHONORMAL_TOLERANCE`) and proper."""
+    if not bool((np.abs(R.T @ R - np.eye(3)) <= _ORTHONORMAL_TOLERANCE).all()):
+        return False  # also for NaN or Inf
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) >= 0.0  # det, near +-1 here
 
 
 @dataclass(frozen=True)
@@ -128,7 +140,7 @@ class BaseMotion:
 
     def __post_init__(self) -> None:
         R = np.array(self.rotation, dtype=float).reshape(3, 3)
-        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+        if not _is_rotation(R):
             raise ValueError("rotation is not a proper rotation matrix")
         R.setflags(write=False)
         object.__setattr__(self, "rotation", R)

@@ -92,12 +92,13 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
-from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter
+from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter, clamp
 from uvm_correction.core.sensor_sync import slerp
 
 FloatArray = NDArray[np.float64]
@@ -247,6 +248,23 @@ class ArmPlant:
         )
         lim = self.limits
         self.limiter = ReferenceLimiter(lim.lower, lim.upper, lim.velocity, lim.acceleration, self.period)
+        k, t1 = self.params.gain, self.params.time_constant
+        self._step_constants = [
+            _StepConstants(
+                lower=lower,
+                upper=upper,
+                velocity=velocity,
+                speed_voltage=velocity / k,
+                acceleration_t1=acceleration * t1,
+            )
+            for lower, upper, velocity, acceleration in zip(
+                lim.lower.tolist(),
+                lim.upper.tolist(),
+                lim.velocity.tolist(),
+                lim.acceleration.tolist(),
+                strict=True,
+            )
+        ]
         self._queue: deque[tuple[float, FloatArray]] = deque()
         self._latest_stamp = -math.inf
         self._applied_stamp = -math.inf
@@ -256,7 +274,8 @@ class ArmPlant:
         self._qd = np.zeros(self.joints)
         self._u = np.zeros(self.joints)
         self._qdd = np.zeros(self.joints)
-        self._hold_position: FloatArray | None = None
+        self._held: Reference | None = None
+        """The reference while holding (its position the hold position), else None."""
         self.hold_reason = HoldReason.NO_COMMAND
         """Why the plant holds; ``NONE`` while it follows the commands."""
         self._reference: Reference | None = None
@@ -294,7 +313,7 @@ class ArmPlant:
     @property
     def holding(self) -> bool:
         """True while the reference is held (no command yet or the latest one too old)."""
-        return self._hold_position is not None
+        return self._held is not None
 
     def set_command_timeout(self, seconds: float) -> None:
         """Change ``command_timeout`` [s] at run time (``max_age`` grows with it if needed)."""
@@ -339,7 +358,7 @@ class ArmPlant:
         self.limiter.reset(q)
 
     def _hold(self, position: FloatArray, reason: HoldReason) -> None:
-        self._hold_position = np.clip(position, self.limits.lower, self.limits.upper)
+        self._held = Reference.hold(np.clip(position, self.limits.lower, self.limits.upper))
         self.hold_reason = reason
 
     def restart(self, time: float) -> None:
@@ -370,12 +389,16 @@ class ArmPlant:
 
     def command(self, stamp: float, q_star: ArrayLike) -> CommandResult:
         """Offer the joint command ``q*`` [rad] for time ``stamp`` [s]; see the module text."""
-        result = self._check(stamp, q_star)
+        try:
+            t = float(stamp)
+            q = np.array(q_star, dtype=float)  # a copy: it waits in the queue
+        except (TypeError, ValueError):
+            result = CommandResult.INVALID
+        else:
+            result = self._check(t, q)
         if not result.accepted:
             self.refused[result] += 1
             return result
-        q = np.array(q_star, dtype=float).reshape(self.joints)
-        t = float(stamp)
         self._latest_stamp = t
         self.accepted += 1
         if self._q is None:
@@ -383,13 +406,9 @@ class ArmPlant:
         self._queue.append((t, q))
         return result
 
-    def _check(self, stamp: float, q_star: ArrayLike) -> CommandResult:
-        try:
-            t = float(stamp)
-            q = np.asarray(q_star, dtype=float)
-        except (TypeError, ValueError):
-            return CommandResult.INVALID
-        if q.shape != (self.joints,) or not math.isfinite(t) or not np.all(np.isfinite(q)):
+    def _check(self, t: float, q: FloatArray) -> CommandResult:
+        # math.isfinite on the few floats: several times cheaper than np.isfinite(q).all()
+        if q.shape != (self.joints,) or not (math.isfinite(t) and all(map(math.isfinite, q.tolist()))):
             return CommandResult.INVALID
         if t <= self._latest_stamp:
             return CommandResult.OUT_OF_ORDER
@@ -455,59 +474,70 @@ class ArmPlant:
         due = now - self.command_delay
         while self._queue and self._queue[0][0] <= due:
             stamp, q = self._queue.popleft()
-            if self._hold_position is not None and stamp > self._applied_stamp + self.max_age:
+            if self._held is not None and stamp > self._applied_stamp + self.max_age:
                 self.estimator.reset()  # a new stream: do not fit it together with the old one
             self.estimator.add(stamp, q)
             self._applied_stamp = stamp
         fresh = len(self.estimator) > 0 and due <= self._applied_stamp + self.command_timeout
         if fresh:
-            self._hold_position = None
+            self._held = None
             self.hold_reason = HoldReason.NONE
-        elif self._hold_position is None or self.hold_reason is HoldReason.STALL:
+        elif self._held is None or self.hold_reason is HoldReason.STALL:
             stop = self.limiter.stop_point()
             self._hold(stop if stop is not None else self._held_reference_position(), HoldReason.TIMEOUT)
-        if self._hold_position is not None:
-            return self.limiter.limit(Reference.hold(self._hold_position))
-        return self.limiter.limit(self.estimator.reference(now))
-
-    def _drive_window(self, voltage: FloatArray) -> FloatArray:
-        """``voltage`` clipped so that |q''| <= acceleration and |k u| <= velocity limit (module text).
-
-        The speed window first, then the acceleration window: should a joint
-        already be too fast (they never meet then), it brakes as hard as allowed.
-        """
-        k, t1, lim = self.params.gain, self.params.time_constant, self.limits
-        limited = np.clip(voltage, -lim.velocity / k, lim.velocity / k)
-        limited = np.clip(
-            limited, (self._qd - lim.acceleration * t1) / k, (self._qd + lim.acceleration * t1) / k
-        )
-        self.drive_limit_events += int(np.count_nonzero(limited != voltage))
-        result: FloatArray = limited
-        return result
+        return self.limiter.limit(self._held if self._held is not None else self.estimator.reference(now))
 
     def _step(self) -> None:
+        """One grid step (module text), joint by joint on floats.
+
+        The joints are decoupled and there are a handful of them, so Python
+        arithmetic costs less here than numpy's per-call overhead on tiny arrays.
+        """
         assert self._q is not None
-        now = self.time
-        reference = self._current_reference(now)
-        voltage = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
-        limit = self.params.voltage_limit
-        voltage = np.clip(np.where(np.isfinite(voltage), voltage, 0.0), -limit, limit)
-        voltage = np.clip(self._drive_window(voltage), -limit, limit)
-        q, qd = self.actuator.step(self._q, self._qd, voltage)
-        lim = self.limits
-        below, above = q < lim.lower, q > lim.upper
-        stopped = below | above
-        q = np.clip(q, lim.lower, lim.upper)
-        qd = np.where(stopped, 0.0, qd)
-        fast = np.abs(qd) > lim.velocity
-        qd = np.clip(qd, -lim.velocity, lim.velocity)
-        self.limit_events += int(np.count_nonzero(stopped | fast))
-        qdd = (self.params.gain * voltage - qd) / self.params.time_constant
-        self._qdd = np.where(stopped, 0.0, qdd)
-        self._q, self._qd, self._u = q, qd, voltage
+        reference = self._current_reference(self.time)
+        voltages = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
+        k, t1, limit = self.params.gain, self.params.time_constant, self.params.voltage_limit
+        positions, velocities, applied, accelerations = [], [], [], []
+        for (lower, upper, vmax, speed_voltage, acceleration_t1), q, qd, u in zip(
+            self._step_constants, self._q.tolist(), self._qd.tolist(), voltages.tolist(), strict=True
+        ):
+            u = clamp(u, -limit, limit) if math.isfinite(u) else 0.0
+            # The drive's window (module text): the speed window first, then the acceleration
+            # window; should a joint already be too fast (they never meet then), it brakes as
+            # hard as allowed.
+            windowed = clamp(u, -speed_voltage, speed_voltage)
+            windowed = clamp(windowed, (qd - acceleration_t1) / k, (qd + acceleration_t1) / k)
+            self.drive_limit_events += windowed != u
+            u = clamp(windowed, -limit, limit)
+            q, qd = self.actuator.advance(q, qd, u)
+            stopped = q < lower or q > upper  # a hard stop
+            q = clamp(q, lower, upper)
+            if stopped:
+                qd = 0.0
+            fast = abs(qd) > vmax
+            qd = clamp(qd, -vmax, vmax)
+            self.limit_events += stopped or fast
+            positions.append(q)
+            velocities.append(qd)
+            applied.append(u)
+            accelerations.append(0.0 if stopped else (k * u - qd) / t1)
+        self._q, self._qd = np.array(positions), np.array(velocities)
+        self._u, self._qdd = np.array(applied), np.array(accelerations)
         self._reference = reference
         self._k += 1
         self.steps += 1
+
+
+class _StepConstants(NamedTuple):
+    """One joint's limits and the drive windows' constants, as floats for :meth:`ArmPlant._step`."""
+
+    lower: float
+    upper: float
+    velocity: float
+    speed_voltage: float
+    """``velocity / k``: the voltage of the steady speed at the velocity limit."""
+    acceleration_t1: float
+    """``acceleration * T1``: ``q'`` plus or minus this, over ``k``, bounds the voltage."""
 
 
 # ---------------------------------------------------------------------- world-side histories
