@@ -10,8 +10,9 @@
 3. Options at 100 Hz, 500 Hz and 1 kHz: the SingleThreadedExecutor
    (``UVM_EXECUTOR=single``) and the ``composed`` executable holding several
    nodes in one process (layouts in :data:`graph.LAYOUTS`), with its
-   in-process topics and, as ``-dds``, without; the best one that keeps up
-   at 1 kHz in screening is run for the full window too.
+   in-process topics and, as ``-dds``, without; the one that keeps up in
+   screening at the highest rate (the fewest bad targets, then the least
+   CPU) is run for the full window at that rate too.
 
 Run from the repository root (after ``bash scripts/build_ws.sh``)::
 
@@ -126,7 +127,9 @@ def main() -> None:
         option_best = best_option(options)
         option_confirmed = None
         if option_best is not None:
-            chosen = GraphConfig(TARGET_RATE, window, option_best.config.layout, option_best.config.executor)
+            chosen = GraphConfig(
+                option_best.config.rate, window, option_best.config.layout, option_best.config.executor
+            )
             option_confirmed = run(chosen, "confirm")
     write_json(
         args.json,
@@ -144,9 +147,9 @@ def main() -> None:
 
 
 def best_option(options: list[GraphResult]) -> GraphResult | None:
-    """The option with the fewest bad targets at 1 kHz if it kept up in screening (ties: less CPU)."""
-    at_target = [r for r in options if r.config.rate == TARGET_RATE and keeps_up(r)]
-    return min(at_target, key=lambda r: (r.bad_fraction, r.cpu_total), default=None)
+    """The option that kept up in screening at the highest rate, fewest bad targets, least CPU."""
+    passed = [r for r in options if keeps_up(r)]
+    return min(passed, key=lambda r: (-r.config.rate, r.bad_fraction, r.cpu_total), default=None)
 
 
 if __name__ == "__main__":

@@ -112,17 +112,18 @@ def target_rows(results: dict[str, Any]) -> list[Row]:
             (
                 "sustained input rate, best executor/composition option",
                 f">= {RATE_TARGET:g} Hz",
-                "no option kept up at 1 kHz in screening",
+                "no option kept up in screening",
                 "no",
             )
         )
     else:
         rows.append(
             (
-                f"sustained input rate, {label(option)}, {rate['window']:g} s",
-                f">= {RATE_TARGET:g} Hz",
-                f"{option['bad_fraction']:.3%} late or lost at 1 kHz",
-                yes(keeps_up(option)),
+                f"sustained input rate, best option ({label(option)}), {rate['window']:g} s",
+                f">= {RATE_TARGET:g} Hz with < 0.1 % late or lost",
+                f"{option['config']['rate']:g} Hz: {option['bad_fraction']:.3%} late or lost"
+                + ("" if keeps_up(option) else ", so not kept up"),
+                yes(keeps_up(option) and option["config"]["rate"] >= RATE_TARGET),
             )
         )
     rec = results["bench_recorder"]

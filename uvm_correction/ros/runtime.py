@@ -23,6 +23,7 @@ it the same way (the events executor's own ``spin()`` is never used).
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -144,6 +145,9 @@ def run_nodes(
                 )
             else:
                 intra_process_connect(nodes)
+        # Everything built so far lives as long as the process: out of the collector's sight, so
+        # that its full collections (each a pause in the spin loop) scan only what callbacks make.
+        gc.freeze()
         exe = create_executor(kind)
         for node in nodes:
             exe.add_node(node)
