@@ -215,7 +215,11 @@ def ladder(
     best = 0.0
     for rate in rates:
         for attempt in (1, 2):
-            step = flood(executor, rate, duration, log_dir)
+            try:
+                step = flood(executor, rate, duration, log_dir)
+            except RuntimeError as exc:  # no recorder subscribed, or the flood failed: the ladder ends here
+                print(f"recorder ({executor}) at {rate:8.0f} msg/s: {exc}", flush=True)
+                return best
             steps.append(step)
             print(
                 f"recorder ({executor}) at {step.rate:8.0f} msg/s (publisher reached {step.achieved:8.0f}): "
