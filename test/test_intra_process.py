@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import make_executor, ros_context, spin_until
 
-from uvm_correction.ros.intra_process import connect
+from uvm_correction.ros.intra_process import check_outside_publishers, connect
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -144,3 +144,23 @@ def test_remapped_names_are_matched_after_resolution() -> None:
         assert len(got) == 1
         source.destroy_node()
         sink.destroy_node()
+
+
+def test_a_publisher_outside_on_a_topic_served_in_process_is_reported(ctx: Context) -> None:
+    source = Node("source", context=ctx)
+    sink = Node("sink", context=ctx)
+    source.create_publisher(PoseStamped, "x", RELIABLE)
+    sink.create_subscription(PoseStamped, "x", lambda _: None, RELIABLE)
+    bus = connect([source, sink])
+    route = bus.routes["/x"]
+    check_outside_publishers(source, bus)
+    assert not route.outside_publishers_reported
+    elsewhere = Node("elsewhere", context=ctx)  # stands for another process: its messages are not heard
+    other = elsewhere.create_publisher(PoseStamped, "x", RELIABLE)
+    check_outside_publishers(source, bus)
+    assert route.outside_publishers_reported
+    elsewhere.destroy_publisher(other)
+    check_outside_publishers(source, bus)
+    assert not route.outside_publishers_reported  # reported again should one come back
+    for node in (source, sink, elsewhere):
+        node.destroy_node()

@@ -149,7 +149,7 @@ def connect(nodes: Sequence[Node]) -> IntraProcessBus:
                 "(written to DDS only while a subscriber outside this process is matched)"
             )
         host = nodes[0]
-        host.create_timer(CHECK_PERIOD, lambda: _check_outside_publishers(host, bus))
+        host.create_timer(CHECK_PERIOD, lambda: check_outside_publishers(host, bus))
     return bus
 
 
@@ -162,7 +162,7 @@ def _bound_publish(
     return publish
 
 
-def _check_outside_publishers(host: Node, bus: IntraProcessBus) -> None:
+def check_outside_publishers(host: Node, bus: IntraProcessBus) -> None:
     """Warn (once per episode) about a publisher elsewhere on a topic this process serves itself."""
     for route in bus.routes.values():
         outside = host.count_publishers(route.topic) - 1
