@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -217,6 +218,23 @@ def _partial_integrals(
     return result
 
 
+_F = TypeVar("_F", float, FloatArray)
+
+
+def _parameter_rates(
+    gx1: _F, gx2: _F, gz1: _F, gz2: _F, v: _F, dv: _F, sqrt: Callable[[_F], _F]
+) -> tuple[_F, _F]:
+    """(y', y'') of the path parameter at speed v (and v') where the curve has these derivatives in y.
+
+    ``|P'| = v`` with ``P = (gx(y), y, gz(y))``: ``y' = v / Phi``, ``Phi = sqrt(1 + gx'^2 + gz'^2)``.
+    One formula for Python floats (``math.sqrt``) and arrays (``np.sqrt``).
+    """
+    phi = sqrt(gx1 * gx1 + gz1 * gz1 + 1.0)
+    dphi = (gx1 * gx2 + gz1 * gz2) / phi
+    ydot = v / phi
+    return ydot, dv / phi - v * dphi * ydot / (phi * phi)
+
+
 class ProgramTrajectory:
     """The curve ``(gx(y), y, gz(y))`` travelled at speed ``v(t)`` from ``y0`` (eq. 1)."""
 
@@ -296,12 +314,9 @@ class ProgramTrajectory:
         with np.errstate(all="ignore"):
             gx, gx1, gx2 = self._gx.derivatives(ya)
             gz, gz1, gz2 = self._gz.derivatives(ya)
-            v = self._speed.value(ta)
-            dv = self._speed.derivative(ta)
-            phi = np.sqrt(gx1 * gx1 + gz1 * gz1 + 1.0)
-            dphi = (gx1 * gx2 + gz1 * gz2) / phi
-            ydot = v / phi
-            yddot = dv / phi - v * dphi * ydot / (phi * phi)
+            ydot, yddot = _parameter_rates(
+                gx1, gx2, gz1, gz2, self._speed.value(ta), self._speed.derivative(ta), np.sqrt
+            )
         position = np.stack([gx, ya, gz], -1)
         velocity = np.stack([gx1 * ydot, ydot, gz1 * ydot], -1)
         acceleration = np.stack([gx2 * ydot * ydot + gx1 * yddot, yddot, gz2 * ydot * ydot + gz1 * yddot], -1)
@@ -311,12 +326,9 @@ class ProgramTrajectory:
         """:meth:`kinematics` of one sample on Python floats (a node's per-sample path), each (3,)."""
         gx, gx1, gx2 = self._gx.derivatives_at(y)
         gz, gz1, gz2 = self._gz.derivatives_at(y)
-        v = self._speed.value_at(t)
-        dv = self._speed.derivative_at(t)
-        phi = math.sqrt(gx1 * gx1 + gz1 * gz1 + 1.0)
-        dphi = (gx1 * gx2 + gz1 * gz2) / phi
-        ydot = v / phi
-        yddot = dv / phi - v * dphi * ydot / (phi * phi)
+        ydot, yddot = _parameter_rates(
+            gx1, gx2, gz1, gz2, self._speed.value_at(t), self._speed.derivative_at(t), math.sqrt
+        )
         return (
             np.array([gx, y, gz]),
             np.array([gx1 * ydot, ydot, gz1 * ydot]),
