@@ -202,7 +202,11 @@ def integrate_body_rate(
 
 def check_quaternion(quaternion: ArrayLike, tolerance: float = QUATERNION_NORM_TOLERANCE) -> str:
     """Empty string if ``quaternion`` is finite with norm within ``tolerance`` of 1, else a reason."""
-    values = _floats(quaternion)
+    return _quaternion_problem(_floats(quaternion), tolerance)
+
+
+def _quaternion_problem(values: list[float], tolerance: float) -> str:
+    """:func:`check_quaternion` of a quaternion already flattened to plain floats."""
     if len(values) != 4:
         return f"quaternion must have 4 elements, got {len(values)}"
     if not all(map(math.isfinite, values)):
@@ -431,7 +435,8 @@ class SensorSync:
 
     def add_attitude(self, stamp_ns: int, quaternion: ArrayLike, angular_velocity: ArrayLike) -> Admission:
         """Offer a gyro sample: R of eq. (4) as (x, y, z, w) and body rates [rad/s]."""
-        reason = check_quaternion(quaternion)
+        q = _floats(quaternion)
+        reason = _quaternion_problem(q, QUATERNION_NORM_TOLERANCE)
         if reason:
             return Admission(False, reason)
         w = _floats(angular_velocity)
@@ -439,7 +444,6 @@ class SensorSync:
             return Admission(False, f"angular velocity must have 3 elements, got {len(w)}")
         if not all(map(math.isfinite, w)):
             return Admission(False, f"angular velocity is not finite: {w}")
-        q = _floats(quaternion)
         scale = (1.0 if q[3] >= 0.0 else -1.0) / math.hypot(*q)  # unit, w >= 0 (canonical)
         return self._attitude.admit(stamp_ns, (np.array(q) * scale, np.array(w)))
 
