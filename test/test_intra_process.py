@@ -8,15 +8,17 @@ while a subscriber outside the connected nodes is matched.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import make_executor, ros_context, spin_until
 
-from uvm_correction.ros.intra_process import check_outside_publishers, connect
+from uvm_correction.ros.intra_process import IntraProcessBus, check_outside_publishers, connect
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -28,6 +30,29 @@ def ctx() -> Iterator[Context]:
         yield context
 
 
+@dataclass
+class Pair:
+    """Two connected nodes: ``source`` publishes ``/x``, ``sink`` collects it in ``got``."""
+
+    source: Node
+    sink: Node
+    publisher: Publisher
+    got: list[PoseStamped]
+    bus: IntraProcessBus
+
+
+@pytest.fixture()
+def pair(ctx: Context) -> Iterator[Pair]:
+    source = Node("source", context=ctx)
+    sink = Node("sink", context=ctx)
+    publisher = source.create_publisher(PoseStamped, "x", RELIABLE)
+    got: list[PoseStamped] = []
+    sink.create_subscription(PoseStamped, "x", got.append, RELIABLE)
+    yield Pair(source, sink, publisher, got, connect([source, sink]))
+    source.destroy_node()
+    sink.destroy_node()
+
+
 def pose(stamp_s: int) -> PoseStamped:
     msg = PoseStamped()
     msg.header.stamp.sec = stamp_s
@@ -35,21 +60,13 @@ def pose(stamp_s: int) -> PoseStamped:
     return msg
 
 
-def test_subscription_served_in_process_gets_the_message_at_once(ctx: Context) -> None:
-    source = Node("source", context=ctx)
-    sink = Node("sink", context=ctx)
-    publisher = source.create_publisher(PoseStamped, "x", RELIABLE)
-    got: list[PoseStamped] = []
-    sink.create_subscription(PoseStamped, "x", got.append, RELIABLE)
-    bus = connect([source, sink])
-    assert list(bus.routes) == ["/x"]
-    assert list(sink.subscriptions) == []  # its DDS reader is gone: no second copy from DDS
+def test_subscription_served_in_process_gets_the_message_at_once(pair: Pair) -> None:
+    assert list(pair.bus.routes) == ["/x"]
+    assert list(pair.sink.subscriptions) == []  # its DDS reader is gone: no second copy from DDS
     msg = pose(1)
-    publisher.publish(msg)
-    assert got == [msg] and got[0] is msg  # delivered inside publish(), no executor needed
-    assert bus.routes["/x"].written_to_dds == 0  # nobody outside listens
-    source.destroy_node()
-    sink.destroy_node()
+    pair.publisher.publish(msg)
+    assert pair.got == [msg] and pair.got[0] is msg  # delivered inside publish(), no executor needed
+    assert pair.bus.routes["/x"].written_to_dds == 0  # nobody outside listens
 
 
 def test_a_message_published_from_a_delivery_waits_until_that_delivery_returns(ctx: Context) -> None:
@@ -106,13 +123,8 @@ def test_left_to_dds_raw_best_effort_to_reliable_shared_topic_own_node(ctx: Cont
         node.destroy_node()
 
 
-def test_written_to_dds_while_a_subscriber_outside_is_matched(ctx: Context) -> None:
-    source = Node("source", context=ctx)
-    sink = Node("sink", context=ctx)
-    publisher = source.create_publisher(PoseStamped, "x", RELIABLE)
-    inside: list[PoseStamped] = []
-    sink.create_subscription(PoseStamped, "x", inside.append, RELIABLE)
-    route = connect([source, sink]).routes["/x"]
+def test_written_to_dds_while_a_subscriber_outside_is_matched(ctx: Context, pair: Pair) -> None:
+    publisher, route = pair.publisher, pair.bus.routes["/x"]
     publisher.publish(pose(1))
     assert route.written_to_dds == 0
     outside_node = Node("outside", context=ctx)  # not connected: it stands for another process
@@ -126,10 +138,9 @@ def test_written_to_dds_while_a_subscriber_outside_is_matched(ctx: Context) -> N
     finally:
         executor.shutdown()
     assert route.written_to_dds == 1 and route.delivered == 2
-    assert [m.header.stamp.sec for m in inside] == [1, 2]
+    assert [m.header.stamp.sec for m in pair.got] == [1, 2]
     assert outside[0].header.stamp.sec == 2 and outside[0].header.frame_id == "world"
-    for node in (source, sink, outside_node):
-        node.destroy_node()
+    outside_node.destroy_node()
 
 
 def test_remapped_names_are_matched_after_resolution() -> None:
@@ -146,12 +157,8 @@ def test_remapped_names_are_matched_after_resolution() -> None:
         sink.destroy_node()
 
 
-def test_a_publisher_outside_on_a_topic_served_in_process_is_reported(ctx: Context) -> None:
-    source = Node("source", context=ctx)
-    sink = Node("sink", context=ctx)
-    source.create_publisher(PoseStamped, "x", RELIABLE)
-    sink.create_subscription(PoseStamped, "x", lambda _: None, RELIABLE)
-    bus = connect([source, sink])
+def test_a_publisher_outside_on_a_topic_served_in_process_is_reported(ctx: Context, pair: Pair) -> None:
+    source, bus = pair.source, pair.bus
     route = bus.routes["/x"]
     check_outside_publishers(source, bus)
     assert not route.outside_publishers_reported
@@ -162,5 +169,4 @@ def test_a_publisher_outside_on_a_topic_served_in_process_is_reported(ctx: Conte
     elsewhere.destroy_publisher(other)
     check_outside_publishers(source, bus)
     assert not route.outside_publishers_reported  # reported again should one come back
-    for node in (source, sink, elsewhere):
-        node.destroy_node()
+    elsewhere.destroy_node()
