@@ -69,7 +69,12 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def node_names(argv: list[str]) -> list[str]:
     """The node names asked for on the command line (ROS arguments removed); ValueError if unknown."""
-    names = _parse(argv).nodes or list(DEFAULT_NODES)
+    return _expand(_parse(argv).nodes)
+
+
+def _expand(requested: list[str]) -> list[str]:
+    """The node names (default, ``all`` expanded); ValueError for an unknown or repeated one."""
+    names = requested or list(DEFAULT_NODES)
     expanded: list[str] = []
     for name in names:
         expanded += list(PIPELINE) if name == "all" else [name]
@@ -91,13 +96,13 @@ def node_class(name: str) -> Callable[[], Node]:
 
 def run_composed(argv: list[str]) -> int:
     """Build the named nodes in one context and spin them with one executor until shutdown."""
+    args = _parse(argv)
     try:
-        names = node_names(argv)
+        names = _expand(args.nodes)
     except ValueError as exc:
         print(f"composed: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
-    intra_process = not _parse(argv).no_intra_process
-    return run_nodes([node_class(name) for name in names], argv, intra_process=intra_process)
+    return run_nodes([node_class(name) for name in names], argv, intra_process=not args.no_intra_process)
 
 
 def main(args: list[str] | None = None) -> None:
