@@ -30,7 +30,6 @@ beside its callback group's others.
 
 from __future__ import annotations
 
-import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -61,40 +60,34 @@ class Route:
     outside_publishers_reported: bool = False
 
 
-class _Delivery(threading.local):
-    """Per-thread queue of pending deliveries, and whether this thread is draining it."""
-
-    def __init__(self) -> None:
-        self.queue: deque[tuple[Route, Any]] = deque()
-        self.draining = False
-
-
 class IntraProcessBus:
     """The routes of one process, and the publish that replaces each route's DDS publish."""
 
     def __init__(self) -> None:
         self.routes: dict[str, Route] = {}
-        self._delivery = _Delivery()
+        # One thread publishes (the executor's; never the multi-threaded executor, see the module).
+        self._queue: deque[tuple[Route, Any]] = deque()
+        self._draining = False
 
     def publish(self, route: Route, dds_publish: Callable[[Any], None], msg: Any) -> None:
         """Write ``msg`` to DDS if anyone outside listens, then deliver it to the in-process callbacks."""
         if route.publisher.get_subscription_count() > 0:
             dds_publish(msg)
             route.written_to_dds += 1
-        delivery = self._delivery
-        delivery.queue.append((route, msg))
-        if delivery.draining:
+        queue = self._queue
+        queue.append((route, msg))
+        if self._draining:
             return
-        delivery.draining = True
+        self._draining = True
         try:
-            while delivery.queue:
-                pending, message = delivery.queue.popleft()
+            while queue:
+                pending, message = queue.popleft()
                 pending.delivered += 1
                 for callback in pending.callbacks:
                     callback(message)
         finally:
-            delivery.draining = False
-            delivery.queue.clear()
+            self._draining = False
+            queue.clear()
 
 
 def _qos_compatible(publisher: Publisher, subscription: Subscription) -> bool:
