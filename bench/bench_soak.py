@@ -48,17 +48,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from graph import LAYOUTS  # the latency benchmarks' layouts: one process per node, or composed groups
 
 from uvm_correction.graph_run import stop_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
-LAYOUTS: dict[str, tuple[tuple[str, ...], ...]] = {
-    "processes": tuple((name,) for name in PIPELINE),
-    "composed4": (("nav_gyro_sim", "fps", "cmt", "ipk"), ("arm_plant",)),
-    "composed5": (PIPELINE,),
-}
-"""The pipeline's processes: one per node, or nodes in one ``composed`` process (in-process topics)."""
 SETTLE_TIME = 8.0
 """[s] from launch to the program's start: six Python processes import and discover on two cores."""
 PATH_SPAN = 0.54
