@@ -461,3 +461,66 @@ def test_covariances_accept_the_row_major_3x3_form() -> None:
         e.add_imu(0, (0.0, 0.0, 0.0, 1.0), 1e-6, (0.0,) * 3, 1e-6, (0.0, 0.0, G), 1e-4)
         e.add_fix(0, (1.0, 2.0, 3.0), variance)
     assert a.estimate(MS) == b.estimate(MS)
+
+
+# -- distance to the causal limit -----------------------------------------------------------------
+
+
+def _riccati_position_std(
+    accel_psd: float, bias_psd: float, fix_var: float, imu_dt: float, every: int
+) -> float:
+    """[m] per axis: the steady-state std of the optimal causal (Kalman) filter of the model
+    p'' = a_measured - b + w_a, b' = w_b, right after a fix, by iterating the discrete Riccati
+    equation with numpy (independent of the estimator's scalar algebra)."""
+    dt = imu_dt
+    F = np.array([[1.0, dt, -0.5 * dt * dt], [0.0, 1.0, -dt], [0.0, 0.0, 1.0]])
+    qa, qb = accel_psd, bias_psd
+    Q = np.array(
+        [
+            [qa * dt**3 / 3 + qb * dt**5 / 20, qa * dt**2 / 2 + qb * dt**4 / 8, -qb * dt**3 / 6],
+            [qa * dt**2 / 2 + qb * dt**4 / 8, qa * dt + qb * dt**3 / 3, -qb * dt**2 / 2],
+            [-qb * dt**3 / 6, -qb * dt**2 / 2, qb * dt],
+        ]
+    )
+    H = np.array([[1.0, 0.0, 0.0]])
+    P = np.diag([1e-2, 1.0, 1e-4])
+    for _cycle in range(3000):
+        for _ in range(every):
+            P = F @ P @ F.T + Q
+        K = P @ H.T / (H @ P @ H.T + fix_var)
+        P = P - K @ H @ P
+    return float(math.sqrt(P[0, 0]))
+
+
+def test_the_filters_covariance_is_the_riccati_optimum_for_its_model_and_near_the_sensor_sets() -> None:
+    """The paper_accuracy sensor set (10 Hz, 10 mm fixes; 200 Hz IMU, 0.02 m/s^2): the
+    position std the filter reports right after a fix equals the optimal causal filter's
+    for the filter's own process noise (the sensor's plus the floor), and is within 10 % of
+    the optimum for the sensor's true noise: no causal estimator can do much better with
+    these sensors (measured per axis: 3.239 mm reported, 3.231 mm Riccati for the filter's own
+    noise, 3.105 mm for the sensor's: 4 % above the limit)."""
+    sensors = load_sensor_preset("paper_accuracy")
+    config = EstimatorConfig.for_sensors(sensors)
+    imu_dt, every = 1.0 / sensors.gyro_rate, round(sensors.gyro_rate / sensors.nav_rate)
+    force_var, fix_var = sensors.acceleration_noise**2, sensors.position_noise**2
+    estimator = VehicleEstimator(config)
+    level = (0.0, 0.0, 0.0, 1.0)
+    step_ns = round(imu_dt * NS_PER_S)
+    after_fix: list[float] = []
+    for k in range(every * 300 + 1):
+        stamp = k * step_ns
+        estimator.add_imu(
+            stamp, level, sensors.attitude_noise**2, (0.0, 0.0, 0.0), 1e-8, (0.0, 0.0, G), force_var
+        )
+        if k % every == 0:
+            estimator.add_fix(stamp, (0.0, 0.0, 0.0), fix_var)
+            state = estimator.estimate(stamp)
+            assert state is not None
+            after_fix.append(state.position_std[0])
+    reported = after_fix[-1]
+    assert abs(after_fix[-2] - reported) < 1e-4 * reported  # converged (the bias state converges slowest)
+    own_q = force_var * imu_dt + config.acceleration_psd_floor
+    own = _riccati_position_std(own_q, config.accel_bias_walk**2, fix_var, imu_dt, every)
+    assert reported == pytest.approx(own, rel=0.01)  # 0.25 % apart: the filter discretises Q its own way
+    optimum = _riccati_position_std(force_var * imu_dt, sensors.accel_bias_walk**2, fix_var, imu_dt, every)
+    assert optimum < reported <= 1.1 * optimum
