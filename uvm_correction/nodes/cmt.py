@@ -99,6 +99,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from numpy.typing import ArrayLike
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
@@ -107,7 +108,8 @@ from uvm_correction.core.arm_description import TARGET_MODES
 from uvm_correction.core.correction import correct, correct_orientation
 from uvm_correction.core.estimator import Admission as EstimatorAdmission
 from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.rotation import matrix_from_quaternion
+from uvm_correction.core.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
+from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_rotate, quaternion_rotate_inverse
 from uvm_correction.core.sensor_model import (
     EXACT_VARIANCE,
     SensorParameterError,
@@ -124,6 +126,7 @@ from uvm_correction.ros.conversions import (
     frame_problem,
     imu_from_msg,
     non_finite_problem,
+    odometry_from_msg,
     orientation_check,
     pose_from_msg,
     pose_to_msg,
@@ -158,13 +161,44 @@ filter) must not turn into a jump of the target (from corrected to uncorrected i
 WEIGHT_WARN = 0.9
 """Below this correction weight (uncertain vehicle state) the status is WARN."""
 
+ODOMETRY_FIRST_VARIANCE = 1.0
+"""[m^2/s^4] the acceleration variance of an odom sample with no previous one to difference."""
+
+Vector3 = tuple[float, float, float]
+Quaternion4 = tuple[float, float, float, float]
+
 READY_AGE = 0.5
 """[s] cmt is ready while its last published target is at most this old (node clock)."""
 
 STATUS_CHECK_PERIOD = 0.25
 """[s] how often the status is re-evaluated between messages (so a fault's WARN expires)."""
 
+VEHICLE_INPUTS = ("pose_imu", "odometry", "odometry_imu")
+"""``vehicle_input``: nav/pose + gyro/imu; odom alone; odom for the position, gyro/imu for the attitude."""
+
 PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec(
+        "vehicle_input",
+        "pose_imu",
+        "where the vehicle state comes from: pose_imu (nav/pose position, gyro/imu attitude and rates), "
+        "odometry (odom, nav_msgs/Odometry: pose and twist), odometry_imu (odom position, gyro/imu attitude)",
+        choices=VEHICLE_INPUTS,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "world_convention",
+        "enu",
+        "convention of the vehicle inputs' world frame: enu (z up, used as is) or ned (converted to z up)",
+        choices=WORLD_CONVENTIONS,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "body_convention",
+        "flu",
+        "convention of the vehicle inputs' body frame: flu (z up, used as is) or frd (converted to z up)",
+        choices=BODY_CONVENTIONS,
+        read_only=True,
+    ),
     ParameterSpec(
         "correction_enabled",
         True,
@@ -236,9 +270,14 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=60.0,
         read_only=True,
     ),
-    ParameterSpec("world_frame", "world", "expected frame id of fps/target and nav/pose", read_only=True),
     ParameterSpec(
-        "body_frame", "body", "expected frame id of gyro/imu; frame id of cmt/target", read_only=True
+        "world_frame", "world", "expected frame id of fps/target, nav/pose and odom", read_only=True
+    ),
+    ParameterSpec(
+        "body_frame",
+        "body",
+        "expected frame id of gyro/imu and child frame id of odom; frame id of cmt/target",
+        read_only=True,
     ),
     ParameterSpec(
         "target_mode",
@@ -295,15 +334,27 @@ class Cmt(Node):
         """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._last_ages: dict[str, float | None] = {"position": None, "attitude": None}
         self._last_modes = ""
+        self.vehicle_input = str(p["vehicle_input"])
+        self.convention = FrameConvention(str(p["world_convention"]), str(p["body_convention"]))
+        self._previous_velocity: tuple[int, Vector3] | None = None
+        """(stamp [ns], world velocity [m/s]) of the last odom sample, for its acceleration."""
         self._publisher = self.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
         self._target_sub = self.create_subscription(PoseStamped, "fps/target", self._on_target, SENSOR_QOS)
-        self._nav_sub = self.create_subscription(PoseStamped, "nav/pose", self._on_nav, SENSOR_QOS)
-        self._gyro_sub = self.create_subscription(Imu, "gyro/imu", self._on_gyro, SENSOR_QOS)
         # Resolved names, kept: they name the inputs in every message, and in a composed process
         # the subscriptions may be served in-process with their DDS readers destroyed.
         self._target_topic = self._target_sub.topic_name
-        self._nav_topic = self._nav_sub.topic_name
-        self._gyro_topic = self._gyro_sub.topic_name
+        if self.vehicle_input == "pose_imu":
+            self._nav_topic = self.create_subscription(
+                PoseStamped, "nav/pose", self._on_nav, SENSOR_QOS
+            ).topic_name
+        else:
+            self._nav_topic = self.create_subscription(
+                Odometry, "odom", self._on_odometry, SENSOR_QOS
+            ).topic_name
+        if self.vehicle_input == "odometry":
+            self._gyro_topic = self._nav_topic  # the attitude comes from odom too
+        else:
+            self._gyro_topic = self.create_subscription(Imu, "gyro/imu", self._on_gyro, SENSOR_QOS).topic_name
         self._topics = {"position": self._nav_topic, "attitude": self._gyro_topic}
         max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
         self.stamp_checks = {
@@ -397,15 +448,88 @@ class Cmt(Node):
         pose = pose_from_msg(msg)
         if self._admit(topic, msg, self.world_frame, pose.quaternion, "pose.orientation") is None:
             return
+        x, y, z = pose.position.tolist()
+        self._add_position(topic, pose.stamp_ns, self.convention.world_vector((x, y, z)), None)
+
+    def _add_position(self, topic: str, stamp_ns: int, position: Vector3, variance: Vector3 | None) -> None:
+        """A position fix of C (z-up world) into the estimator or the pairing buffer; ``variance``
+        None: the ``position_noise`` / ``sensor_preset`` one."""
         if self.use_estimator:
-            fix = self.estimator.add_fix(pose.stamp_ns, pose.position.tolist(), self._fix_variance)
+            fix = self.estimator.add_fix(
+                stamp_ns, position, self._fix_variance if variance is None else variance
+            )
             if fix.accepted:
-                self._track_settling(pose.stamp_ns)
+                self._track_settling(stamp_ns)
             self._estimated(topic, fix)
             return
-        admission = self.sync.add_position(pose.stamp_ns, pose.position)
+        admission = self.sync.add_position(stamp_ns, np.array(position))
         if not admission.accepted:
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        """odom: the position always; with ``vehicle_input`` odometry also the attitude, the body
+        rates and, from the change of the twist's velocity, the acceleration (Odometry has none)."""
+        topic = self._nav_topic
+        odom = odometry_from_msg(msg)
+        child = frame_problem(odom.child_frame_id, self.body_frame)
+        extra = None if child is None else FieldProblem("child_frame_id", child.value, child.reason)
+        quaternion = self._admit(
+            topic, msg, self.world_frame, odom.quaternion, "pose.pose.orientation", extra
+        )
+        if quaternion is None:
+            return
+        c, stamp = self.convention, odom.stamp_ns
+        px, py, pz = odom.position.tolist()
+        vx, vy, vz = odom.position_variance.tolist()
+        known = vx > 0.0 and vy > 0.0 and vz > 0.0
+        variance = c.world_variances((vx, vy, vz)) if known else None
+        if self.vehicle_input == "odometry":
+            qx, qy, qz, qw = quaternion.tolist()
+            q = c.orientation((qx, qy, qz, qw))
+            wx, wy, wz = odom.angular_velocity.tolist()
+            rates = c.body_vector((wx, wy, wz))
+            if self.use_estimator:
+                lx, ly, lz = odom.linear_velocity.tolist()
+                velocity = quaternion_rotate(q, c.body_vector((lx, ly, lz)))
+                force, force_variance = self._odometry_force(
+                    stamp, q, velocity, odom.linear_velocity_variance
+                )
+                ox, oy, oz = odom.orientation_variance.tolist()
+                ax, ay, az = odom.angular_velocity_variance.tolist()
+                added = self.estimator.add_imu(
+                    stamp, q, _variances((ox, oy, oz)), rates, _variances((ax, ay, az)), force, force_variance
+                )
+                self._estimated(topic, added)
+            else:
+                admission = self.sync.add_attitude(stamp, np.array(q), np.array(rates))
+                if not admission.accepted:
+                    self._reject(
+                        topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}"
+                    )
+        self._add_position(topic, stamp, c.world_vector((px, py, pz)), variance)
+
+    def _odometry_force(
+        self, stamp_ns: int, q: Quaternion4, velocity: Vector3, velocity_variance: np.ndarray
+    ) -> tuple[Vector3, float]:
+        """The specific force (body) an accelerometer would have read, from the change of the
+        world velocity since the last odom sample, and its variance [m^2/s^4]; the first sample
+        (or one after a gap of more than ``sensor_timeout``) gets none (ODOMETRY_FIRST_VARIANCE)."""
+        previous, self._previous_velocity = self._previous_velocity, (stamp_ns, velocity)
+        dt = 0.0 if previous is None else (stamp_ns - previous[0]) / NS_PER_S
+        timeout = self.sync.timeout if self.sync.timeout is not None else math.inf
+        if previous is None or not 0.0 < dt <= timeout:
+            acceleration, variance = (0.0, 0.0, 0.0), ODOMETRY_FIRST_VARIANCE
+        else:
+            pv = previous[1]
+            acceleration = (
+                (velocity[0] - pv[0]) / dt,
+                (velocity[1] - pv[1]) / dt,
+                (velocity[2] - pv[2]) / dt,
+            )
+            variance = max(2.0 * float(np.max(velocity_variance)) / (dt * dt), EXACT_VARIANCE)
+        gravity = self.estimator.config.gravity
+        force = quaternion_rotate_inverse(q, (acceleration[0], acceleration[1], acceleration[2] + gravity))
+        return force, variance
 
     def _on_gyro(self, msg: Imu) -> None:
         topic = self._gyro_topic
@@ -416,19 +540,25 @@ class Cmt(Node):
         quaternion = self._admit(topic, msg, self.body_frame, imu.quaternion, "orientation", extra)
         if quaternion is None:
             return
+        c = self.convention
+        qx, qy, qz, qw = quaternion.tolist()
+        q = c.orientation((qx, qy, qz, qw))
+        wx, wy, wz = imu.angular_velocity.tolist()
+        rates = c.body_vector((wx, wy, wz))
         if self.use_estimator:
+            fx, fy, fz = imu.linear_acceleration.tolist()
             estimated = self.estimator.add_imu(
                 imu.stamp_ns,
-                quaternion.tolist(),
+                q,
                 _diagonal(imu.orientation_covariance),
-                imu.angular_velocity.tolist(),
+                rates,
                 _diagonal(imu.angular_velocity_covariance),
-                imu.linear_acceleration.tolist(),
+                c.body_vector((fx, fy, fz)),
                 _diagonal(imu.linear_acceleration_covariance),
             )
             self._estimated(topic, estimated)
             return
-        admission = self.sync.add_attitude(imu.stamp_ns, quaternion, imu.angular_velocity)
+        admission = self.sync.add_attitude(imu.stamp_ns, np.array(q), np.array(rates))
         if not admission.accepted:
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
@@ -441,9 +571,7 @@ class Cmt(Node):
         self._tool = tool
         if not self.engaged:
             if self._held is not None:
-                self._publish(
-                    target.stamp_ns, self._held, "disengaged: holding the last target", held=True
-                )
+                self._publish(target.stamp_ns, self._held, "disengaged: holding the last target", held=True)
             else:
                 self._set_state(DiagnosticStatus.WARN, "disengaged before any target: nothing to hold")
             return
@@ -640,6 +768,11 @@ class Cmt(Node):
         if self._publisher.get_subscription_count() == 0:
             return "no subscriber on cmt/target"
         return None
+
+
+def _variances(values: Vector3) -> Vector3:
+    """Per-axis variances; unknown (<= 0) taken as exact."""
+    return (max(values[0], EXACT_VARIANCE), max(values[1], EXACT_VARIANCE), max(values[2], EXACT_VARIANCE))
 
 
 def _diagonal(covariance: np.ndarray) -> tuple[float, float, float]:

@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 
@@ -108,6 +109,26 @@ def _float_values(msg: object) -> list[float] | None:
         ]
     if isinstance(msg, JointState):
         return [*msg.position, *msg.velocity, *msg.effort]
+    if isinstance(msg, Odometry):
+        pose, twist = msg.pose, msg.twist
+        p, q, v, w = pose.pose.position, pose.pose.orientation, twist.twist.linear, twist.twist.angular
+        return [
+            p.x,
+            p.y,
+            p.z,
+            q.x,
+            q.y,
+            q.z,
+            q.w,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z,
+            *pose.covariance,
+            *twist.covariance,
+        ]
     return None
 
 
@@ -301,6 +322,84 @@ def imu_to_msg(
     msg.orientation_covariance = covariances[0]
     msg.angular_velocity_covariance = covariances[1]
     msg.linear_acceleration_covariance = covariances[2]
+    return msg
+
+
+# --------------------------------------------------------------------------- Odometry
+
+
+class OdometryData(NamedTuple):
+    """Plain content of a ``nav_msgs/Odometry`` (REP 105: pose in ``frame_id``, twist in
+    ``child_frame_id``); variances are the 6x6 covariances' diagonals, per axis."""
+
+    stamp_ns: int
+    frame_id: str
+    child_frame_id: str
+    position: np.ndarray  # (3,) [m] world
+    quaternion: np.ndarray  # (4,) xyzw, body to world
+    linear_velocity: np.ndarray  # (3,) [m/s] body (child frame)
+    angular_velocity: np.ndarray  # (3,) [rad/s] body
+    position_variance: np.ndarray  # (3,) [m^2]
+    orientation_variance: np.ndarray  # (3,) [rad^2]
+    linear_velocity_variance: np.ndarray  # (3,) [m^2/s^2]
+    angular_velocity_variance: np.ndarray  # (3,) [rad^2/s^2]
+
+
+def odometry_from_msg(msg: Odometry) -> OdometryData:
+    """``Odometry`` -> :class:`OdometryData`."""
+    pose, twist = msg.pose, msg.twist
+    p, q = pose.pose.position, pose.pose.orientation
+    v, w = twist.twist.linear, twist.twist.angular
+    pc, tc = pose.covariance, twist.covariance
+    return OdometryData(
+        stamp_to_ns(msg.header.stamp),
+        msg.header.frame_id,
+        msg.child_frame_id,
+        np.array([p.x, p.y, p.z], dtype=np.float64),
+        np.array([q.x, q.y, q.z, q.w], dtype=np.float64),
+        np.array([v.x, v.y, v.z], dtype=np.float64),
+        np.array([w.x, w.y, w.z], dtype=np.float64),
+        np.array([pc[0], pc[7], pc[14]], dtype=np.float64),
+        np.array([pc[21], pc[28], pc[35]], dtype=np.float64),
+        np.array([tc[0], tc[7], tc[14]], dtype=np.float64),
+        np.array([tc[21], tc[28], tc[35]], dtype=np.float64),
+    )
+
+
+def odometry_to_msg(
+    stamp_ns: int,
+    frame_id: str,
+    child_frame_id: str,
+    position: ArrayLike,
+    quaternion: ArrayLike,
+    linear_velocity: ArrayLike,
+    angular_velocity: ArrayLike,
+    pose_variance: Sequence[float],
+    twist_variance: Sequence[float],
+) -> Odometry:
+    """Build an ``Odometry`` (twist in the child frame); the variances are the 6 diagonal
+    entries of each covariance (x, y, z, rotation x, y, z). Refuses NaN/Inf."""
+    msg = Odometry()
+    _set_header(msg.header, stamp_ns, frame_id)
+    msg.child_frame_id = child_frame_id
+    point, orientation = msg.pose.pose.position, msg.pose.pose.orientation
+    point.x, point.y, point.z = _finite_floats("pose.pose.position", position, 3)
+    orientation.x, orientation.y, orientation.z, orientation.w = _finite_floats(
+        "pose.pose.orientation", quaternion, 4
+    )
+    linear, angular = msg.twist.twist.linear, msg.twist.twist.angular
+    linear.x, linear.y, linear.z = _finite_floats("twist.twist.linear", linear_velocity, 3)
+    angular.x, angular.y, angular.z = _finite_floats("twist.twist.angular", angular_velocity, 3)
+    pose_cov, twist_cov = [0.0] * 36, [0.0] * 36
+    for i, (pv, tv) in enumerate(
+        zip(
+            _finite_floats("pose.covariance", pose_variance, 6),
+            _finite_floats("twist.covariance", twist_variance, 6),
+            strict=True,
+        )
+    ):
+        pose_cov[7 * i], twist_cov[7 * i] = pv, tv
+    msg.pose.covariance, msg.twist.covariance = pose_cov, twist_cov
     return msg
 
 

@@ -1,0 +1,198 @@
+"""cmt fed nav_msgs/Odometry (``vehicle_input``): every target answered with R^T (P - Pc), in
+z-up frames and from NED/FRD inputs, raw pairing and estimator; the frames checked."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_helpers import make_executor, ros_context, spin_until, wait_for_publishers, wait_for_subscribers
+from sensor_msgs.msg import Imu
+from test_node_cmt import BODY_RATE, PC_VELOCITY, T0, TARGET, raw_pose, vehicle_position, vehicle_quaternion
+
+from uvm_correction.core.correction import correct
+from uvm_correction.core.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
+from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_product, quaternion_rotate_inverse
+from uvm_correction.nodes.cmt import Cmt
+from uvm_correction.ros.conversions import imu_to_msg, odometry_to_msg, stamp_to_ns
+from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+
+MS = 1_000_000
+ODOM_PERIOD = 33 * MS  # ~30 Hz, robot_localization's default
+
+
+def _q(stamp_ns: int) -> tuple[float, float, float, float]:
+    q = vehicle_quaternion(stamp_ns).tolist()
+    return (q[0], q[1], q[2], q[3])
+
+
+def odometry(
+    stamp_ns: int, convention: str = "enu_flu", world: str = "odom", body: str = "base_link"
+) -> Odometry:
+    """The test vehicle (linear motion, constant body rate) as Odometry; in NED/FRD if asked."""
+    position = vehicle_position(stamp_ns)
+    q = _q(stamp_ns)
+    velocity_body = np.array(quaternion_rotate_inverse(q, tuple(PC_VELOCITY.tolist())))
+    rates = BODY_RATE.copy()
+    if convention == "ned_frd":
+        position = np.array([position[1], position[0], -position[2]])
+        q = quaternion_product(quaternion_product(NED_TO_ENU_QUATERNION, q), FRD_TO_FLU_QUATERNION)
+        velocity_body = velocity_body * [1.0, -1.0, -1.0]
+        rates = rates * [1.0, -1.0, -1.0]
+    return odometry_to_msg(stamp_ns, world, body, position, q, velocity_body, rates, [1e-12] * 6, [1e-12] * 6)
+
+
+class OdomHarness:
+    def __init__(self, cmt: Cmt, probe: Node) -> None:
+        self.cmt = cmt
+        self.odom = probe.create_publisher(Odometry, "odom", SENSOR_QOS)
+        self.gyro = probe.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
+        self.fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
+        self.out: list[PoseStamped] = []
+        self.status: list[DiagnosticStatus] = []
+        out_sub = probe.create_subscription(PoseStamped, "cmt/target", self.out.append, COMMAND_QOS)
+        probe.create_subscription(DiagnosticArray, "status", self._on_status, STATE_QOS)
+        self.executor = make_executor(probe.context, cmt, probe)
+        publishers = [self.odom, self.fps] + ([self.gyro] if cmt.vehicle_input == "odometry_imu" else [])
+        assert wait_for_subscribers(self.executor, publishers)
+        assert wait_for_publishers(self.executor, [out_sub])
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        self.status.extend(s for s in msg.status if s.name == "cmt")
+
+    def _state(self) -> tuple[Any, ...]:
+        sync = self.cmt.sync
+        return (
+            sync.newest_position_stamp_ns,
+            sync.newest_attitude_stamp_ns,
+            self.cmt.estimator.version,
+            sum(self.cmt.counts.values()),
+        )
+
+    def send(self, publisher: Any, msg: Any) -> None:
+        before = self._state()
+        publisher.publish(msg)
+        assert spin_until(self.executor, lambda: self._state() != before, timeout=3.0), "message not handled"
+
+    def send_target(self, stamp_ns: int) -> PoseStamped | None:
+        count = len(self.out)
+        self.send(
+            self.fps, raw_pose(stamp_ns, "odom", (float(TARGET[0]), float(TARGET[1]), float(TARGET[2])))
+        )
+        if spin_until(self.executor, lambda: len(self.out) > count, timeout=0.3):
+            return self.out[-1]
+        return None
+
+
+@contextmanager
+def harness(**parameters: Any) -> Iterator[OdomHarness]:
+    parameters = {"world_frame": "odom", "body_frame": "base_link", **parameters}
+    with ros_context() as ctx:
+        cmt = Cmt(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
+        probe = Node("probe", context=ctx)
+        h = OdomHarness(cmt, probe)
+        try:
+            yield h
+        finally:
+            h.executor.shutdown()
+            cmt.destroy_node()
+            probe.destroy_node()
+
+
+def _position(msg: PoseStamped) -> np.ndarray:
+    return np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+
+
+def _expected(stamp_ns: int) -> np.ndarray:
+    return correct(TARGET, vehicle_position(stamp_ns), matrix_from_quaternion(vehicle_quaternion(stamp_ns)))
+
+
+def _targets_answered(h: OdomHarness, stamps: list[int], atol: float) -> float:
+    worst = 0.0
+    for stamp in stamps:
+        out = h.send_target(stamp)
+        assert out is not None, f"no cmt/target for {stamp}"
+        assert stamp_to_ns(out.header.stamp) == stamp and out.header.frame_id == "base_link"
+        error = float(np.max(np.abs(_position(out) - _expected(stamp))))
+        assert error <= atol, (stamp, error)
+        worst = max(worst, error)
+    return worst
+
+
+def test_odometry_pairs_position_and_attitude_exactly() -> None:
+    with harness(vehicle_input="odometry", vehicle_state="interpolate") as h:
+        for k in range(5):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        stamps = [T0 + ODOM_PERIOD, T0 + 50 * MS, T0 + 2 * ODOM_PERIOD, T0 + 4 * ODOM_PERIOD + 20 * MS]
+        _targets_answered(h, stamps, atol=1e-9)
+
+
+def test_ned_frd_odometry_gives_the_same_targets() -> None:
+    with harness(
+        vehicle_input="odometry",
+        vehicle_state="interpolate",
+        world_convention="ned",
+        body_convention="frd",
+        world_frame="odom_ned",
+        body_frame="base_link_frd",
+    ) as h:
+        for k in range(5):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k, "ned_frd", "odom_ned", "base_link_frd"))
+        count = len(h.out)
+        h.send(
+            h.fps, raw_pose(T0 + 50 * MS, "odom_ned", (float(TARGET[0]), float(TARGET[1]), float(TARGET[2])))
+        )
+        assert spin_until(h.executor, lambda: len(h.out) > count, timeout=0.3)
+        # The target is in the converted (z-up) world frame, the output in the z-up body frame:
+        # the same P* as from the ENU / FLU input of the same motion.
+        np.testing.assert_allclose(_position(h.out[-1]), _expected(T0 + 50 * MS), rtol=0, atol=1e-9)
+
+
+def test_odometry_through_the_estimator_predicts_the_pose() -> None:
+    """Exact 30 Hz odometry of a constant-velocity, constant-rate motion; targets at and between
+    the samples and 20 ms past the newest (measured: 9.5e-11 m at worst)."""
+    with harness(vehicle_input="odometry", vehicle_state="estimator", blend_time=0.0) as h:
+        for k in range(90):  # 3 s: the estimator settles
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        last = T0 + ODOM_PERIOD * 89
+        worst = _targets_answered(h, [last - ODOM_PERIOD, last - 10 * MS, last, last + 20 * MS], atol=3e-10)
+        assert worst > 0.0  # a prediction, not a copy
+
+
+def test_odometry_imu_takes_the_attitude_from_the_imu() -> None:
+    with harness(vehicle_input="odometry_imu", vehicle_state="interpolate") as h:
+        for k in range(5):
+            stamp = T0 + ODOM_PERIOD * k
+            msg = odometry(stamp)
+            msg.pose.pose.orientation.x, msg.pose.pose.orientation.w = 0.0, 1.0  # wrong: must not be used
+            msg.pose.pose.orientation.y = msg.pose.pose.orientation.z = 0.0
+            h.send(h.odom, msg)
+        for k in range(30):
+            stamp = T0 + 5 * MS * k
+            q = _q(stamp)
+            imu = imu_to_msg(stamp, "base_link", q, BODY_RATE, [0.0, 0.0, 9.81])
+            h.send(h.gyro, imu)
+        _targets_answered(h, [T0 + ODOM_PERIOD, T0 + 2 * ODOM_PERIOD + 5 * MS], atol=1e-9)
+
+
+def test_an_odometry_of_the_wrong_child_frame_is_refused_by_name() -> None:
+    with harness(vehicle_input="odometry", vehicle_state="interpolate") as h:
+        msg = odometry(T0, body="base_link_frd")
+        h.send(h.odom, msg)
+        assert h.cmt.counts["rejected input"] == 1
+
+        def rejected() -> bool:
+            return bool(h.status) and any(kv.key == "last rejected input" for kv in h.status[-1].values)
+
+        assert spin_until(h.executor, rejected, 3.0)
+        assert h.status[-1].level != DiagnosticStatus.OK
+        values = {kv.key: kv.value for kv in h.status[-1].values}
+        assert "child_frame_id" in values["last rejected input"]
+        assert "base_link_frd" in values["last rejected input"]
