@@ -8,6 +8,16 @@ Subscribes (SENSOR QoS)
     (as in the paper).
     ``gyro/imu`` (Imu, ``body_frame``): the measured R of eq. (4) as the
     quaternion (x, y, z, w) and the body rates (used to extrapolate).
+    ``odom`` (nav_msgs/Odometry, ``header.frame_id`` = ``world_frame``,
+    ``child_frame_id`` = ``body_frame``) instead, with ``vehicle_input``:
+    ``odometry`` takes position, attitude and twist from it (the twist's body
+    rates; the change of its velocity stands for the accelerometer, which
+    Odometry lacks); ``odometry_imu`` takes only the position from it and the
+    attitude from gyro/imu; ``pose_imu`` (default) is nav/pose + gyro/imu. The
+    pose covariance's diagonal is the fix variance (unknown, <= 0: ``position_noise``).
+    Every vehicle input is in z-up frames, or NED / FRD as ``world_convention``
+    / ``body_convention`` say (converted by the fixed rotations of
+    :mod:`uvm_correction.core.frame_convention`; never inferred from a name).
 
 Publishes
     ``cmt/target`` (PoseStamped, ``body_frame``, COMMAND QoS): P* [m], origin at
