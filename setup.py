@@ -19,6 +19,7 @@ NODES = {
 }
 TOOLS = {
     "offline_sim": "uvm_correction.offline_sim:main",
+    "envelope": "uvm_correction.envelope:main",
     "bag_recover": "uvm_correction.bag_recover:main",
 }
 

@@ -87,6 +87,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+import numpy as np
+from numpy.typing import NDArray
+
 from uvm_correction.core.rotation import (
     Quaternion4,
     quaternion_exp,
@@ -915,6 +918,87 @@ class VehicleEstimator:
     # Introspection.
     # ----------------------------------------------------------------------------------------
 
+    # ----------------------------------------------------------------------------------------
+    # A whole run's output at once.
+    # ----------------------------------------------------------------------------------------
+
+    def pose_series(
+        self, deliveries: Sequence[PositionFix | ImuSample], stamps_ns: Sequence[int] | NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(position (N, 3) [m], quaternion (N, 4) x y z w) of :meth:`output` at each of the
+        non-decreasing ``stamps_ns``, each stamp seeing every sample of ``deliveries`` (in
+        delivery order) delivered by then, as a control loop calling :meth:`add` and
+        :meth:`output` tick by tick would.
+
+        The first stamp after a sample is :meth:`output` itself; the stamps up to the next
+        sample share its state and blend, so they are predicted afterwards, all runs on whole
+        arrays (the same formulas in the same order; numpy's sin, cos and exp may differ from
+        ``math``'s in the last bit). RuntimeError if the filter has no state at a stamp."""
+        ticks = np.asarray(stamps_ns, dtype=np.int64)
+        count = len(ticks)
+        position, quaternion = np.empty((count, 3)), np.empty((count, 4))
+        due = np.searchsorted(ticks, [d.delivery_ns for d in deliveries], side="left").tolist()
+        tick_list = ticks.tolist()
+        runs: list[list[float]] = []
+        run_of = np.full(count, -1, dtype=np.intp)
+        j, total, k = 0, len(deliveries), 0
+        while k < count:
+            while j < total and due[j] <= k:
+                self.add(deliveries[j])
+                j += 1
+            state = self.output(tick_list[k])
+            if state is None:
+                raise RuntimeError(
+                    f"the estimator has no state at t = {tick_list[k] * 1e-9:.3f} s (too few samples)"
+                )
+            position[k], quaternion[k] = state.position, state.quaternion
+            end = count if j >= total else max(due[j], k + 1)
+            if end > k + 1 and (not self._keys or tick_list[k + 1] >= self._keys[-1][0]):
+                s = self._s
+                anchor = float(self._anchor_ns) if self._blend_w != 0.0 else 0.0
+                offset = self._offset if self._blend_w != 0.0 else (0.0,) * 12
+                runs.append([*s[:25], s[_TT], s[_TIMU], anchor, *offset])
+                run_of[k + 1 : end] = len(runs) - 1
+                self._out_ns = tick_list[end - 1]
+                k = end
+            else:
+                k += 1
+        rows = np.flatnonzero(run_of >= 0)
+        if rows.size:
+            self._predict_runs(np.asarray(runs)[run_of[rows]], ticks[rows], position, quaternion, rows)
+        return position, quaternion
+
+    def _predict_runs(
+        self,
+        params: NDArray[np.float64],
+        stamps: NDArray[np.int64],
+        position: NDArray[np.float64],
+        quaternion: NDArray[np.float64],
+        rows: NDArray[np.intp],
+    ) -> None:
+        """:meth:`output` at ``stamps`` (into ``rows``), each from its run's state and blend
+        (``params`` per stamp: the state's first 25 floats, its two times, the blend's anchor and
+        offset), as :meth:`_predict` followed by :meth:`_blended`."""
+        c = params.T
+        t = stamps.astype(np.float64)
+        tau, since = (t - c[25]) * 1e-9, (t - c[26]) * 1e-9
+        h, hs = 0.5 * tau * tau, 0.5 * since * since
+        for i in range(3):
+            position[rows, i] = c[i] + c[3 + i] * tau + (c[22 + i] - c[6 + i]) * h
+        turn = [(c[16 + i] - c[13 + i]) * since + c[19 + i] * hs for i in range(3)]
+        q = _normalised(_product((c[9], c[10], c[11], c[12]), _exp(*turn)))
+        w = self._blend_w
+        if w != 0.0:
+            bt = (t - c[27]) * 1e-9
+            decay = np.exp(-w * bt)
+            o = c[28:]
+            for i in range(3):
+                position[rows, i] += (o[i] + (o[3 + i] + w * o[i]) * bt) * decay
+            blend = [(o[6 + i] + (o[9 + i] + w * o[6 + i]) * bt) * decay for i in range(3)]
+            q = _normalised(_product(q, _exp(*blend)))
+        for i in range(4):
+            quaternion[rows, i] = q[i]
+
     def kept(self) -> int:
         """Samples in the kept history."""
         return len(self._keys)
@@ -928,3 +1012,43 @@ class VehicleEstimator:
         """[m/s^2] the estimated accelerometer bias as seen in the world frame."""
         s = self._s
         return (s[_BA], s[_BA + 1], s[_BA + 2])
+
+
+# ----------------------------------------------------------------------------------------------
+# Quaternions on arrays (x, y, z, w columns), as the float functions of rotation.py.
+# ----------------------------------------------------------------------------------------------
+
+_Columns = tuple[Any, Any, Any, Any]
+
+
+def _exp(x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64]) -> _Columns:
+    """:func:`quaternion_exp` per element (its second-order branch below 1e-8 rad too)."""
+    angle = np.sqrt(x * x + y * y + z * z)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    s = np.sin(0.5 * safe) / safe
+    out = (s * x, s * y, s * z, np.cos(0.5 * safe))
+    if np.any(small):
+        q = (0.5 * x, 0.5 * y, 0.5 * z, 1.0 - angle * angle / 8.0)
+        norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        out = tuple(np.where(small, qi / norm, oi) for qi, oi in zip(q, out, strict=True))  # type: ignore[assignment]
+    return out
+
+
+def _product(a: _Columns, b: _Columns) -> _Columns:
+    """:func:`quaternion_product` per element."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def _normalised(q: _Columns) -> _Columns:
+    """:func:`quaternion_normalised` per element (w >= 0)."""
+    norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    norm = np.where(q[3] < 0.0, -norm, norm)
+    return (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
