@@ -74,6 +74,11 @@ SINGULAR_RATIO = 0.05
 """Smallest over largest singular value of the position Jacobian below which a rate limit that
 binds is put down to a singularity (about 2 cm from the paper arm's waist axis)."""
 
+REACH_LOOKAHEAD = 0.25
+"""[s] a drive limit that binds this soon before the IK loses the target (``workspace`` or
+``singularity``) is put down to that: approaching the reach's boundary, the elbow's rate grows
+without bound before the target leaves the shell."""
+
 ENGINES = ("local", "dask")
 
 _KIND_ORDER = {"workspace": 0, "singularity": 1, "velocity": 2, "acceleration": 3, "voltage": 4}
@@ -257,7 +262,7 @@ class CellRunner:
         estimate_error = float(np.max(point_deviation(target_body[keep], true_target)))
         tracking_error = float(np.max(point_deviation(tool_body, target_body[keep])))
         holds = summary.maximum <= self.tolerance
-        first = _Events(events).first() or _Events(lead_in).first()
+        first = _Events(self._attributed(events)).first() or _Events(lead_in).first()
         first_name = "none" if first is None else first[0]
         if holds:
             binding = "none"
@@ -384,6 +389,19 @@ class CellRunner:
                 if early >= 0:
                     lead_in[f"{kind}:{arm.joint_names[j]}"] = early
         return positions, events, lead_in
+
+    def _attributed(self, events: dict[str, int]) -> dict[str, int]:
+        """``events`` without the drive limits that bound within :data:`REACH_LOOKAHEAD` before the
+        IK's first ``workspace`` or ``singularity`` (module text)."""
+        lost = [events[name] for name in ("workspace", "singularity") if name in events]
+        if not lost:
+            return events
+        start = min(lost) - round(REACH_LOOKAHEAD / self.scenario.control_period)
+        return {
+            name: tick
+            for name, tick in events.items()
+            if name in ("workspace", "singularity") or not start <= tick <= min(lost)
+        }
 
     def _singular(self, events: dict[str, int], joint_targets: FloatArray) -> dict[str, int]:
         """Rate limits that bound at a near-singular joint target renamed ``singularity``."""
