@@ -525,7 +525,7 @@ def sweep(
     """Every cell of the grid (in :func:`grid` order), on ``workers`` processes.
 
     ``engine`` ``local``: one process (``workers`` 1) or a pool of ``workers`` processes
-    (default every core; forkserver start, each worker builds its runner once). ``dask``: the
+    (default every core; forked from this process, runner included, where the platform forks). ``dask``: the
     same tasks on a Dask cluster, at ``dask_address`` or on a local cluster of ``workers``
     processes started for the sweep (needs ``dask`` and ``distributed``). ``progress(done, total)``.
     """
@@ -573,8 +573,12 @@ def _sweep_pool(
     workers: int,
     progress: Callable[[int, int], None] | None,
 ) -> list[CellResult]:
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["uvm_correction.core.envelope"])
+    # fork: each worker starts with this process's modules and runner (built by sweep), in
+    # milliseconds; spawn or forkserver pay about a second per worker importing Pinocchio.
+    if "fork" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("fork")
+    else:
+        context = multiprocessing.get_context("spawn")
     cell_list = list(cells)
     with ProcessPoolExecutor(
         max_workers=min(workers, len(cell_list)),
