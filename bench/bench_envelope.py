@@ -46,13 +46,18 @@ def main() -> None:
             results[label] = sweep(scenario, amplitudes, frequencies, TOLERANCE, workers=count, engine=engine)
             timings[label] = time.perf_counter() - started
         serial = timings["serial"]
-        identical = all([c.record() for c in r] == [c.record() for c in results["serial"]] for r in results.values())
+        identical = all(
+            [c.record() for c in r] == [c.record() for c in results["serial"]] for r in results.values()
+        )
         for label, wall in timings.items():
             rate = cells / wall
-            line = f"{name}, {label}: {cells} cells in {wall:.2f} s, {rate:.1f} cells/s, speed-up {serial / wall:.2f}x"
+            speed_up = serial / wall
+            line = f"{name}, {label}: {cells} cells in {wall:.2f} s, {rate:.1f} cells/s, "
+            line += f"speed-up {speed_up:.2f}x"
             if label != "serial":
-                line += f" (target {SPEED_UP_TARGET}x: {'met' if serial / wall >= SPEED_UP_TARGET else 'not met'})"
-                line += f"; {rate / CELLS_PER_SECOND_TARGET:.2f} of the {CELLS_PER_SECOND_TARGET:g} cells/s target"
+                met = "met" if speed_up >= SPEED_UP_TARGET else "not met"
+                line += f" (target {SPEED_UP_TARGET}x: {met}); "
+                line += f"{rate / CELLS_PER_SECOND_TARGET:.2f} of {CELLS_PER_SECOND_TARGET:g} cells/s"
             print(line)
         print(f"{name}: cells identical across engines: {identical}")
     print(f"load average after {os.getloadavg()[0]:.2f}")

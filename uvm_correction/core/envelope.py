@@ -575,10 +575,8 @@ def _sweep_pool(
 ) -> list[CellResult]:
     # fork: each worker starts with this process's modules and runner (built by sweep), in
     # milliseconds; spawn or forkserver pay about a second per worker importing Pinocchio.
-    if "fork" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("fork")
-    else:
-        context = multiprocessing.get_context("spawn")
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    context = multiprocessing.get_context(method)
     cell_list = list(cells)
     with ProcessPoolExecutor(
         max_workers=min(workers, len(cell_list)),
