@@ -14,7 +14,7 @@ from conftest import installed_env, run_graph, wait_until_spinning
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "recorder")
-TOOLS = ("replay", "report", "offline_sim")
+TOOLS = ("replay", "report", "offline_sim", "envelope")
 PARAMS = ROOT / "config" / "paper_graph.yaml"
 
 

@@ -66,18 +66,26 @@ from __future__ import annotations
 import dataclasses
 import heapq
 import itertools
+import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 
-from uvm_correction.core.rotation import angular_velocity_body, quaternion_from_angles, rotation_matrix
+from uvm_correction.core.rotation import (
+    angular_velocity_body,
+    quaternion_from_angles,
+    quaternion_product,
+    quaternion_rotate_inverse,
+    rotation_matrix,
+)
 from uvm_correction.core.sensor_model import (
     SensorModel,
     SensorParameterError,
@@ -90,6 +98,7 @@ from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,
     NS_PER_S,
     imu_to_msg,
+    odometry_to_msg,
     pose_to_msg,
     time_origin_ns,
 )
@@ -103,6 +112,9 @@ FloatArray = NDArray[np.float64]
 
 EXACT_VARIANCE = 1e-12
 """Diagonal variance published for a noise-free quantity (all zeros would mean "unknown")."""
+
+BODY_AXES = ("paper", "flu")
+"""``body_axes``: the paper's right-forward-up body frame, or REP 103's forward-left-up."""
 
 _AXIS_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
 
@@ -180,8 +192,26 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=60.0,
         read_only=True,
     ),
-    ParameterSpec("world_frame", "world", "frame id of nav/pose and truth/vehicle_pose", read_only=True),
-    ParameterSpec("body_frame", "body", "frame id of gyro/imu and truth/imu", read_only=True),
+    ParameterSpec(
+        "world_frame", "world", "frame id of nav/pose, odom and truth/vehicle_pose", read_only=True
+    ),
+    ParameterSpec(
+        "body_frame", "body", "frame id of gyro/imu and truth/imu; child frame id of odom", read_only=True
+    ),
+    ParameterSpec(
+        "body_axes",
+        "paper",
+        "body frame axes of every body quantity: paper (right-forward-up) or flu (forward-left-up, REP 103)",
+        choices=BODY_AXES,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "publish_odometry",
+        False,
+        "[bool] also publish odom (nav_msgs/Odometry) at nav_rate: the nav/pose fix as position, the exact "
+        "attitude and twist (a navigation solution's attitude is far better than its position)",
+        read_only=True,
+    ),
     ParameterSpec(
         "position_noise",
         0.0,
@@ -338,6 +368,7 @@ class ExactReading(NamedTuple):
     quaternion: FloatArray  # (4,) of R (body to world), (x, y, z, w)
     rates: FloatArray  # (3,) body angular velocity [rad/s]
     force: FloatArray  # (3,) specific force in the body frame [m/s^2]
+    velocity: FloatArray  # (3,) of C in the world frame [m/s]
 
 
 def exact_reading(motion: VehicleMotion, t: float, gravity: float, *, lead: float = 0.0) -> ExactReading:
@@ -353,7 +384,24 @@ def exact_reading(motion: VehicleMotion, t: float, gravity: float, *, lead: floa
         quaternion=quaternion_from_angles(alpha, beta, gamma),
         rates=angular_velocity_body(angles, s.angle_rates[0]),
         force=specific_force_body(rotation_matrix(alpha, beta, gamma), s.acceleration[0], gravity),
+        velocity=s.velocity[0],
     )
+
+
+_FLU_FROM_PAPER = (0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5))
+"""The forward-left-up body axes in the paper's right-forward-up ones: a quarter turn about z."""
+
+
+def flu_reading(reading: ExactReading) -> ExactReading:
+    """The same readings with the body frame forward-left-up (REP 103): ``R_flu = R Rz(pi/2)``,
+    body vectors ``(y, -x, z)`` of the paper's; world quantities unchanged."""
+    x, y, z, w = reading.quaternion.tolist()
+    q = quaternion_product((x, y, z, w), _FLU_FROM_PAPER)
+
+    def turned(v: FloatArray) -> FloatArray:
+        return np.array([v[1], -v[0], v[2]])
+
+    return reading._replace(quaternion=np.array(q), rates=turned(reading.rates), force=turned(reading.force))
 
 
 # --------------------------------------------------------------------------------------------
@@ -388,6 +436,11 @@ class NavGyroSim(Node):
         else:
             self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
         self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth/vehicle_pose": 0, "truth/imu": 0}
+        self._flu = str(p["body_axes"]) == "flu"
+        self._odom_pub = None
+        if bool(p["publish_odometry"]):
+            self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_QOS)
+            self.counts["odom"] = 0
         self._last_reading: tuple[tuple[int, float], ExactReading] | None = None
 
         self._nav_pub = self.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
@@ -458,6 +511,8 @@ class NavGyroSim(Node):
         if last is not None and last[0] == (stamp_ns, t):
             return last[1]
         reading = exact_reading(self.motion, t, self._gravity, lead=self._lead)
+        if self._flu:
+            reading = flu_reading(reading)
         self._last_reading = ((stamp_ns, t), reading)
         return reading
 
@@ -502,6 +557,38 @@ class NavGyroSim(Node):
             self.counts["nav/pose"] += 1
 
         self._deliver(fix.delivery_ns, publish, "nav/pose")  # stamp + delay (+ jitter): now or later
+        if self._odom_pub is not None:
+            self._deliver(
+                fix.delivery_ns, self._odometry_publisher(stamp, fix.position, fix.variance), "odom"
+            )
+
+    def _odometry_publisher(
+        self, stamp: int, position: tuple[float, float, float], variance: tuple[float, float, float]
+    ) -> Callable[[], None]:
+        exact = self._reading(stamp)
+        q = exact.quaternion.tolist()
+        vx, vy, vz = exact.velocity.tolist()
+        velocity_body = quaternion_rotate_inverse((q[0], q[1], q[2], q[3]), (vx, vy, vz))
+        pose_variance = [v if v > 0.0 else EXACT_VARIANCE for v in variance] + [EXACT_VARIANCE] * 3
+        odom_pub = self._odom_pub
+        assert odom_pub is not None
+
+        def publish() -> None:
+            msg = odometry_to_msg(
+                stamp,
+                self.world_frame,
+                self.body_frame,
+                position,
+                q,
+                velocity_body,
+                exact.rates,
+                pose_variance,
+                [EXACT_VARIANCE] * 6,
+            )
+            odom_pub.publish(msg)
+            self.counts["odom"] += 1
+
+        return publish
 
     def _on_gyro_timer(self) -> None:
         stamp = self._stamp(self._gyro_delay_ns)
@@ -581,6 +668,8 @@ class NavGyroSim(Node):
         if now_ns <= 0 or sum(self.counts.values()) == 0:
             return "not publishing yet"
         unmatched = [p.topic_name for p in (self._nav_pub, self._gyro_pub) if p.get_subscription_count() == 0]
+        if unmatched and self._odom_pub is not None and self._odom_pub.get_subscription_count() > 0:
+            return None  # the vehicle state goes out on odom
         return f"no subscriber on {', '.join(unmatched)}" if unmatched else None
 
     def destroy_node(self) -> None:
@@ -591,6 +680,8 @@ class NavGyroSim(Node):
             "truth/vehicle_pose": self._truth_pose_pub,
             "truth/imu": self._truth_imu_pub,
         }
+        if self._odom_pub is not None:
+            publishers["odom"] = self._odom_pub
         totals = ", ".join(f"{publishers[k].topic_name} {v}" for k, v in self.counts.items())
         self.get_logger().info(f"published at shutdown: {totals}")
         super().destroy_node()
