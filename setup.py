@@ -15,11 +15,13 @@ NODES = {
     "recorder": "uvm_correction.nodes.recorder:main",
     "replay": "uvm_correction.nodes.replay:main",
     "report": "uvm_correction.nodes.report:main",
+    "viz": "uvm_correction.nodes.viz:main",
     "composed": "uvm_correction.composed:main",
 }
 TOOLS = {
     "offline_sim": "uvm_correction.offline_sim:main",
     "bag_recover": "uvm_correction.bag_recover:main",
+    "bag_viz": "uvm_correction.bag_viz:main",
 }
 
 setup(
@@ -29,7 +31,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.urdf")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.urdf") + glob("config/*.json")),
         (f"share/{PACKAGE}/config/sensors", glob("config/sensors/*.yaml")),
         (f"share/{PACKAGE}/config/arms", glob("config/arms/*.urdf")),
     ],

@@ -61,3 +61,16 @@ arm_plant:
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]
     mount_position: [0.1, -0.2, 0.6]   # [m]
+
+viz:
+  ros__parameters:
+    world_frame: world
+    body_frame: body
+    rate: 10.0            # [Hz] viz/markers (Foxglove, RViz); bench/bench_viz.py measures its cost
+    trace_duration: 5.0   # [s] the effector's trace
+    deviation_scale: 100.0   # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
+    gx: "0.3*sin(7*y) + 0.1"   # the path, as fps's
+    gz: "1.0"
+    y0: 0.0
+    path_length: 1.0      # [m] of y: the 10 s program at 0.1 m/s
+    mount_position: [0.1, -0.2, 0.6]   # [m] as arm_plant's

@@ -13,8 +13,8 @@ import pytest
 from conftest import installed_env, run_graph, wait_until_spinning
 
 ROOT = Path(__file__).resolve().parents[1]
-NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "recorder")
-TOOLS = ("replay", "report", "offline_sim")
+NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "recorder", "viz")
+TOOLS = ("replay", "report", "offline_sim", "bag_viz")
 PARAMS = ROOT / "config" / "paper_graph.yaml"
 
 

@@ -40,6 +40,8 @@ if TYPE_CHECKING:
     from uvm_correction.ros.readiness import GraphWatch
 
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
+VISUALISATION = ("viz",)
+"""Started after the pipeline by default; nobody waits for it, the recorder records its markers."""
 WAITED_FOR = ("recorder", "nav_gyro_sim", "cmt", "ipk", "arm_plant")
 """The nodes fps waits for (their status says ready) before the program starts."""
 READY_TIMEOUT = 90.0
@@ -184,16 +186,20 @@ def run_once(
     ``sensors`` names a sensor preset (``config/sensors``) for nav_gyro_sim and cmt; ``seed``
     the measurement noise's seed.
 
-    ``plan`` (default: recorder, then the pipeline at once) sets the start order
+    ``plan`` (default: recorder, then the pipeline and ``viz`` at once) sets the start order
     and delays; the program starts only when fps sees the chain ready, whatever
     the order."""
+    from uvm_correction.nodes.recorder import PIPELINE_TOPICS
     from uvm_correction.ros.readiness import GraphWatch
 
     if bag_path.exists():
         raise GraphRunError(f"bag {bag_path} exists already; choose another output folder")
-    steps = list(plan) if plan is not None else [LaunchStep(e) for e in ("recorder", *PIPELINE)]
+    steps = (
+        list(plan) if plan is not None else [LaunchStep(e) for e in ("recorder", *PIPELINE, *VISUALISATION)]
+    )
+    recorded = list(PIPELINE_TOPICS) + (["viz/markers"] if any(s.executable == "viz" for s in steps) else [])
     overrides: dict[str, dict[str, str]] = {
-        "recorder": {"output": str(bag_path)},
+        "recorder": {"output": str(bag_path), "topics": "[" + ", ".join(recorded) + "]"},
         "fps": {"wait_for": "[" + ", ".join(WAITED_FOR) + "]", "ready_timeout": f"{ready_timeout:g}"},
         "nav_gyro_sim": {"follow_program_start": "true"},
         "cmt": {"correction_enabled": "true" if corrected else "false"},

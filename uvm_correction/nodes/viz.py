@@ -1,0 +1,360 @@
+"""``viz``: markers of the vehicle, the arm, the path and the error, for Foxglove or RViz.
+
+Topics
+    in  ``joint_states`` (JointState, STATE QoS): the plant's q [rad], names of the arm's joints.
+    in  ``truth/vehicle_pose`` (PoseStamped, ``world_frame``, SENSOR QoS): Pc and R.
+    in  ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS): P(t).
+    out ``viz/markers`` (MarkerArray, ``world_frame``, STATE QoS) at ``rate``: the scene of
+        :mod:`uvm_correction.core.viz_scene` (path, effector trace, target, vehicle axes,
+        arm links, deviation arrow ``deviation_scale`` times its length, eps label); the
+        path is sent once a second (markers persist until replaced).
+    out ``/tf`` and latched ``/tf_static`` (tf2_msgs/TFMessage), only where ``tf2_msgs``
+        imports and ``publish_tf`` is true: ``world_frame -> body_frame`` (the truth),
+        ``body_frame ->`` the URDF root (the mount) and every link of the URDF. Without
+        ``tf2_msgs`` (this project's wheels) the node says so once; ``bag_viz`` adds the
+        same transforms to a recorded bag.
+    out ``status`` (DiagnosticArray): 1 Hz and on change.
+
+Cost
+    The subscriptions take the serialized messages (``raw``) and keep the newest few; only
+    a tick (``rate``, 10 Hz by default) deserialises the ones it uses. The 100 Hz input
+    streams therefore cost a callback each and nothing more (``bench/bench_viz.py``).
+
+Each tick places the arm at the newest joint state, with the truth and P(t) interpolated
+to its stamp (extrapolated at most ``max_extrapolation``). A tick with no joint state yet,
+or a truth older than ``max_extrapolation``, publishes nothing (status WARN naming the
+topic). Bad input (wrong frame, joint names, non-finite values) is refused with a
+throttled warning naming topic and field; nothing non-finite is published.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Point, PoseStamped, TransformStamped
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from uvm_correction.core.expression import ExpressionError, compile_expression
+from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform
+from uvm_correction.core.plant import PoseHistory
+from uvm_correction.core.rotation import matrix_from_quaternion
+from uvm_correction.core.stamp_check import FaultLog
+from uvm_correction.core.trajectory import PAPER_GX, PAPER_GZ
+from uvm_correction.core.viz_scene import SceneSettings, Shape, VizScene, arm_tree, path_points
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
+from uvm_correction.ros.conversions import (
+    frame_problem,
+    non_finite_problem,
+    ns_to_stamp,
+    pose_from_msg,
+    stamp_to_ns,
+)
+from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS, STATE_QOS
+from uvm_correction.ros.readiness import READY_KEY, ready_text
+from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.status import StatusReporter
+
+JOINTS, TRUTH, TARGET = "joint_states", "truth/vehicle_pose", "fps/target"
+MARKERS_TOPIC = "viz/markers"
+KEEP = 4
+"""Newest serialized samples kept per world-side stream (they bracket the joint stamp)."""
+PATH_EVERY = 1.0
+"""[s] period of re-sending the path marker."""
+WARN_THROTTLE = 1.0
+
+PARAMETERS = (
+    ParameterSpec(
+        "rate", 10.0, "rate of viz/markers (and /tf) [Hz]", minimum=1.0, maximum=60.0, read_only=True
+    ),
+    ParameterSpec(
+        "trace_duration",
+        5.0,
+        "the effector's trace covers this much of the past [s]",
+        minimum=0.0,
+        maximum=120.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "deviation_scale",
+        100.0,
+        "the deviation arrow is this many times P_k - P(t) [-]",
+        minimum=1.0,
+        maximum=1e6,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "deviation_max_length",
+        0.5,
+        "longest deviation arrow drawn (label says clipped) [m]",
+        minimum=0.01,
+        maximum=10.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "axes_length", 0.3, "length of the vehicle's axes [m]", minimum=0.01, maximum=10.0, read_only=True
+    ),
+    ParameterSpec("gx", PAPER_GX, "path x = gx(y) as fps's, for the path marker [m]", read_only=True),
+    ParameterSpec("gz", PAPER_GZ, "path z = gz(y) as fps's, for the path marker [m]", read_only=True),
+    ParameterSpec("y0", 0.0, "path parameter of the first point, as fps's [m]", read_only=True),
+    ParameterSpec(
+        "path_length",
+        1.0,
+        "the path marker runs from y0 to y0 + this [m]",
+        minimum=0.0,
+        maximum=100.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "path_points", 200, "points of the path marker [-]", minimum=2, maximum=10000, read_only=True
+    ),
+    ParameterSpec(
+        "max_extrapolation",
+        0.1,
+        "truth and P(t) are extrapolated at most this past their newest "
+        "sample; older truth stops the markers [s]",
+        minimum=1e-3,
+        maximum=1.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "publish_tf", True, "also publish /tf and /tf_static where tf2_msgs imports [-]", read_only=True
+    ),
+    *ARM_PARAMETERS,
+    ParameterSpec("world_frame", "world", "frame id of world-frame topics [-]", read_only=True),
+    ParameterSpec("body_frame", "body", "frame id of the vehicle's body frame [-]", read_only=True),
+)
+
+
+def tf_message_class() -> Any | None:
+    """``tf2_msgs.msg.TFMessage`` where it imports, else None."""
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return None
+    return TFMessage
+
+
+def _color(rgba: Any) -> ColorRGBA:
+    return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+
+
+_KIND = {
+    "line_strip": Marker.LINE_STRIP,
+    "line_list": Marker.LINE_LIST,
+    "sphere": Marker.SPHERE,
+    "arrow": Marker.ARROW,
+    "text": Marker.TEXT_VIEW_FACING,
+}
+
+
+def marker_from_shape(shape: Shape, frame: str, stamp_ns: int) -> Marker:
+    """The Marker of one shape (id 0 in its namespace; persists until replaced)."""
+    marker = Marker()
+    marker.header.stamp = ns_to_stamp(stamp_ns)
+    marker.header.frame_id = frame
+    marker.ns = shape.namespace
+    marker.id = 0
+    marker.type = _KIND[shape.kind]
+    marker.action = Marker.ADD
+    marker.pose.orientation.w = 1.0
+    marker.color = _color(shape.color)
+    w = float(shape.width)
+    if shape.kind in ("sphere", "text"):
+        x, y, z = (float(v) for v in shape.points[0])
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = x, y, z
+        marker.scale.x = marker.scale.y = marker.scale.z = w
+        marker.text = shape.text
+        return marker
+    if shape.kind == "arrow":
+        marker.scale.x, marker.scale.y, marker.scale.z = w, 2.0 * w, 0.0
+    else:
+        marker.scale.x = w
+    marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+    if shape.colors is not None:
+        marker.colors = [_color(c) for c in shape.colors]
+    return marker
+
+
+def transform_msg(edge: FrameTransform, stamp_ns: int) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = edge.parent
+    msg.child_frame_id = edge.child
+    t, q = edge.translation, edge.quaternion
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
+        float(v) for v in t
+    )
+    r = msg.transform.rotation
+    r.x, r.y, r.z, r.w = (float(v) for v in q)
+    return msg
+
+
+class VizNode(Node):
+    """Builds the scene at ``rate`` from the newest joint state, truth and target (module text)."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("viz", **node_kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        arm = arm_from_parameters(p)
+        tree, mount = arm_tree(arm)
+        try:
+            gx, gz = (compile_expression(str(p[k]), "y") for k in ("gx", "gz"))
+        except ExpressionError as exc:
+            raise ParameterError(f"parameter 'gx'/'gz': {exc}") from None
+        path = path_points(gx, gz, float(p["y0"]), float(p["path_length"]), int(p["path_points"]))  # type: ignore[arg-type, call-overload]
+        if not np.all(np.isfinite(path)):
+            raise ParameterError(f"parameters 'gx' = {p['gx']!r}, 'gz' = {p['gz']!r}: the path is not finite")
+        settings = SceneSettings(
+            trace_duration=float(p["trace_duration"]),  # type: ignore[arg-type]
+            deviation_scale=float(p["deviation_scale"]),  # type: ignore[arg-type]
+            max_arrow=float(p["deviation_max_length"]),  # type: ignore[arg-type]
+            axes_length=float(p["axes_length"]),  # type: ignore[arg-type]
+        )
+        self.scene = VizScene(tree, mount, arm.effector_frame, path, settings)
+        self.joint_names = list(arm.joint_names)
+        self.world_frame, self.body_frame = str(p["world_frame"]), str(p["body_frame"])
+        self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
+        self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE)
+        self._joints: bytes | None = None
+        self._truth: deque[bytes] = deque(maxlen=KEEP)
+        self._target: deque[bytes] = deque(maxlen=KEEP)
+        self.counts = {"ticks": 0, "marker arrays": 0, "transforms": 0, "refused": 0}
+        self._waiting = f"waiting for {JOINTS}"
+        self._last_path_ns = -math.inf
+        self._markers = self.create_publisher(MarkerArray, MARKERS_TOPIC, STATE_QOS)
+        self.create_subscription(JointState, JOINTS, self._on_joints, STATE_QOS, raw=True)
+        self.create_subscription(PoseStamped, TRUTH, self._on_truth, SENSOR_QOS, raw=True)
+        self.create_subscription(PoseStamped, TARGET, self._on_target, SENSOR_QOS, raw=True)
+        self._tf_class = tf_message_class() if p["publish_tf"] else None
+        self._static, self._moving = arm_transforms(tree, self.body_frame, mount, set(self.joint_names))
+        if self._tf_class is not None:
+            self._tf = self.create_publisher(self._tf_class, "/tf", 100)
+            static_pub = self.create_publisher(self._tf_class, "/tf_static", LATCHED_QOS)
+            now = self.get_clock().now().nanoseconds
+            static_pub.publish(self._tf_class(transforms=[transform_msg(e, now) for e in self._static]))
+            self._static_pub = static_pub  # kept alive: latched for late subscribers
+        elif p["publish_tf"]:
+            self.get_logger().info("tf2_msgs does not import here: no /tf (bag_viz adds it to recorded bags)")
+        self.status = StatusReporter(self, self._status_values)
+        self.create_timer(1.0 / float(p["rate"]), self._on_timer)  # type: ignore[arg-type]
+        self.get_logger().info(
+            f"{MARKERS_TOPIC} at {float(p['rate']):g} Hz, deviation arrow x{settings.deviation_scale:g}, "  # type: ignore[arg-type]
+            f"arm {arm.urdf_path} joints {self.joint_names}"
+        )
+
+    def _on_joints(self, raw: bytes) -> None:
+        self._joints = raw
+
+    def _on_truth(self, raw: bytes) -> None:
+        self._truth.append(raw)
+
+    def _on_target(self, raw: bytes) -> None:
+        self._target.append(raw)
+
+    # -- input ----------------------------------------------------------------------------------
+
+    def _refuse(self, topic: str, field: str, text: str) -> None:
+        self.counts["refused"] += 1
+        self.warnings.warn(f"{topic} {field}", f"rejected {topic}: {text}")
+
+    def _history(self, raws: deque[bytes], topic: str) -> PoseHistory:
+        history = PoseHistory(size=KEEP, max_extrapolation=self.max_extrapolation)
+        for raw in list(raws):
+            msg = deserialize_message(raw, PoseStamped)
+            problem = frame_problem(msg.header.frame_id, self.world_frame) or non_finite_problem(msg)
+            if problem is not None:
+                self._refuse(topic, problem.field, problem.text(topic))
+                continue
+            pose = pose_from_msg(msg)
+            if not history.add(pose.stamp_ns * 1e-9, pose.position, pose.quaternion):
+                self._refuse(
+                    topic, "pose.orientation", f"quaternion {pose.quaternion.tolist()} is not a rotation"
+                )
+        return history
+
+    def _positions(self, msg: JointState) -> dict[str, float] | None:
+        names, values = list(msg.name), [float(v) for v in msg.position]
+        if not names and len(values) == len(self.joint_names):
+            names = self.joint_names
+        missing = [j for j in self.joint_names if j not in names]
+        if missing or len(values) != len(names):
+            self._refuse(
+                JOINTS, "name", f"names {names} with {len(values)} positions lack {missing or 'values'}"
+            )
+            return None
+        if not all(map(math.isfinite, values)):
+            self._refuse(JOINTS, "position", f"non-finite positions {values}")
+            return None
+        return dict(zip(names, values, strict=True))
+
+    # -- output ---------------------------------------------------------------------------------
+
+    def _on_timer(self) -> None:
+        self.counts["ticks"] += 1
+        if self._joints is None:
+            self._set_waiting(f"waiting for {JOINTS}")
+            return
+        joint_msg = deserialize_message(self._joints, JointState)
+        positions = self._positions(joint_msg)
+        truth = self._history(self._truth, TRUTH)
+        stamp_ns = stamp_to_ns(joint_msg.header.stamp)
+        t = stamp_ns * 1e-9
+        if positions is None:
+            return
+        if not len(truth) or t - truth.latest_time > self.max_extrapolation:
+            self._set_waiting(f"{TRUTH} {'stale' if len(truth) else 'not received'}: no markers")
+            return
+        position, quaternion = truth.at(t)
+        targets = self._history(self._target, TARGET)
+        fresh = len(targets) and t - targets.latest_time <= self.max_extrapolation
+        target = targets.at(t)[0] if fresh else None
+        sample = self.scene.update(stamp_ns, positions, position, matrix_from_quaternion(quaternion), target)
+        with_path = stamp_ns - self._last_path_ns >= PATH_EVERY * 1e9 or stamp_ns < self._last_path_ns
+        shapes = self.scene.shapes(with_path=with_path)
+        if not all(np.all(np.isfinite(s.points)) for s in shapes):
+            self.warnings.warn("markers", "markers not published: a shape is not finite")
+            return
+        if with_path:
+            self._last_path_ns = stamp_ns
+        self._markers.publish(
+            MarkerArray(markers=[marker_from_shape(s, self.world_frame, stamp_ns) for s in shapes])
+        )
+        self.counts["marker arrays"] += 1
+        if self._tf_class is not None:
+            edges = [frame_transform(self.world_frame, self.body_frame, sample.body_pose)]
+            edges += [
+                frame_transform(j.parent, j.child, j.transform(positions[j.name])) for j in self._moving
+            ]
+            self._tf.publish(self._tf_class(transforms=[transform_msg(e, stamp_ns) for e in edges]))
+            self.counts["transforms"] += 1
+        self._set_waiting("" if target is not None else f"{TARGET} stale or not received: no deviation")
+
+    def _set_waiting(self, why: str) -> None:
+        self._waiting = why
+        level = DiagnosticStatus.WARN if why else DiagnosticStatus.OK
+        self.status.update(level, why or "drawing")
+
+    def _status_values(self) -> dict[str, str]:
+        values = {k: str(v) for k, v in self.counts.items()}
+        values["tf"] = "published" if self._tf_class is not None else "off (no tf2_msgs or publish_tf false)"
+        values["suppressed warnings"] = str(self.warnings.suppressed)
+        values[READY_KEY] = ready_text(None)
+        return values
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console entry point ``viz``."""
+    main_entry(VizNode, args)
+
+
+if __name__ == "__main__":
+    main()
