@@ -441,7 +441,9 @@ class Cmt(Node):
         self._tool = tool
         if not self.engaged:
             if self._held is not None:
-                self._publish(target.stamp_ns, self._held, "disengaged: holding the last target", held=True)
+                self._publish(
+                    target.stamp_ns, self._held, "disengaged: holding the last target", held=True
+                )
             else:
                 self._set_state(DiagnosticStatus.WARN, "disengaged before any target: nothing to hold")
             return

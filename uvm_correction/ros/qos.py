@@ -84,7 +84,6 @@ def qos_for(topic: str) -> QoSProfile:
     """Profile for a pipeline topic (relative or absolute name); ``STATE_QOS`` if unknown."""
     return TOPIC_QOS.get(topic.lstrip("/"), STATE_QOS)
 
-
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
