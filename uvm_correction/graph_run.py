@@ -247,7 +247,19 @@ def run_once(
     failed = {name: code for name, code in codes.items() if code != 0}
     if failed:
         raise GraphRunError(f"nodes did not exit cleanly: {failed}; logs in {log_dir}")
+    add_transforms(bag_path, params_file)
     return codes
+
+
+def add_transforms(bag_path: Path, params_file: Path) -> None:
+    """``bag_viz``: /tf, /tf_static and /robot_description into the bag, for Foxglove's 3D panel
+    (a bag that cannot take them is said so on stderr and left as recorded)."""
+    from uvm_correction.bag_viz import BagVizError, add_visualisation, arm_frames
+
+    try:
+        add_visualisation(bag_path, arm_frames(params_file))
+    except (BagVizError, OSError, ValueError) as error:
+        print(f"graph_run: bag_viz {bag_path}: {error}; the bag stays without /tf", file=sys.stderr)
 
 
 REPLAYED_TOPICS = (
