@@ -16,6 +16,7 @@ from uvm_correction.paths import config_file
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = {name: ROOT / "bags" / name for name in ("paper_corrected", "paper_uncorrected")}
 MARKER_RATE = 10.0  # [Hz] viz rate in config/paper_graph.yaml
+PROGRAM = 10.0  # [s] the shipped run's program
 
 
 def _messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, object]]]:
@@ -30,7 +31,8 @@ def _messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, object]]
 
 
 def _stamp(msg: object) -> int:
-    stamp = msg.header.stamp  # type: ignore[attr-defined]
+    """The header stamp [ns] of a stamped message or of a Header itself."""
+    stamp = getattr(msg, "header", msg).stamp  # type: ignore[attr-defined]
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
@@ -50,16 +52,16 @@ def _matrix(transform: object) -> np.ndarray:
 
 @pytest.mark.parametrize("name", sorted(BAGS))
 def test_shipped_bag_has_markers_at_the_stated_rate_for_the_whole_run(name: str) -> None:
-    data = _messages(BAGS[name], {"/viz/markers", "/joint_states"})
+    data = _messages(BAGS[name], {"/viz/markers", "/fps/program_start"})
     markers = np.array([t for t, _ in data["/viz/markers"]], dtype=np.int64)
-    joints = np.array([t for t, _ in data["/joint_states"]], dtype=np.int64)
     assert len(markers) > 0, f"{name}: no /viz/markers"
-    # markers from the first second of joint states to their end
-    assert markers[0] - joints[0] < 1.0e9 and joints[-1] - markers[-1] < 1.0e9
+    t0 = _stamp(data["/fps/program_start"][0][1])
+    # the whole run: from before the program's t = 0 (measured 2.5-3.6 s before) to its 10 s end
+    assert markers[0] < t0 and markers[-1] > t0 + PROGRAM * 1e9
     span = (markers[-1] - markers[0]) / 1e9
     rate = (len(markers) - 1) / span
     assert rate == pytest.approx(MARKER_RATE, rel=0.05)  # measured 10.0 Hz
-    assert np.max(np.diff(markers)) / 1e9 < 0.5  # no hole; measured worst gap in the comment below
+    assert np.max(np.diff(markers)) / 1e9 < 0.3  # no hole; measured worst gap 0.1-0.12 s
     namespaces = {m.ns for m in data["/viz/markers"][len(markers) // 2][1].markers}  # type: ignore[attr-defined]
     assert {"trace", "vehicle", "arm", "target", "deviation", "effector"} <= namespaces
 

@@ -14,6 +14,8 @@ What is added
     root link (the arm's mount) and every fixed or held joint (see
     :mod:`uvm_correction.core.kinematic_tree`).
     ``/robot_description`` (std_msgs/String, the URDF text, transient local, at the start).
+    ``/viz/eps`` (std_msgs/Float64): eps = |arm/deviation| [m] at each of its messages' log
+    times, for a plot panel (Foxglove's message paths cannot take a vector's norm).
 
 The arm and the frame names come from a graph parameter file (default
 ``config/paper_graph.yaml``, section ``arm_plant``: ``urdf``, ``mount_position``, ...,
@@ -51,9 +53,9 @@ from uvm_correction.paths import config_file
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import ParameterError, validate
 
-TF, TF_STATIC, DESCRIPTION = "/tf", "/tf_static", "/robot_description"
-ADDED = (TF, TF_STATIC, DESCRIPTION)
-JOINTS, TRUTH = "/joint_states", "/truth/vehicle_pose"
+TF, TF_STATIC, DESCRIPTION, EPS = "/tf", "/tf_static", "/robot_description", "/viz/eps"
+ADDED = (TF, TF_STATIC, DESCRIPTION, EPS)
+JOINTS, TRUTH, DEVIATION = "/joint_states", "/truth/vehicle_pose", "/arm/deviation"
 _NEVER = QosTime(9223372036, 854775807)
 
 
@@ -139,7 +141,7 @@ class Added:
 def build_messages(bag: Path, frames: ArmFrames) -> Added:
     """The ``/tf``, ``/tf_static`` and ``/robot_description`` messages for ``bag`` (module text)."""
     try:
-        series = read_bag(bag, [JOINTS, TRUTH])
+        series = read_bag(bag, [JOINTS, TRUTH, DEVIATION])
     except (OSError, AnyReaderError) as error:
         raise BagVizError(f"bag {bag}: cannot read it: {error}") from None
     for topic in (JOINTS, TRUTH):
@@ -186,6 +188,14 @@ def build_messages(bag: Path, frames: ArmFrames) -> Added:
         ]
         data = ts.serialize_cdr(_tf_message(ts, edges, int(stamp)), "tf2_msgs/msg/TFMessage")
         messages.append((int(log_ns), TF, bytes(data)))
+    if DEVIATION in series:
+        float64 = ts.types["std_msgs/msg/Float64"]
+        for log_ns, msg in zip(series[DEVIATION].log_times_ns, series[DEVIATION].messages, strict=True):
+            v = msg.vector  # type: ignore[attr-defined]
+            eps = float(np.sqrt(v.x * v.x + v.y * v.y + v.z * v.z))
+            messages.append(
+                (int(log_ns), EPS, bytes(ts.serialize_cdr(float64(data=eps), "std_msgs/msg/Float64")))
+            )
     messages.sort(key=lambda m: m[0])
     return Added(messages, len(stamps) - skipped, skipped)
 
@@ -216,6 +226,7 @@ def write_bag(source: Path, output: Path, added: Added) -> None:
                 (TF, "tf2_msgs/msg/TFMessage", False),
                 (TF_STATIC, "tf2_msgs/msg/TFMessage", True),
                 (DESCRIPTION, "std_msgs/msg/String", True),
+                (EPS, "std_msgs/msg/Float64", False),
             ):
                 connections[topic] = writer.add_connection(
                     topic, msgtype, typestore=jazzy, offered_qos_profiles=[_qos(latched)]

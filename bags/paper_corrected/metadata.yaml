@@ -3,23 +3,23 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 13551587674
+    nanoseconds: 16226638122
   files:
   - duration:
-      nanoseconds: 13551587674
-    message_count: 13913
+      nanoseconds: 16226638122
+    message_count: 18617
     path: paper_corrected.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797511105174655722
-  message_count: 13913
+      nanoseconds_since_epoch: 1797527404052749717
+  message_count: 18617
   relative_file_paths:
   - paper_corrected.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1797511105174655722
+    nanoseconds_since_epoch: 1797527404052749717
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 683
+  - message_count: 817
     topic_metadata:
       name: /nav/pose
       offered_qos_profiles:
@@ -42,7 +42,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1364
+  - message_count: 1630
     topic_metadata:
       name: /gyro/imu
       offered_qos_profiles:
@@ -65,7 +65,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 1362
+  - message_count: 1622
     topic_metadata:
       name: /truth/vehicle_pose
       offered_qos_profiles:
@@ -88,7 +88,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1362
+  - message_count: 1621
     topic_metadata:
       name: /truth/imu
       offered_qos_profiles:
@@ -111,7 +111,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 1360
+  - message_count: 1627
     topic_metadata:
       name: /fps/target
       offered_qos_profiles:
@@ -134,7 +134,7 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1358
+  - message_count: 1416
     topic_metadata:
       name: /cmt/target
       offered_qos_profiles:
@@ -157,10 +157,132 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 92
+  - message_count: 1416
+    topic_metadata:
+      name: /ipk/joint_command
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/JointState
+      type_description_hash: 
+        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 1639
+    topic_metadata:
+      name: /joint_states
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: sensor_msgs/msg/JointState
+      type_description_hash: 
+        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 1639
+    topic_metadata:
+      name: /arm/effector_pose
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/PoseStamped
+      type_description_hash: 
+        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 1639
+    topic_metadata:
+      name: /arm/deviation
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/Vector3Stamped
+      type_description_hash: 
+        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+  - message_count: 128
     topic_metadata:
       name: /status
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -263,9 +385,9 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Header
       type_description_hash: 
         RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01
-  - message_count: 1347
+  - message_count: 142
     topic_metadata:
-      name: /ipk/joint_command
+      name: /viz/markers
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
@@ -283,20 +405,20 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: sensor_msgs/msg/JointState
+      type: visualization_msgs/msg/MarkerArray
       type_description_hash: 
-        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1663
+        RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+  - message_count: 1639
     topic_metadata:
-      name: /joint_states
+      name: /tf
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
-        depth: 0
+        depth: 100
         durability: volatile
-        history: unknown
+        history: keep_last
         lifespan:
           nsec: 854775807
           sec: 9223372036
@@ -306,20 +428,20 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: sensor_msgs/msg/JointState
+      type: tf2_msgs/msg/TFMessage
       type_description_hash: 
-        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1662
+        RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
+  - message_count: 1
     topic_metadata:
-      name: /arm/effector_pose
+      name: /tf_static
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
+        depth: 1
+        durability: transient_local
+        history: keep_last
         lifespan:
           nsec: 854775807
           sec: 9223372036
@@ -329,20 +451,20 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: geometry_msgs/msg/PoseStamped
+      type: tf2_msgs/msg/TFMessage
       type_description_hash: 
-        RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-  - message_count: 1659
+        RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087
+  - message_count: 1
     topic_metadata:
-      name: /arm/deviation
+      name: /robot_description
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
           sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
+        depth: 1
+        durability: transient_local
+        history: keep_last
         lifespan:
           nsec: 854775807
           sec: 9223372036
@@ -352,7 +474,30 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: geometry_msgs/msg/Vector3Stamped
+      type: std_msgs/msg/String
       type_description_hash: 
-        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+        RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 1639
+    topic_metadata:
+      name: /viz/eps
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: 
+        RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
   version: 9

@@ -13,6 +13,8 @@ Topics
         ``body_frame ->`` the URDF root (the mount) and every link of the URDF. Without
         ``tf2_msgs`` (this project's wheels) the node says so once; ``bag_viz`` adds the
         same transforms to a recorded bag.
+    out ``viz/eps`` (std_msgs/Float64) at ``rate``: |P_k - P(t)| [m] of the tick, for a plot
+        (``bag_viz`` adds the same topic to a bag from every ``arm/deviation``).
     out ``status`` (DiagnosticArray): 1 Hz and on change.
 
 Cost
@@ -39,7 +41,7 @@ from geometry_msgs.msg import Point, PoseStamped, TransformStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
 from uvm_correction.core.expression import ExpressionError, compile_expression
@@ -65,6 +67,7 @@ from uvm_correction.ros.status import StatusReporter
 
 JOINTS, TRUTH, TARGET = "joint_states", "truth/vehicle_pose", "fps/target"
 MARKERS_TOPIC = "viz/markers"
+EPS_TOPIC = "viz/eps"
 KEEP = 4
 """Newest serialized samples kept per world-side stream (they bracket the joint stamp)."""
 PATH_EVERY = 1.0
@@ -231,6 +234,7 @@ class VizNode(Node):
         self._waiting = f"waiting for {JOINTS}"
         self._last_path_ns = -math.inf
         self._markers = self.create_publisher(MarkerArray, MARKERS_TOPIC, STATE_QOS)
+        self._eps = self.create_publisher(Float64, EPS_TOPIC, STATE_QOS)
         self.create_subscription(JointState, JOINTS, self._on_joints, STATE_QOS, raw=True)
         self.create_subscription(PoseStamped, TRUTH, self._on_truth, SENSOR_QOS, raw=True)
         self.create_subscription(PoseStamped, TARGET, self._on_target, SENSOR_QOS, raw=True)
@@ -329,6 +333,8 @@ class VizNode(Node):
             MarkerArray(markers=[marker_from_shape(s, self.world_frame, stamp_ns) for s in shapes])
         )
         self.counts["marker arrays"] += 1
+        if target is not None:
+            self._eps.publish(Float64(data=float(np.linalg.norm(sample.effector - target))))
         if self._tf_class is not None:
             edges = [frame_transform(self.world_frame, self.body_frame, sample.body_pose)]
             edges += [
