@@ -31,7 +31,7 @@ from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioErr
 from uvm_correction.core.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import RunResult, load_arm, simulate
-from uvm_correction.plots import plot_deviation_comparison, plot_effector
+from uvm_correction.plots import plot_deviation_comparison, plot_effector, plot_joints, plot_vehicle_estimate
 
 RUNS = (
     ("corrected, feedforward CS", True, "feedforward"),
@@ -206,7 +206,29 @@ def main(argv: list[str] | None = None) -> int:
                 args.output / "deviation_comparison.png",
                 title="eps(t) = |Pk - P(t)|, all runs",
             ),
+            plot_joints(
+                best.times,
+                best.joint_positions,
+                list(arm.joint_names),
+                arm.limits.lower,
+                arm.limits.upper,
+                arm.limits.velocity,
+                args.output / "joints_corrected.png",
+                title="With correction (feedforward CS): joints q(t), q'(t)",
+            ),
         ]
+        track = best.vehicle
+        if track is not None:
+            written.append(
+                plot_vehicle_estimate(
+                    best.times[-len(track.position) :],
+                    track.position,
+                    track.true_position,
+                    track.attitude_error(),
+                    args.output / "vehicle_estimate.png",
+                    title="Vehicle position: estimate used by the correction against the truth",
+                )
+            )
         print("plots: " + ", ".join(str(p) for p in written))
     return 0
 

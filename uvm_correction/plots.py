@@ -57,3 +57,74 @@ def plot_deviation_comparison(
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def plot_joints(
+    times: ArrayLike,
+    positions: ArrayLike,
+    names: list[str],
+    lower: ArrayLike,
+    upper: ArrayLike,
+    velocity_limits: ArrayLike,
+    path: Path,
+    *,
+    title: str,
+) -> Path:
+    """Each joint's position and velocity (finite differences) against its limits (dashed)."""
+    t, q = np.asarray(times, dtype=float), np.asarray(positions, dtype=float)
+    lo, hi, vmax = (np.asarray(a, dtype=float) for a in (lower, upper, velocity_limits))
+    rates = np.gradient(q, t, axis=0)
+    figure, axes = plt.subplots(len(names), 2, sharex=True, figsize=(10, 2.2 * len(names) + 1), squeeze=False)
+    for i, name in enumerate(names):
+        position, velocity = axes[i]
+        position.plot(t, q[:, i], color="C0", lw=1.0)
+        for bound in (lo[i], hi[i]):
+            if np.isfinite(bound):
+                position.axhline(bound, color="C3", ls="--", lw=0.8)
+        position.set_ylabel(f"{name} [rad]")
+        velocity.plot(t, rates[:, i], color="C1", lw=1.0)
+        for bound in (-vmax[i], vmax[i]):
+            velocity.axhline(bound, color="C3", ls="--", lw=0.8)
+        velocity.set_ylabel(f"{name}' [rad/s]")
+        for axis in axes[i]:
+            axis.grid(alpha=0.3)
+    for axis in axes[-1]:
+        axis.set_xlabel("t [s]")
+    figure.suptitle(f"{title} (dashed: limits)")
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def plot_vehicle_estimate(
+    times: ArrayLike,
+    estimated: ArrayLike,
+    true: ArrayLike,
+    attitude_error: ArrayLike,
+    path: Path,
+    *,
+    title: str,
+) -> Path:
+    """The vehicle position the correction used against the truth (x, y, z), and the errors."""
+    t, est, tru = (np.asarray(a, dtype=float) for a in (times, estimated, true))
+    figure, axes = plt.subplots(5, 1, sharex=True, figsize=(8, 10), constrained_layout=True)
+    for axis, index, name in zip(axes[:3], range(3), "xyz", strict=True):
+        axis.plot(t, tru[:, index], color="0.6", lw=2.5, label=f"{name}_C true")
+        axis.plot(t, est[:, index], color="C0", lw=1.0, label=f"{name}_C used by the correction")
+        axis.set_ylabel(f"{name} [m]")
+        axis.legend(loc="upper right", fontsize=8)
+        axis.grid(alpha=0.3)
+    axes[3].plot(t, np.linalg.norm(est - tru, axis=1) * MM, color="C3", lw=1.0)
+    axes[3].set_ylabel("|C error| [mm]")
+    axes[4].plot(t, np.asarray(attitude_error, dtype=float) * 1e3, color="C4", lw=1.0)
+    axes[4].set_ylabel("attitude error [mrad]")
+    axes[4].set_xlabel("t [s]")
+    for axis in axes[3:]:
+        axis.grid(alpha=0.3)
+    figure.suptitle(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path

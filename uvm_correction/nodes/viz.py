@@ -32,6 +32,7 @@ throttled warning naming topic and field; nothing non-finite is published.
 from __future__ import annotations
 
 import math
+import struct
 from collections import deque
 from typing import Any
 
@@ -46,7 +47,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uvm_correction.core.expression import ExpressionError, compile_expression
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform
-from uvm_correction.core.plant import PoseHistory
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.stamp_check import FaultLog
 from uvm_correction.core.trajectory import PAPER_GX, PAPER_GZ
@@ -54,7 +54,6 @@ from uvm_correction.core.viz_scene import SceneSettings, Shape, VizScene, arm_tr
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     frame_problem,
-    non_finite_problem,
     ns_to_stamp,
     pose_from_msg,
     stamp_to_ns,
@@ -68,7 +67,7 @@ from uvm_correction.ros.status import StatusReporter
 JOINTS, TRUTH, TARGET = "joint_states", "truth/vehicle_pose", "fps/target"
 MARKERS_TOPIC = "viz/markers"
 EPS_TOPIC = "viz/eps"
-KEEP = 4
+KEEP = 3
 """Newest serialized samples kept per world-side stream (they bracket the joint stamp)."""
 PATH_EVERY = 1.0
 """[s] period of re-sending the path marker."""
@@ -137,6 +136,26 @@ PARAMETERS = (
 )
 
 
+_CDR_LE = b"\x00\x01"
+_POSE = struct.Struct("<7d")
+
+
+def pose_from_cdr(raw: bytes) -> tuple[int, str, np.ndarray, np.ndarray]:
+    """(stamp [ns], frame id, position, quaternion xyzw) of a serialized PoseStamped.
+
+    Little-endian CDR (what every DDS of this project writes) is read directly, about 50 times
+    faster than rclpy's deserialisation of the message; anything else goes through rclpy."""
+    if raw[:2] != _CDR_LE:
+        pose = pose_from_msg(deserialize_message(raw, PoseStamped))
+        return pose.stamp_ns, "", pose.position, pose.quaternion  # frame checked by the caller's fallback
+    sec, nanosec, length = struct.unpack_from("<iII", raw, 4)
+    frame = raw[16 : 16 + length - 1].decode("utf-8", "replace")
+    offset = 16 + length
+    offset += -(offset - 4) % 8  # the doubles are 8-aligned from the start of the payload
+    values = np.array(_POSE.unpack_from(raw, offset))
+    return sec * 1_000_000_000 + nanosec, frame, values[:3], values[3:]
+
+
 def tf_message_class() -> Any | None:
     """``tf2_msgs.msg.TFMessage`` where it imports, else None."""
     try:
@@ -159,8 +178,9 @@ _KIND = {
 }
 
 
-def marker_from_shape(shape: Shape, frame: str, stamp_ns: int) -> Marker:
-    """The Marker of one shape (id 0 in its namespace; persists until replaced)."""
+def marker_from_shape(shape: Shape, frame: str, stamp_ns: int, points: list[Point] | None = None) -> Marker:
+    """The Marker of one shape (id 0 in its namespace; persists until replaced); ``points``, when
+    given, are the shape's points already as messages (kept across ticks: building them is the cost)."""
     marker = Marker()
     marker.header.stamp = ns_to_stamp(stamp_ns)
     marker.header.frame_id = frame
@@ -181,7 +201,9 @@ def marker_from_shape(shape: Shape, frame: str, stamp_ns: int) -> Marker:
         marker.scale.x, marker.scale.y, marker.scale.z = w, 2.0 * w, 0.0
     else:
         marker.scale.x = w
-    marker.points = [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+    marker.points = (
+        points if points is not None else [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
+    )
     if shape.colors is not None:
         marker.colors = [_color(c) for c in shape.colors]
     return marker
@@ -233,6 +255,9 @@ class VizNode(Node):
         self.counts = {"ticks": 0, "marker arrays": 0, "transforms": 0, "refused": 0}
         self._waiting = f"waiting for {JOINTS}"
         self._last_path_ns = -math.inf
+        self._path_marker: Marker | None = None
+        self._trace_points: deque[Point] = deque()
+        """The trace's points as messages, one per sample of ``scene.trace``."""
         self._markers = self.create_publisher(MarkerArray, MARKERS_TOPIC, STATE_QOS)
         self._eps = self.create_publisher(Float64, EPS_TOPIC, STATE_QOS)
         self.create_subscription(JointState, JOINTS, self._on_joints, STATE_QOS, raw=True)
@@ -270,20 +295,43 @@ class VizNode(Node):
         self.counts["refused"] += 1
         self.warnings.warn(f"{topic} {field}", f"rejected {topic}: {text}")
 
-    def _history(self, raws: deque[bytes], topic: str) -> PoseHistory:
-        history = PoseHistory(size=KEEP, max_extrapolation=self.max_extrapolation)
+    def _samples(self, raws: deque[bytes], topic: str) -> list[tuple[float, np.ndarray, np.ndarray]]:
+        """The kept samples of a pose stream as (t [s], position, unit quaternion), oldest first;
+        a wrong frame, a non-finite value or a quaternion far from unit norm is refused."""
+        out = []
         for raw in list(raws):
-            msg = deserialize_message(raw, PoseStamped)
-            problem = frame_problem(msg.header.frame_id, self.world_frame) or non_finite_problem(msg)
+            stamp_ns, frame, position, quaternion = pose_from_cdr(raw)
+            if raw[:2] != _CDR_LE:
+                frame = deserialize_message(raw, PoseStamped).header.frame_id
+            problem = frame_problem(frame, self.world_frame)
             if problem is not None:
                 self._refuse(topic, problem.field, problem.text(topic))
                 continue
-            pose = pose_from_msg(msg)
-            if not history.add(pose.stamp_ns * 1e-9, pose.position, pose.quaternion):
-                self._refuse(
-                    topic, "pose.orientation", f"quaternion {pose.quaternion.tolist()} is not a rotation"
-                )
-        return history
+            norm = float(np.linalg.norm(quaternion))
+            if not (np.all(np.isfinite(position)) and 0.5 < norm < 1.5):
+                values = [*position.tolist(), *quaternion.tolist()]
+                self._refuse(topic, "pose", f"{values} is not finite or not a rotation")
+                continue
+            out.append((stamp_ns * 1e-9, position, quaternion / norm))
+        out.sort(key=lambda sample: sample[0])
+        return out
+
+    def _at(
+        self, samples: list[tuple[float, np.ndarray, np.ndarray]], t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Position and quaternion at ``t``: linear between the bracketing samples (normalised
+        quaternion blend: 10 ms apart the difference to slerp is far below a drawn pixel),
+        extrapolated from the newest two at most ``max_extrapolation``."""
+        if len(samples) == 1 or t <= samples[0][0]:
+            return samples[0][1], samples[0][2]
+        j = next((i for i, sample in enumerate(samples) if sample[0] >= t), len(samples) - 1)
+        (ta, pa, qa), (tb, pb, qb) = samples[max(0, j - 1)], samples[j]
+        if tb <= ta:
+            return pb, qb
+        f = (min(t, tb + self.max_extrapolation) - ta) / (tb - ta)
+        qb = qb if float(np.dot(qa, qb)) >= 0.0 else -qb
+        q = qa + f * (qb - qa)
+        return pa + f * (pb - pa), q / np.linalg.norm(q)
 
     def _positions(self, msg: JointState) -> dict[str, float] | None:
         names, values = list(msg.name), [float(v) for v in msg.position]
@@ -309,18 +357,18 @@ class VizNode(Node):
             return
         joint_msg = deserialize_message(self._joints, JointState)
         positions = self._positions(joint_msg)
-        truth = self._history(self._truth, TRUTH)
+        truth = self._samples(self._truth, TRUTH)
         stamp_ns = stamp_to_ns(joint_msg.header.stamp)
         t = stamp_ns * 1e-9
         if positions is None:
             return
-        if not len(truth) or t - truth.latest_time > self.max_extrapolation:
-            self._set_waiting(f"{TRUTH} {'stale' if len(truth) else 'not received'}: no markers")
+        if not truth or t - truth[-1][0] > self.max_extrapolation:
+            self._set_waiting(f"{TRUTH} {'stale' if truth else 'not received'}: no markers")
             return
-        position, quaternion = truth.at(t)
-        targets = self._history(self._target, TARGET)
-        fresh = len(targets) and t - targets.latest_time <= self.max_extrapolation
-        target = targets.at(t)[0] if fresh else None
+        position, quaternion = self._at(truth, t)
+        targets = self._samples(self._target, TARGET)
+        fresh = bool(targets) and t - targets[-1][0] <= self.max_extrapolation
+        target = self._at(targets, t)[0] if fresh else None
         sample = self.scene.update(stamp_ns, positions, position, matrix_from_quaternion(quaternion), target)
         with_path = stamp_ns - self._last_path_ns >= PATH_EVERY * 1e9 or stamp_ns < self._last_path_ns
         shapes = self.scene.shapes(with_path=with_path)
@@ -343,6 +391,22 @@ class VizNode(Node):
             self._tf.publish(self._tf_class(transforms=[transform_msg(e, stamp_ns) for e in edges]))
             self.counts["transforms"] += 1
         self._set_waiting("" if target is not None else f"{TARGET} stale or not received: no deviation")
+
+    def _marker(self, shape: Shape, stamp_ns: int) -> Marker:
+        """The shape's Marker; the path's is built once, the trace's points once per sample."""
+        if shape.namespace == "path":
+            if self._path_marker is None:
+                self._path_marker = marker_from_shape(shape, self.world_frame, stamp_ns)
+            self._path_marker.header.stamp = ns_to_stamp(stamp_ns)
+            return self._path_marker
+        if shape.namespace == "trace" and len(self.scene.trace) > 1:
+            points = self._trace_points
+            x, y, z = (float(v) for v in self.scene.trace[-1][1])
+            points.append(Point(x=x, y=y, z=z))
+            while len(points) > len(self.scene.trace):
+                points.popleft()
+            return marker_from_shape(shape, self.world_frame, stamp_ns, list(points))
+        return marker_from_shape(shape, self.world_frame, stamp_ns)
 
     def _set_waiting(self, why: str) -> None:
         self._waiting = why
