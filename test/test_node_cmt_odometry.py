@@ -196,3 +196,51 @@ def test_an_odometry_of_the_wrong_child_frame_is_refused_by_name() -> None:
         values = {kv.key: kv.value for kv in h.status[-1].values}
         assert "child_frame_id" in values["last rejected input"]
         assert "base_link_frd" in values["last rejected input"]
+
+
+def _call(h: OdomHarness, probe: Node, service: str) -> Any:
+    from std_srvs.srv import Trigger
+
+    client = probe.create_client(Trigger, service)
+    assert spin_until(h.executor, client.service_is_ready, 5.0), f"service {service} not available"
+    future = client.call_async(Trigger.Request())
+    assert spin_until(h.executor, future.done, 5.0), f"no answer from {service}"
+    return future.result()
+
+
+def test_hold_latches_the_effectors_world_pose_and_release_keeps_the_arm_still() -> None:
+    with harness(vehicle_input="odometry", vehicle_state="interpolate") as h:
+        probe = Node("hold_probe", context=h.cmt.context)
+        h.executor.add_node(probe)
+        effector = probe.create_publisher(PoseStamped, "ipk/effector_pose", COMMAND_QOS)
+        assert wait_for_subscribers(h.executor, [effector])
+        answer = _call(h, probe, "cmt/hold")
+        assert not answer.success and "ipk/effector_pose" in answer.message  # nothing to hold yet
+        for k in range(4):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        latch = T0 + ODOM_PERIOD * 2
+        lever = np.array([0.3, 0.5, -0.2])  # the effector in the body frame
+        before = h.cmt._effector
+        effector.publish(raw_pose(latch, "base_link", (0.3, 0.5, -0.2)))
+        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 3.0)
+        pc, rotation = vehicle_position(latch), matrix_from_quaternion(vehicle_quaternion(latch))
+        world = pc + rotation @ lever
+        answer = _call(h, probe, "cmt/hold")
+        assert answer.success, answer.message
+        for k in range(4, 8):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        for stamp in (T0 + ODOM_PERIOD * 5, T0 + ODOM_PERIOD * 7):
+            out = h.send_target(stamp)
+            assert out is not None
+            expected = correct(
+                world, vehicle_position(stamp), matrix_from_quaternion(vehicle_quaternion(stamp))
+            )
+            np.testing.assert_allclose(_position(out), expected, rtol=0, atol=1e-9)
+        held = _position(out)
+        answer = _call(h, probe, "cmt/release")
+        assert answer.success and "released" in answer.message
+        assert h.cmt.engaged is False
+        out = h.send_target(T0 + ODOM_PERIOD * 7 + MS)
+        assert out is not None
+        np.testing.assert_array_equal(_position(out), held)  # the arm stays where it is on the vehicle
+        probe.destroy_node()

@@ -112,14 +112,21 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from numpy.typing import ArrayLike
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
+from std_srvs.srv import Trigger
 
 from uvm_correction.core.arm_description import TARGET_MODES
 from uvm_correction.core.correction import correct, correct_orientation
 from uvm_correction.core.estimator import Admission as EstimatorAdmission
 from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
-from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_rotate, quaternion_rotate_inverse
+from uvm_correction.core.rotation import (
+    matrix_from_quaternion,
+    quaternion_product,
+    quaternion_rotate,
+    quaternion_rotate_inverse,
+)
 from uvm_correction.core.sensor_model import (
     EXACT_VARIANCE,
     SensorParameterError,
@@ -176,6 +183,9 @@ ODOMETRY_FIRST_VARIANCE = 1.0
 
 Vector3 = tuple[float, float, float]
 Quaternion4 = tuple[float, float, float, float]
+
+HOLD_MAX_AGE = 0.5
+"""[s] ``hold`` refuses an ipk/effector_pose older than this (node clock)."""
 
 READY_AGE = 0.5
 """[s] cmt is ready while its last published target is at most this old (node clock)."""
@@ -365,6 +375,16 @@ class Cmt(Node):
             self._gyro_topic = self._nav_topic  # the attitude comes from odom too
         else:
             self._gyro_topic = self.create_subscription(Imu, "gyro/imu", self._on_gyro, SENSOR_QOS).topic_name
+        self._effector: tuple[int, Vector3, Quaternion4, int] | None = None
+        """The newest ipk/effector_pose: (stamp [ns], body-frame position [m], orientation, received
+        on the node clock [ns])."""
+        self._hold: tuple[np.ndarray, Quaternion4] | None = None
+        """While holding: the latched world position [m] and tool orientation of the effector."""
+        self._effector_topic = self.create_subscription(
+            PoseStamped, "ipk/effector_pose", self._on_effector, SENSOR_QOS
+        ).topic_name
+        self.create_service(Trigger, "cmt/hold", self._on_hold)
+        self.create_service(Trigger, "cmt/release", self._on_release)
         self._topics = {"position": self._nav_topic, "attitude": self._gyro_topic}
         max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
         self.stamp_checks = {
@@ -579,6 +599,10 @@ class Cmt(Node):
         if tool is None:
             return
         self._tool = tool
+        position = target.position
+        if self._hold is not None:  # hold here: the latched world pose replaces the program's
+            position = self._hold[0]
+            self._tool = np.array(self._hold[1])
         if not self.engaged:
             if self._held is not None:
                 self._publish(target.stamp_ns, self._held, "disengaged: holding the last target", held=True)
@@ -586,21 +610,95 @@ class Cmt(Node):
                 self._set_state(DiagnosticStatus.WARN, "disengaged before any target: nothing to hold")
             return
         if not self.correction_enabled:
-            self._publish(target.stamp_ns, target.position, "correction disabled: P* = P", vehicle=None)
+            self._publish(target.stamp_ns, position, "correction disabled: P* = P", vehicle=None)
             return
         if self.use_estimator:
-            self._correct_estimated(target.stamp_ns, target.position)
+            self._correct_estimated(target.stamp_ns, position)
             return
         result = self.sync.sample_at(target.stamp_ns)
         self._last_ages = {"position": result.position.age_s, "attitude": result.attitude.age_s}
         if result.estimate is None:
             self._not_corrected(target.stamp_ns, result.position, result.attitude)
             return
-        corrected = correct(target.position, result.estimate.position, result.estimate.rotation())
+        corrected = correct(position, result.estimate.position, result.estimate.rotation())
         self._last_modes = (
             f"nav {result.estimate.position_mode.value}, gyro {result.estimate.attitude_mode.value}"
         )
         self._publish(target.stamp_ns, corrected, "correcting", vehicle=result.estimate.quaternion)
+
+    # -- hold here ----------------------------------------------------------------------------
+
+    def _on_effector(self, msg: PoseStamped) -> None:
+        if msg.header.frame_id != self.body_frame or non_finite_problem(msg) is not None:
+            self.faults.warn(
+                f"{_REJECT}{self._effector_topic}|frame",
+                f"{self._effector_topic}: frame {msg.header.frame_id!r} (expected {self.body_frame!r}) "
+                "or a non-finite field: not used for hold",
+            )
+            return
+        pose = pose_from_msg(msg)
+        x, y, z = pose.position.tolist()
+        qx, qy, qz, qw = pose.quaternion.tolist()
+        self._effector = (pose.stamp_ns, (x, y, z), (qx, qy, qz, qw), self._now_ns())
+
+    def _vehicle_at(self, stamp_ns: int) -> tuple[np.ndarray, Quaternion4] | None:
+        """The vehicle's (position, orientation) at a stamp from the estimator or the pairing."""
+        if self.use_estimator:
+            state = self.estimator.estimate(stamp_ns)
+            if state is None:
+                return None
+            return np.asarray(state.position), state.quaternion
+        result = self.sync.sample_at(stamp_ns)
+        if result.estimate is None:
+            return None
+        qx, qy, qz, qw = np.asarray(result.estimate.quaternion, dtype=float).tolist()
+        return np.asarray(result.estimate.position, dtype=float), (qx, qy, qz, qw)
+
+    def _on_hold(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Latch the effector's current world pose as the target (the gripper stays put): its
+        body-frame pose from the newest ipk/effector_pose (received within HOLD_MAX_AGE), the
+        vehicle's at that pose's stamp."""
+        effector = self._effector
+        if effector is None:
+            response.success, response.message = False, f"no {self._effector_topic} received: nothing to hold"
+            return response
+        age = (self._now_ns() - effector[3]) / NS_PER_S
+        if age > HOLD_MAX_AGE:
+            response.success = False
+            response.message = (
+                f"{self._effector_topic} is {age:.3f} s old (> {HOLD_MAX_AGE:g} s): not holding"
+            )
+            return response
+        vehicle = self._vehicle_at(effector[0])
+        if vehicle is None:
+            response.success, response.message = (
+                False,
+                "vehicle state unknown at the effector's stamp: not holding",
+            )
+            return response
+        position, q = vehicle
+        world = position + np.asarray(quaternion_rotate(q, effector[1]))
+        tool = quaternion_product(q, effector[2])
+        self._hold = (world, tool)
+        if not self.engaged:
+            self.set_parameters([Parameter("engaged", value=True)])
+        response.success = True
+        where = ", ".join(f"{v:.4f}" for v in world.tolist())
+        response.message = f"holding the effector at ({where}) m in {self.world_frame}"
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """End the hold without a jump: the arm stays where it is on the vehicle (disengaged)."""
+        was_holding = self._hold is not None
+        self._hold = None
+        self.set_parameters([Parameter("engaged", value=False)])
+        response.success = True
+        response.message = (
+            "released" if was_holding else "not holding"
+        ) + ": the arm stays where it is on the vehicle (engaged false; engaged true resumes the program)"
+        self.get_logger().info(response.message)
+        return response
 
     def _estimated(self, topic: str, admission: EstimatorAdmission) -> None:
         """A sample the estimator refused: an outlier gated out is counted, anything else refused."""
@@ -744,6 +842,10 @@ class Cmt(Node):
         values = {k: str(v) for k, v in self.counts.items()}
         values["correction_enabled"] = str(self.correction_enabled)
         values["engaged"] = str(self.engaged)
+        hold = self._hold
+        values["hold"] = (
+            "no" if hold is None else "world ({:.4f}, {:.4f}, {:.4f}) m".format(*hold[0].tolist())
+        )
         values[READY_KEY] = ready_text(self._not_ready())
         for name, topic in self._topics.items():
             age = self._last_ages[name]
