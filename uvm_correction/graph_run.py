@@ -125,6 +125,17 @@ def start_node(
     return NodeProcess(executable, process, log_path)
 
 
+def start_process(name: str, command: Sequence[str], log_dir: Path) -> NodeProcess:
+    """Start a process that is not one of this package's nodes, logging to ``log_dir/<name>.log``."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / f"{name}.log"
+    with log_path.open("wb") as log:
+        process = subprocess.Popen(
+            list(command), stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+    return NodeProcess(name, process, log_path)
+
+
 def stop_nodes(nodes: list[NodeProcess], timeout: float = 10.0) -> dict[str, int]:
     """SIGINT every node, wait for it, and return the exit codes."""
     for node in nodes:
@@ -157,11 +168,11 @@ def _check_alive(nodes: Sequence[NodeProcess]) -> None:
             )
 
 
-def _not_started(watch: GraphWatch) -> str:
+def _not_started(watch: GraphWatch, waited_for: Sequence[str] = WAITED_FOR) -> str:
     """Why fps has not started the program: the nodes not ready and their reasons."""
     from uvm_correction.ros.readiness import NO_STATUS
 
-    waiting = watch.not_ready(WAITED_FOR)
+    waiting = watch.not_ready(waited_for)
     if "fps" not in watch.values:
         waiting["fps"] = NO_STATUS
     return "program not started by fps; not ready: " + (
@@ -180,11 +191,16 @@ def run_once(
     plan: Sequence[LaunchStep] | None = None,
     sensors: str = "",
     seed: int | None = None,
+    waited_for: Sequence[str] = WAITED_FOR,
+    foreign: Sequence[tuple[str, Sequence[str]]] = (),
+    topics: Sequence[str] | None = None,
 ) -> dict[str, int]:
     """One recorded run of the whole graph; returns every node's exit code.
 
     ``sensors`` names a sensor preset (``config/sensors``) for nav_gyro_sim and cmt; ``seed``
-    the measurement noise's seed.
+    the measurement noise's seed. ``waited_for`` are the nodes fps waits for; ``foreign``
+    (name, command) processes of the user's stack (a controller, say) started after the plan's
+    nodes and stopped with them; ``topics`` the recorded topics (default: the pipeline's).
 
     ``plan`` (default: recorder, then the pipeline and ``viz`` at once) sets the start order
     and delays; the program starts only when fps sees the chain ready, whatever
@@ -197,10 +213,11 @@ def run_once(
     steps = (
         list(plan) if plan is not None else [LaunchStep(e) for e in ("recorder", *PIPELINE, *VISUALISATION)]
     )
-    recorded = list(PIPELINE_TOPICS) + (["viz/markers"] if any(s.executable == "viz" for s in steps) else [])
+    recorded = list(PIPELINE_TOPICS) if topics is None else list(topics)
+    recorded += ["viz/markers"] if any(s.executable == "viz" for s in steps) else []
     overrides: dict[str, dict[str, str]] = {
         "recorder": {"output": str(bag_path), "topics": "[" + ", ".join(recorded) + "]"},
-        "fps": {"wait_for": "[" + ", ".join(WAITED_FOR) + "]", "ready_timeout": f"{ready_timeout:g}"},
+        "fps": {"wait_for": "[" + ", ".join(waited_for) + "]", "ready_timeout": f"{ready_timeout:g}"},
         "nav_gyro_sim": {"follow_program_start": "true"},
         "cmt": {"correction_enabled": "true" if corrected else "false"},
     }
@@ -219,11 +236,13 @@ def run_once(
             nodes.append(
                 start_node(step.executable, params_file, overrides.get(step.executable, {}), log_dir)
             )
+        for name, command in foreign:
+            nodes.append(start_process(name, command, log_dir))
         try:
             watch.wait(
                 lambda: watch.program_start_ns is not None,
                 ready_timeout,
-                lambda: _not_started(watch),
+                lambda: _not_started(watch, waited_for),
                 lambda: _check_alive(nodes),
             )
         except TimeoutError as error:
@@ -427,6 +446,8 @@ def main(argv: list[str] | None = None) -> int:
         str(out / "plots"),
         "--duration",
         str(args.duration),
+        "--params-file",
+        str(args.params_file),
     ]
     if args.scenario:
         report += ["--scenario", args.scenario]

@@ -27,11 +27,14 @@ and stay there.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
+import yaml
 
 from uvm_correction.accuracy_table import AccuracyRow, format_table
 from uvm_correction.bag_io import joint_series, pose_series, read_bag
@@ -39,8 +42,11 @@ from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.metrics import point_deviation, summarize
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import ScenarioError, load_scenario
+from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import load_arm
 from uvm_correction.plots import plot_deviation_comparison, plot_effector
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
+from uvm_correction.ros.params import ParameterError
 
 EFFECTOR_TOPIC = "arm/effector_pose"
 TARGET_TOPIC = "fps/target"
@@ -124,11 +130,46 @@ def _sorted_pose(series: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return stamps[order], positions[order], quaternions[order]
 
 
+class RunArm(NamedTuple):
+    """The arm a run used and the prefix its joint_states names carry."""
+
+    arm: SerialArm
+    joint_prefix: str = ""
+
+
+def arm_of_params_file(path: Path) -> RunArm:
+    """The arm of a graph's params file: its ``ipk`` section's arm parameters (the defaults of
+    :data:`~uvm_correction.ros.arm_params.ARM_PARAMETERS` for the ones it leaves out) and
+    ``joint_prefix``; the run's own arm, not a scenario's copy of it."""
+    data = yaml.safe_load(path.read_text()) or {}
+    section = (data.get("ipk") or data.get("/ipk") or {}).get("ros__parameters") or {}
+    values: dict[str, object] = {spec.name: spec.default for spec in ARM_PARAMETERS}
+    values.update({k: v for k, v in section.items() if k in values})
+    try:
+        arm = arm_from_parameters(values)
+    except (ParameterError, ValueError, OSError) as error:
+        raise ReportError(f"{path}: the ipk section's arm: {error}") from None
+    return RunArm(arm, str(section.get("joint_prefix", "")))
+
+
+def _arm_columns(names: list[str], run_arm: RunArm, topic: str) -> list[int]:
+    """Columns of the arm's joints (in its order, prefixed) among a JointState series' names."""
+    wanted = [run_arm.joint_prefix + name for name in run_arm.arm.joint_names]
+    missing = [name for name in wanted if name not in names]
+    if missing:
+        raise ReportError(f"{topic}: joint_states lack the arm's joints {missing} (names {names})")
+    return [names.index(name) for name in wanted]
+
+
 def rebuilt_effector(
-    joints: object, truth: object, scenario_path: str | None
+    joints: object, truth: object, scenario_path: str | None, run_arm: RunArm | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps [ns], Pk (N, 3)) from joint states and the bracketing ground-truth poses."""
-    joint_ns, _, positions, _, _ = joint_series(joints)  # type: ignore[arg-type]
+    """(stamps [ns], Pk (N, 3)) from joint states (by name) and the bracketing ground-truth poses;
+    the arm is ``run_arm``'s, else the scenario's."""
+    if run_arm is None:
+        run_arm = RunArm(load_arm(load_scenario(scenario_path)))
+    joint_ns, names, positions, _, _ = joint_series(joints)  # type: ignore[arg-type]
+    positions = positions[:, _arm_columns(names, run_arm, JOINTS_TOPIC)]
     truth_ns, truth_position, truth_quaternion = _sorted_pose(truth)
     keep = (joint_ns >= truth_ns[0]) & (joint_ns <= truth_ns[-1])
     joint_ns, positions = joint_ns[keep], positions[keep]
@@ -140,21 +181,23 @@ def rebuilt_effector(
     quaternion = _interpolate(joint_ns.astype(float), truth_ns.astype(float), aligned)
     quaternion /= np.linalg.norm(quaternion, axis=1, keepdims=True)
     vehicle = _interpolate(joint_ns.astype(float), truth_ns.astype(float), truth_position)
-    arm = load_arm(load_scenario(scenario_path))
-    effector = uncorrect(arm.forward_many(positions), vehicle, matrix_from_quaternion(quaternion))
+    effector = uncorrect(run_arm.arm.forward_many(positions), vehicle, matrix_from_quaternion(quaternion))
     return joint_ns, effector
 
 
-def load_run(bag: Path, label: str, *, scenario_path: str | None, namespace: str = "") -> BagRun:
-    """Effector and program series of a bag, with both eps definitions."""
+def load_run(
+    bag: Path, label: str, *, scenario_path: str | None, namespace: str = "", run_arm: RunArm | None = None
+) -> BagRun:
+    """Effector and program series of a bag, with both eps definitions; the arm is ``run_arm``'s
+    (a params file's, :func:`arm_of_params_file`), else the scenario's."""
     names = (EFFECTOR_TOPIC, TARGET_TOPIC, JOINTS_TOPIC, TRUTH_TOPIC)
     topics = {name: _topic(namespace, name) for name in names}
     start_topic = _topic(namespace, PROGRAM_START_TOPIC)
     if not (bag / "metadata.yaml").is_file():
         raise ReportError(f"{bag}: not a rosbag2 folder (no metadata.yaml)")
     series = read_bag(bag, [*topics.values(), start_topic])
-    for topic in topics.values():
-        if topic not in series or len(series[topic]) < 2:
+    for name, topic in topics.items():
+        if name != EFFECTOR_TOPIC and (topic not in series or len(series[topic]) < 2):
             raise ReportError(f"{bag}: topic {topic} missing or has fewer than 2 messages")
     target_ns, desired, _ = _sorted_pose(series[topics[TARGET_TOPIC]])
     announced = series.get(start_topic)
@@ -170,7 +213,7 @@ def load_run(bag: Path, label: str, *, scenario_path: str | None, namespace: str
     try:
         scenario = load_scenario(scenario_path)
         effector_ns, effector = rebuilt_effector(
-            series[topics[JOINTS_TOPIC]], series[topics[TRUTH_TOPIC]], scenario_path
+            series[topics[JOINTS_TOPIC]], series[topics[TRUTH_TOPIC]], scenario_path, run_arm
         )
     except ScenarioError as error:
         raise ReportError(str(error)) from None
@@ -183,10 +226,13 @@ def load_run(bag: Path, label: str, *, scenario_path: str | None, namespace: str
     effector = effector[inside]
     desired_at = _interpolate(relative, target_t, desired)
     path_error, _ = scenario.trajectory().distance_to_path(effector, desired_at[:, 1])
-    live_ns, live_effector, _ = _sorted_pose(series[topics[EFFECTOR_TOPIC]])
-    live_inside = on_program(live_ns)
-    live_t = (live_ns[live_inside] - start_ns) * 1e-9
-    live_error = point_deviation(live_effector[live_inside], _interpolate(live_t, target_t, desired))
+    live_error = np.empty(0)
+    live = series.get(topics[EFFECTOR_TOPIC])
+    if live is not None and len(live) >= 2:  # the plant's cross-check; a real arm has none
+        live_ns, live_effector, _ = _sorted_pose(live)
+        live_inside = on_program(live_ns)
+        live_t = (live_ns[live_inside] - start_ns) * 1e-9
+        live_error = point_deviation(live_effector[live_inside], _interpolate(live_t, target_t, desired))
     return BagRun(
         label,
         relative,
@@ -209,6 +255,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--scenario", default=None, help="scenario YAML with the path (default: the paper's)")
     parser.add_argument("--namespace", default="", help="namespace the graph ran in")
     parser.add_argument(
+        "--params-file",
+        type=Path,
+        default=None,
+        help="the graph's params file: the arm and joint_prefix from its ipk section, not the scenario's",
+    )
+    parser.add_argument(
         "--start-tolerance",
         type=float,
         default=START_TOLERANCE,
@@ -221,9 +273,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv if argv is not None else sys.argv[1:])
     try:
+        run_arm = arm_of_params_file(args.params_file) if args.params_file is not None else None
         runs = [
             load_run(
-                args.corrected, "graph, corrected", scenario_path=args.scenario, namespace=args.namespace
+                args.corrected,
+                "graph, corrected",
+                scenario_path=args.scenario,
+                namespace=args.namespace,
+                run_arm=run_arm,
             )
         ]
         if args.uncorrected is not None:
@@ -233,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
                     "graph, uncorrected",
                     scenario_path=args.scenario,
                     namespace=args.namespace,
+                    run_arm=run_arm,
                 )
             )
         rows = [run.row(args.duration) for run in runs]
@@ -243,6 +301,9 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows, comparisons))
     print(runs[0].start_check(args.start_tolerance))
     for run in runs:
+        if math.isnan(run.live_point_error_max):
+            print(f"{run.label}: no arm/effector_pose in the bag (no plant): no live cross-check")
+            continue
         print(
             f"{run.label}: eps_max of the plant's live arm/effector_pose "
             f"(truth extrapolated to its publish time) {run.live_point_error_max * 1000:.4f} mm"
