@@ -33,6 +33,9 @@ a stream of targets needs:
   is limited as if it followed the last command by the last regular interval
   (the arm could not use the gap: it did not know where to go), so fresh data
   after a hold never steps the joints faster than the limits allow.
+  :meth:`IkStage.hold` declares a hold explicitly (the node saw its input go
+  silent), optionally at another rest position (the measured joints): the
+  next command then starts from rest there, whatever its stamp gap.
 
 Stamps must increase; :meth:`IkStage.solve` refuses one that does not.
 
@@ -123,6 +126,8 @@ class IkStage:
         self._solution_before: FloatArray | None = None
         self._velocity = np.zeros(self.joints)
         self._interval: float | None = None
+        self._held = False
+        self._hold_interval: float | None = None
 
     def _acceleration(self, value: ArrayLike) -> FloatArray:
         a = np.asarray(value, dtype=float).reshape(-1)
@@ -161,6 +166,32 @@ class IkStage:
         self._previous_stamp = None
         self._velocity = np.zeros(self.joints)
         self._interval = None
+        self._held = False
+        self._hold_interval = None
+
+    def hold(self, q: ArrayLike | None = None, interval: float | None = None) -> FloatArray | None:
+        """The arm rests at ``q`` [rad] (default: the last command); the next command starts from rest there.
+
+        That command is limited as a start from rest at ``q`` over the last regular interval
+        between commands, or over ``interval`` [s] when there is none yet (the first command
+        after :meth:`reset` or start-up; without either, it is not rate limited, as a first
+        command is not). The next solve is seeded at ``q`` (branch, numeric guess). Returns
+        the rest position (None with no ``q`` and no command yet).
+        """
+        if interval is not None and not (math.isfinite(interval) and interval > 0.0):
+            raise ValueError(f"interval must be > 0 s or None, got {interval!r}")
+        if q is not None:
+            rest = self.arm.limits.clip(np.asarray(q, dtype=float).reshape(self.joints))
+            if self._previous is None or not np.array_equal(rest, self._previous):
+                self._previous = rest
+                self._previous_solution = rest.copy()
+                self._solution_before = None
+        if self._previous is None:
+            return None
+        self._velocity = np.zeros(self.joints)
+        self._held = True
+        self._hold_interval = None if interval is None else float(interval)
+        return self._previous.copy()
 
     def solve(
         self, target_body: ArrayLike, stamp: float | None = None, rotation_body: ArrayLike | None = None
@@ -201,6 +232,7 @@ class IkStage:
         if stamp is not None:
             self._previous_stamp = float(stamp)
             self._interval = interval
+        self._held = False
         return IkOutcome(
             q=q.copy(),
             miss_distance=miss,
@@ -238,13 +270,19 @@ class IkStage:
 
     def _timing(self, stamp: float | None) -> tuple[float | None, bool]:
         """The interval [s] the limits use for this command, and whether it follows a hold."""
-        if stamp is None or self._previous_stamp is None:
+        if stamp is None:
             return None, False
+        if self._previous_stamp is None:
+            held = self._held and self._hold_interval is not None
+            return (self._hold_interval, True) if held else (None, False)
         dt = float(stamp) - self._previous_stamp
         hold = self._hold_timeout
-        if hold is None or dt <= hold:
+        if not self._held and (hold is None or dt <= hold):
             return dt, False
-        return (self._interval if self._interval is not None else hold), True
+        fallback = (
+            self._hold_interval if self._hold_interval is not None else hold if hold is not None else dt
+        )
+        return (self._interval if self._interval is not None else fallback), True
 
     def _limit(
         self, solution: FloatArray, stamp: float | None

@@ -58,6 +58,7 @@ and the old value kept).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -65,11 +66,22 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
 
 from uvm_correction.core.arm import DEFAULT_ACCELERATION_LIMIT
 from uvm_correction.core.ik_stage import SOLVERS, IkOutcome, IkStage
+from uvm_correction.core.joint_map import JointMap, JointMapError
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
+from uvm_correction.ros.arm_outputs import (
+    FORWARD_INTERFACES,
+    OUTPUTS,
+    finite,
+    forward_command_msg,
+    joint_trajectory_msg,
+    quaternion_of,
+)
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     NS_PER_S,
@@ -78,10 +90,12 @@ from uvm_correction.ros.conversions import (
     non_finite_problem,
     orientation_check,
     pose_from_msg,
+    pose_to_msg,
+    stamp_to_ns,
     worse_level,
 )
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
-from uvm_correction.ros.qos import COMMAND_QOS
+from uvm_correction.ros.qos import COMMAND_QOS, CONTROLLER_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
 from uvm_correction.ros.status import StatusReporter
@@ -134,6 +148,66 @@ PARAMETERS = (
         minimum=1e-3,
         maximum=60.0,
     ),
+    ParameterSpec(
+        "outputs",
+        ["joint_state"],
+        "where the commands go, any of joint_state (ipk/joint_command), forward_command "
+        "(Float64MultiArray for a ros2_control forward_command_controller) and joint_trajectory "
+        "(JointTrajectory for a JointTrajectoryController) [-]",
+        choices=OUTPUTS,
+        read_only=True,
+        list_type="str",
+    ),
+    ParameterSpec(
+        "forward_command_topic",
+        "forward_position_controller/commands",
+        "topic of the forward_command output: <controller>/commands [-]",
+        read_only=True,
+    ),
+    ParameterSpec(
+        "forward_command_interface",
+        "position",
+        "command interface of the forward controller: position (q*) or velocity (q*', the rate of the "
+        "limited command stream; the hold is zeros) [-]",
+        choices=FORWARD_INTERFACES,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "joint_trajectory_topic",
+        "joint_trajectory_controller/joint_trajectory",
+        "topic of the joint_trajectory output: <controller>/joint_trajectory [-]",
+        read_only=True,
+    ),
+    ParameterSpec(
+        "trajectory_lead",
+        0.02,
+        "time_from_start of the one point of each JointTrajectory (reached that long after receipt) [s]",
+        minimum=1e-4,
+        maximum=10.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "controller_joints",
+        [],
+        "the controllers' joints list, the order of forward_command and joint_trajectory; each an arm "
+        "joint (with or without joint_prefix); empty = the arm's joints in order [-]",
+        read_only=True,
+        list_type="str",
+    ),
+    ParameterSpec(
+        "joint_prefix",
+        "",
+        "prefix of the joint names in every outgoing message, stripped from joint_states names [-]",
+        read_only=True,
+    ),
+    ParameterSpec(
+        "joint_state_timeout",
+        0.1,
+        "a joint_states sample older than this (node clock) is not used: the hold position and the "
+        "seed are then the last command [s]",
+        minimum=1e-3,
+        maximum=10.0,
+    ),
     ParameterSpec("body_frame", "body", "frame id expected on cmt/target [-]", read_only=True),
     ParameterSpec(
         "world_frame",
@@ -155,6 +229,10 @@ LAG_REPORT = 1e-3
 Targets stamped a fraction of a millisecond apart carry the pipeline's noise as a large
 apparent acceleration; limiting that moves a joint by far less than this, and is only counted.
 """
+
+DEFAULT_START_INTERVAL = 0.01
+"""[s] the interval the first command after start-up is limited over when joint_states give no period
+(one cycle of a 100 Hz controller)."""
 
 READY_AGE = 0.5
 """[s] ipk is ready while its last command is at most this old (node clock)."""
@@ -189,6 +267,17 @@ class Ipk(Node):
             hold_timeout=self.target_timeout,
         )
         self.body_frame = str(p["body_frame"])
+        self.outputs = tuple(dict.fromkeys(str(o) for o in p["outputs"]))  # type: ignore[attr-defined]
+        if not self.outputs:
+            raise ParameterError(f"parameter 'outputs' = []: name at least one of {list(OUTPUTS)}")
+        self.forward_interface = str(p["forward_command_interface"])
+        self.trajectory_lead = float(p["trajectory_lead"])  # type: ignore[arg-type]
+        self.joint_state_timeout = float(p["joint_state_timeout"])  # type: ignore[arg-type]
+        controller_joints = [str(j) for j in p["controller_joints"]]  # type: ignore[attr-defined]
+        try:
+            self.joint_map = JointMap(self.arm.joint_names, controller_joints, str(p["joint_prefix"]))
+        except JointMapError as exc:
+            raise ParameterError(f"parameter 'controller_joints' = {controller_joints}: {exc}") from None
         self.counts = {
             "targets": 0,
             "published": 0,
@@ -197,18 +286,42 @@ class Ipk(Node):
             "dropped": 0,
             "repaired": 0,
             "holds": 0,
+            "hold commands": 0,
             "resumed from rest": 0,
+            "joint_states used": 0,
+            "joint_states dropped": 0,
         }
+        self._measured: tuple[np.ndarray, int, int] | None = None
+        """Newest measured arm joints: (q in model order [rad], stamp [ns], received at [ns, node clock])."""
+        self._measured_period: float | None = None
         self.last_miss = 0.0
         self._settled = "no target solved yet"
         self.faults = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE)
         """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._first_stamp_ns: int | None = None
         self._last_accepted_ns: int | None = None
+        self._last_command_stamp_ns: int | None = None
         self.holding = False
-        self._publisher = self.create_publisher(JointState, "ipk/joint_command", COMMAND_QOS)
+        self._command_publishers: dict[str, Any] = {}
+        if "joint_state" in self.outputs:
+            self._command_publishers["joint_state"] = self.create_publisher(
+                JointState, "ipk/joint_command", COMMAND_QOS
+            )
+        if "forward_command" in self.outputs:
+            self._command_publishers["forward_command"] = self.create_publisher(
+                Float64MultiArray, str(p["forward_command_topic"]), CONTROLLER_QOS
+            )
+        if "joint_trajectory" in self.outputs:
+            self._command_publishers["joint_trajectory"] = self.create_publisher(
+                JointTrajectory, str(p["joint_trajectory_topic"]), CONTROLLER_QOS
+            )
+        self._pose_publisher = self.create_publisher(PoseStamped, "ipk/effector_pose", STATE_QOS)
         self._subscription = self.create_subscription(PoseStamped, "cmt/target", self._on_target, COMMAND_QOS)
+        self._joint_subscription = self.create_subscription(
+            JointState, "joint_states", self._on_joint_states, CONTROLLER_QOS
+        )
         self.topic = self._subscription.topic_name
+        self.joint_topic = self._joint_subscription.topic_name
         self.stamp_check = StampCheck(self.topic, float(p["max_stamp_future"]))  # type: ignore[arg-type]
         self.status = StatusReporter(self, self._status_values)
         self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, f"waiting for {self.topic}")
@@ -217,7 +330,8 @@ class Ipk(Node):
         self.get_logger().info(
             f"{self.stage.solver} IK of {self.arm.urdf_path} mounted at "
             f"{self.arm.mount_position.round(4).tolist()} m; "
-            f"joints {list(self.arm.joint_names)}"
+            f"joints {list(self.arm.joint_names)}; outputs "
+            + ", ".join(f"{name} on {pub.topic_name}" for name, pub in self._command_publishers.items())
         )
 
     def _on_parameters(self, changed: dict[str, object]) -> None:
@@ -226,6 +340,8 @@ class Ipk(Node):
             self.stage.hold_timeout = self.target_timeout
         if "max_stamp_future" in changed:
             self.stamp_check.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+        if "joint_state_timeout" in changed:
+            self.joint_state_timeout = float(changed["joint_state_timeout"])  # type: ignore[arg-type]
 
     # -- status -------------------------------------------------------------------------------
 
@@ -239,9 +355,11 @@ class Ipk(Node):
     def _refresh_status(self) -> None:
         """The solving state, made at least WARN while inputs were refused within FAULT_WINDOW."""
         level, message = self._state
-        if self.faults.active(FAULT_WINDOW, _REJECT):
+        recent = self.faults.active(FAULT_WINDOW, _REJECT)
+        if recent:
+            topics = sorted({key[len(_REJECT) :].split("|")[0] for key in recent})
             level = worse_level(level, DiagnosticStatus.WARN)
-            message = f"{message}; rejected input on {self.topic} in the last {FAULT_WINDOW:g} s"
+            message = f"{message}; rejected input on {', '.join(topics)} in the last {FAULT_WINDOW:g} s"
         self.status.update(level, message)
 
     def _watch(self) -> None:
@@ -260,10 +378,87 @@ class Ipk(Node):
                 self._set_state(
                     DiagnosticStatus.STALE,
                     f"holding: no {self.topic} for more than target_timeout {self.target_timeout:g} s; "
-                    "last command stands, none repeated",
+                    + self._hold(),
                 )
                 return
         self._refresh_status()
+
+    def _hold(self) -> str:
+        """Rest the stage at the hold position; send the one forward hold command. Says what was done."""
+        measured = self._fresh_measured()
+        source = "last measured position" if measured is not None else "last command"
+        rest = self.stage.hold(None if measured is None else measured[0])
+        if rest is None:  # unreachable: holding starts after a command
+            return "nothing commanded yet"
+        told = ["joint_state: last command stands, none repeated"] if "joint_state" in self.outputs else []
+        if "forward_command" in self.outputs:
+            velocity = self.forward_interface == "velocity"
+            values = [0.0] * len(rest) if velocity else self.joint_map.to_controller(rest)
+            self._command_publishers["forward_command"].publish(forward_command_msg(values))
+            self.counts["hold commands"] += 1
+            what = "zero velocities" if velocity else f"the {source}"
+            told.append(f"forward_command: one hold command sent ({what}), none until a fresh target")
+        if "joint_trajectory" in self.outputs:
+            told.append("joint_trajectory: nothing sent (the controller stays at its last point)")
+        stamp = measured[1] if measured is not None else self._last_command_stamp_ns
+        self._publish_effector(rest, stamp)
+        return "; ".join(told)
+
+    # -- measured joints ----------------------------------------------------------------------
+
+    def _fresh_measured(self) -> tuple[np.ndarray, int] | None:
+        """(q [rad], stamp [ns]) of the newest joint_states if younger than joint_state_timeout, else None."""
+        if self._measured is None:
+            return None
+        q, stamp, received = self._measured
+        if (self._now_ns() - received) / NS_PER_S > self.joint_state_timeout:
+            return None
+        return q, stamp
+
+    def _drop_joints(self, kind: str, text: str) -> None:
+        self.counts["joint_states dropped"] += 1
+        self.faults.warn(f"{_REJECT}{self.joint_topic}|{kind}", f"{text}: message dropped")
+        self._refresh_status()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        """Keep the arm's joints of a measured sample (by name; other joints, velocity, effort ignored).
+
+        A joint_state_broadcaster fills the interfaces a joint lacks with NaN, so only the
+        arm's positions are checked.
+        """
+        topic = self.joint_topic
+        names, positions = list(msg.name), list(msg.position)
+        if len(positions) != len(names):
+            self._drop_joints(
+                "position length",
+                f"{topic}: field position has {len(positions)} values for {len(names)} names",
+            )
+            return
+        if len(set(names)) != len(names):
+            repeated = sorted({n for n in names if names.count(n) > 1})
+            self._drop_joints("name repeated", f"{topic}: field name repeats {repeated}")
+            return
+        sample = self.joint_map.measured(names, positions)
+        if sample.q is None:
+            self.faults.warn(
+                f"measured|{topic}|missing",
+                f"{topic}: no {list(sample.missing)} in the sample (names {names}): not used",
+            )
+            return
+        bad = [
+            n
+            for n, v in zip(self.joint_map.arm_names, sample.q.tolist(), strict=True)
+            if not math.isfinite(v)
+        ]
+        if bad:
+            self._drop_joints("position not finite", f"{topic}: field position of {bad} not finite")
+            return
+        now = self._now_ns()
+        stamp = stamp_to_ns(msg.header.stamp) or now
+        if self._measured is not None and stamp > self._measured[1]:
+            self._measured_period = (stamp - self._measured[1]) / NS_PER_S
+        self._measured = (sample.q, stamp, now)
+        self.counts["joint_states used"] += 1
 
     # -- input --------------------------------------------------------------------------------
 
@@ -296,22 +491,67 @@ class Ipk(Node):
             self._first_stamp_ns = pose.stamp_ns
         stamp_s = (pose.stamp_ns - self._first_stamp_ns) / NS_PER_S
         rotation = matrix_from_quaternion(orientation.quaternion) if self.arm.target_mode == "pose" else None
+        if self.stage.previous is None or self.holding:
+            self._rest_at_measured()
         try:
             outcome = self.stage.solve(pose.position, stamp_s, rotation)
         except ValueError as exc:  # the stamp check makes this unreachable; kept as a guard
             self._drop("solver", f"{topic}: not solved: {exc}")
             return
-        try:
-            command = joint_state_to_msg(pose.stamp_ns, self.arm.joint_names, outcome.q)
-        except ValueError as exc:  # the builders refuse non-finite values
-            self.faults.warn("not finite|ipk/joint_command", f"ipk/joint_command not published: {exc}")
+        if not (finite(outcome.q.tolist()) and finite(outcome.velocity.tolist())):  # the stage guarantees it
+            self.faults.warn("not finite|command", f"command not published: not finite: {outcome.q.tolist()}")
             self._set_state(DiagnosticStatus.ERROR, "joint command not finite")
             return
-        self._publisher.publish(command)
+        self._publish_command(pose.stamp_ns, outcome)
         self.counts["published"] += 1
+        self._last_command_stamp_ns = pose.stamp_ns
+        measured = self._fresh_measured()
+        if measured is not None:
+            self._publish_effector(measured[0], measured[1])
+        else:
+            self._publish_effector(outcome.q, pose.stamp_ns)
         self._last_accepted_ns = self._now_ns()
         self.holding = False
         self._report(pose.position, outcome)
+
+    def _rest_at_measured(self) -> None:
+        """Start the stream from rest at the measured joints (start-up, or the first target after a hold).
+
+        Only here does the measurement enter the stage: in between, every command is limited
+        from the previous one, so the stream stays continuous.
+        """
+        measured = self._fresh_measured()
+        if measured is None:
+            return
+        period = self._measured_period
+        interval = min(self.target_timeout, max(1e-3, period)) if period is not None else None
+        self.stage.hold(measured[0], interval=interval or DEFAULT_START_INTERVAL)
+
+    def _publish_command(self, stamp_ns: int, outcome: IkOutcome) -> None:
+        names = self.joint_map
+        if "joint_state" in self.outputs:
+            self._command_publishers["joint_state"].publish(
+                joint_state_to_msg(stamp_ns, names.arm_names, outcome.q)
+            )
+        if "forward_command" in self.outputs:
+            values = outcome.velocity if self.forward_interface == "velocity" else outcome.q
+            self._command_publishers["forward_command"].publish(
+                forward_command_msg(names.to_controller(values))
+            )
+        if "joint_trajectory" in self.outputs:
+            msg = joint_trajectory_msg(
+                names.controller_names, names.to_controller(outcome.q), self.trajectory_lead
+            )
+            self._command_publishers["joint_trajectory"].publish(msg)
+
+    def _publish_effector(self, q: np.ndarray, stamp_ns: int | None) -> None:
+        """``ipk/effector_pose``: the tool pose in the body frame (origin C), forward kinematics of ``q``."""
+        if stamp_ns is None:
+            return
+        position, rotation = self.arm.forward_pose(q)
+        self._pose_publisher.publish(
+            pose_to_msg(stamp_ns, self.body_frame, position, quaternion_of(rotation))
+        )
 
     def _report(self, target: np.ndarray, outcome: IkOutcome) -> None:
         self.last_miss = outcome.miss_distance
@@ -349,6 +589,9 @@ class Ipk(Node):
         previous = self.stage.previous
         if previous is not None:
             values["last command [rad]"] = ", ".join(f"{v:.6f}" for v in previous)
+        values["outputs"] = ", ".join(self.outputs)
+        if self._measured is not None:
+            values["joint_states age [s]"] = f"{(self._now_ns() - self._measured[2]) / NS_PER_S:.3f}"
         if self._last_accepted_ns is not None:
             values["since last target [s]"] = f"{(self._now_ns() - self._last_accepted_ns) / NS_PER_S:.3f}"
         recent = self.faults.active(FAULT_WINDOW, _REJECT)
@@ -364,8 +607,9 @@ class Ipk(Node):
             return f"no ipk/joint_command published in the last {READY_AGE:g} s"
         if self._settled:
             return self._settled
-        if self._publisher.get_subscription_count() == 0:
-            return "no subscriber on ipk/joint_command"
+        for publisher in self._command_publishers.values():
+            if publisher.get_subscription_count() == 0:
+                return f"no subscriber on {publisher.topic_name}"
         return None
 
 

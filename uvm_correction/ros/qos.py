@@ -16,6 +16,12 @@ profile                settings        topics
                        keep last 100   (state for other nodes, recording and reports;
                                        100 deep: after a stall the plant publishes
                                        every 10 ms state it passed, up to 1 s, at once)
+``CONTROLLER_QOS``     reliable,       ``ipk`` to ros2_control: ``<controller>/commands``,
+                       volatile,       ``<controller>/joint_trajectory``; and the
+                       keep last 10    ``joint_states`` subscription of ``ipk``
+                                       (rclcpp's system default, what controllers and
+                                       the joint_state_broadcaster use; it matches
+                                       ``STATE_QOS`` publishers too)
 ``CLOCK_QOS``          reliable,       ``/clock`` published by ``replay``
                        keep last 1
 ``LATCHED_QOS``        reliable,       ``fps/program_start`` (the program's t = 0, for
@@ -58,6 +64,13 @@ STATE_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+CONTROLLER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
@@ -76,6 +89,7 @@ TOPIC_QOS: dict[str, QoSProfile] = {
     "joint_states": STATE_QOS,
     "arm/effector_pose": STATE_QOS,
     "arm/deviation": STATE_QOS,
+    "ipk/effector_pose": STATE_QOS,
     "status": STATE_QOS,
 }
 
@@ -83,6 +97,7 @@ TOPIC_QOS: dict[str, QoSProfile] = {
 def qos_for(topic: str) -> QoSProfile:
     """Profile for a pipeline topic (relative or absolute name); ``STATE_QOS`` if unknown."""
     return TOPIC_QOS.get(topic.lstrip("/"), STATE_QOS)
+
 
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
