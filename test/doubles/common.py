@@ -1,0 +1,98 @@
+"""What both controller doubles share: the joints they own, a 100 Hz update, ``joint_states`` out.
+
+Like a ros2_control stack, a double publishes ``joint_states`` (reliable, the system
+default QoS of a joint_state_broadcaster) at its update rate with every joint it
+knows: its controller's joints (prefixed names) and a jaw joint that no controller
+here commands. Like the broadcaster, it fills an interface a joint lacks (effort)
+with NaN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+
+SYSTEM_DEFAULT_QOS = QoSProfile(depth=10)
+"""Reliable, volatile, keep last 10: what rclcpp's SystemDefaultsQoS gives a controller on Fast DDS."""
+
+UPDATE_RATE = 100.0
+"""[Hz] the controller manager's rate on the Reach arms."""
+
+
+class ControllerDouble(Node):
+    """Joints [rad] that a controller moves; ``joint_states`` published every update."""
+
+    def __init__(
+        self,
+        node_name: str,
+        joints: Sequence[str],
+        *,
+        initial: Sequence[float] | None = None,
+        jaw_joint: str = "",
+        rate: float = UPDATE_RATE,
+        **node_kwargs: object,
+    ) -> None:
+        super().__init__(node_name, **node_kwargs)  # type: ignore[arg-type]
+        self.joints = list(joints)
+        self.q = [0.0] * len(self.joints) if initial is None else [float(v) for v in initial]
+        self.qd = [0.0] * len(self.joints)
+        if len(self.q) != len(self.joints):
+            raise ValueError(f"initial has {len(self.q)} values for {len(self.joints)} joints")
+        self.jaw_joint = jaw_joint
+        self.rejected: list[str] = []
+        """Error lines of the commands refused (a real controller logs them and ignores the command)."""
+        self.published = 0
+        self._states = self.create_publisher(JointState, "joint_states", SYSTEM_DEFAULT_QOS)
+        self._last_ns: int | None = None
+        self.create_timer(1.0 / rate, self._update)
+
+    def reject(self, text: str) -> None:
+        self.rejected.append(text)
+        self.get_logger().error(text)
+
+    def step(self, dt: float, now_ns: int) -> None:
+        """Move the joints by ``dt`` [s] (override)."""
+
+    def _update(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self._last_ns is not None:
+            self.step((now - self._last_ns) * 1e-9, now)
+        self._last_ns = now
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        names, q, qd = list(self.joints), list(self.q), list(self.qd)
+        if self.jaw_joint:
+            names, q, qd = [self.jaw_joint, *names], [0.01, *q], [0.0, *qd]  # jaws first: order is by name
+        msg.name, msg.position, msg.velocity = names, q, qd
+        msg.effort = [math.nan] * len(names)
+        self._states.publish(msg)
+        self.published += 1
+
+
+def arguments(description: str, argv: Sequence[str] | None) -> tuple[argparse.Namespace, list[str]]:
+    """A double's command line (``--name``, ``--joints``, ...); the rest, with argv[0], goes to rclpy."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--name", required=True, help="controller name: topics <name>/...")
+    parser.add_argument("--joints", nargs="+", required=True, help="the controller's joints, in its order")
+    parser.add_argument("--initial", nargs="*", type=float, default=None, help="initial positions [rad]")
+    parser.add_argument("--jaw", default="", help="an extra joint published in joint_states")
+    parser.add_argument("--interface", choices=("position", "velocity"), default="position")
+    options, rest = parser.parse_known_args(argv)
+    return options, [sys.argv[0], *rest]
+
+
+def spin(node: Node) -> None:
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,92 @@
+"""A JointTrajectoryController double: follows one-point trajectories at 100 Hz.
+
+Subscribes ``<name>/joint_trajectory`` (``trajectory_msgs/JointTrajectory``, reliable
+system default QoS). A trajectory names its joints in any order, each one of the
+controller's ``joints``, and every point has one position per name; else it is
+refused with an error line. A zero header stamp starts it on receipt, another stamp
+at that time. A new trajectory replaces the current one: the joints go from where
+they are, linearly, to each point, reaching it at its ``time_from_start``, and stay
+at the last point (no command time-out). Run it alone::
+
+    python test/doubles/trajectory_controller.py --name joint_trajectory_controller \\
+        --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import rclpy
+from trajectory_msgs.msg import JointTrajectory
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from doubles.common import SYSTEM_DEFAULT_QOS, ControllerDouble, arguments, spin
+
+
+class TrajectoryControllerDouble(ControllerDouble):
+    """The joints interpolate to the points of the newest accepted trajectory (module text)."""
+
+    def __init__(self, name: str, joints: Sequence[str], **kwargs: object) -> None:
+        super().__init__(f"{name}_double", joints, **kwargs)  # type: ignore[arg-type]
+        self.trajectories: list[JointTrajectory] = []
+        """Every accepted trajectory, in arrival order."""
+        self._segments: list[tuple[int, list[float]]] = []  # (reach at [ns], positions in joint order)
+        self._start_q = list(self.q)
+        self._start_ns = 0
+        self.subscription = self.create_subscription(
+            JointTrajectory, f"{name}/joint_trajectory", self._on_trajectory, SYSTEM_DEFAULT_QOS
+        )
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        topic = self.subscription.topic_name
+        names = list(msg.joint_names)
+        if sorted(names) != sorted(self.joints):
+            self.reject(f"{topic}: joints {names} do not match the controller's {self.joints}: ignored")
+            return
+        if not msg.points or any(len(p.positions) != len(names) for p in msg.points):
+            self.reject(f"{topic}: each point needs {len(names)} positions: ignored")
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        start = stamp or self.get_clock().now().nanoseconds
+        order = [names.index(j) for j in self.joints]
+        self._segments = [
+            (
+                start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec,
+                [float(p.positions[i]) for i in order],
+            )
+            for p in msg.points
+        ]
+        self._start_q, self._start_ns = list(self.q), start
+        self.trajectories.append(msg)
+
+    def step(self, dt: float, now_ns: int) -> None:
+        before_q, before_ns = self._start_q, self._start_ns
+        previous = list(self.q)
+        for reach_ns, target in self._segments:
+            if now_ns < reach_ns:
+                s = max(0.0, (now_ns - before_ns) / max(1, reach_ns - before_ns))
+                self.q = [a + s * (b - a) for a, b in zip(before_q, target, strict=True)]
+                break
+            before_q, before_ns = target, reach_ns
+        else:
+            if self._segments:
+                self.q = list(self._segments[-1][1])
+        if dt > 0.0:
+            self.qd = [(b - a) / dt for a, b in zip(previous, self.q, strict=True)]
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    options, ros_args = arguments(__doc__.splitlines()[0], argv)
+    rclpy.init(args=ros_args)
+    spin(
+        TrajectoryControllerDouble(
+            options.name, options.joints, initial=options.initial, jaw_joint=options.jaw
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
