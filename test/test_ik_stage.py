@@ -215,3 +215,28 @@ def test_far_target_and_jumps_stay_within_every_limit(arm: ArmModel) -> None:
     assert len(unreachable) == 20
     assert all(math.isclose(o.miss_distance, 3.0 - arm.outer_radius, abs_tol=1e-9) for o in unreachable)
     np.testing.assert_allclose(arm.forward(q[-1]), jumped, atol=1e-9)
+
+
+def test_an_explicit_hold_rests_at_the_given_position_and_the_next_command_starts_from_rest_there(
+    arm: ArmModel,
+) -> None:
+    stage = _limited(arm)
+    q0 = np.array([0.0, 0.3, -0.9])
+    for k in range(5):
+        stage.solve(arm.forward(q0 + [0.01 * k, 0.0, 0.0]), k * H)  # moving at 1 rad/s
+    measured = q0 + [0.05, 0.02, 0.0]  # where the arm came to rest, not the last command
+    np.testing.assert_array_equal(stage.hold(measured), measured)
+    # A stamp gap shorter than hold_timeout: the explicit hold still means "from rest".
+    outcome = stage.solve(arm.forward(q0 + [0.3, 0.0, 0.0]), 5 * H)
+    assert outcome.resumed and outcome.step_limited
+    step = outcome.q - measured
+    assert np.max(np.abs(step)) <= A_MAX * H * H * (1 + 1e-9)  # from rest over the last interval
+    assert math.isclose(float(step[0]), A_MAX * H * H, rel_tol=1e-9)
+    # At start-up the hold's interval limits the first command; without one it is not limited.
+    fresh = _limited(arm)
+    assert fresh.hold() is None
+    fresh.hold(measured, interval=0.02)
+    first = fresh.solve(arm.forward(q0 + [0.3, 0.0, 0.0]), 0.0)
+    assert first.resumed and math.isclose(float(first.q[0] - measured[0]), A_MAX * 0.02 * 0.02, rel_tol=1e-9)
+    with pytest.raises(ValueError, match="interval"):
+        fresh.hold(measured, interval=0.0)

@@ -11,6 +11,18 @@ Topics
         and effort empty: the plant derives the derivatives from the stamped
         stream (:class:`~uvm_correction.core.control.ReferenceEstimator`),
         which is better conditioned than a per-message difference here.
+    in  ``joint_states`` (JointState, CONTROLLER QoS: reliable, matches a ros2_control
+        joint_state_broadcaster and arm_plant): the measured joints, by name with
+        ``joint_prefix`` stripped, other joints ignored; fresh for ``joint_state_timeout``.
+    out per ``outputs``: ``joint_state`` is the ``ipk/joint_command`` above (names with
+        ``joint_prefix``); ``forward_command`` a Float64MultiArray on ``forward_command_topic``
+        (q*, or q*' with ``forward_command_interface`` velocity) in the order of
+        ``controller_joints``; ``joint_trajectory`` a JointTrajectory on
+        ``joint_trajectory_topic``, stamp zero, one point at ``trajectory_lead``. Both
+        controller outputs on CONTROLLER QoS (the system default controllers subscribe with).
+    out ``ipk/effector_pose`` (PoseStamped, ``body_frame``, STATE QoS): forward kinematics of
+        the fresh measured joints (their stamp), else of the command (the target's stamp);
+        one per command and one at a hold.
     out ``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change.
 
 Behaviour (logic in :class:`~uvm_correction.core.ik_stage.IkStage`)
@@ -30,7 +42,14 @@ Holding
     ("holding") and the last command stands. The first target after a stamp
     gap longer than ``target_timeout`` starts from rest: the plant held the
     arm, and the commands ramp up within the velocity and acceleration limits
-    instead of stepping to the fresh solution.
+    instead of stepping to the fresh solution. A forward controller holds its
+    last command for ever, so on holding ``forward_command`` sends one hold
+    command (the fresh measured position, else the last command; zeros for the
+    velocity interface) and then nothing; ``joint_trajectory`` sends nothing.
+    Measured joints enter only at start-up, at the hold and at the resume (the
+    rest position the next command starts from); in between each command is
+    limited from the previous one, so the stream stays continuous
+    (docs/integration.md).
 
 Bad input
     Dropped with a warning naming topic, field and value, throttled per topic,
