@@ -334,6 +334,11 @@ class Ipk(Node):
             self._command_publishers["joint_trajectory"] = self.create_publisher(
                 JointTrajectory, str(p["joint_trajectory_topic"]), CONTROLLER_QOS
             )
+        self._output_topics = {
+            "joint_state": "ipk/joint_command",
+            "forward_command": str(p["forward_command_topic"]),
+            "joint_trajectory": str(p["joint_trajectory_topic"]),
+        }
         self._pose_publisher = self.create_publisher(PoseStamped, "ipk/effector_pose", STATE_QOS)
         self._subscription = self.create_subscription(PoseStamped, "cmt/target", self._on_target, COMMAND_QOS)
         self._joint_subscription = self.create_subscription(
@@ -626,9 +631,9 @@ class Ipk(Node):
             return f"no ipk/joint_command published in the last {READY_AGE:g} s"
         if self._settled:
             return self._settled
-        for publisher in self._command_publishers.values():
+        for name, publisher in self._command_publishers.items():
             if publisher.get_subscription_count() == 0:
-                return f"no subscriber on {publisher.topic_name}"
+                return f"no subscriber on {self._output_topics[name]}"
         return None
 
 
