@@ -103,7 +103,13 @@ def priority_prefix() -> tuple[str, ...]:
 
 
 def start_node(
-    executable: str, params_file: Path, overrides: dict[str, str], log_dir: Path, *, namespace: str = ""
+    executable: str,
+    params_file: Path,
+    overrides: dict[str, str],
+    log_dir: Path,
+    *,
+    namespace: str = "",
+    remaps: dict[str, str] | None = None,
 ) -> NodeProcess:
     """Start one node as its own process, logging to ``log_dir/<executable>.log``, at
     :data:`NICENESS` when this user may raise a priority (see :func:`priority_prefix`)."""
@@ -116,6 +122,8 @@ def start_node(
     ]
     for key, value in overrides.items():
         command += ["-p", f"{key}:={value}"]
+    for name, target in (remaps or {}).items():
+        command += ["-r", f"{name}:={target}"]
     if namespace:
         command += ["-r", f"__ns:={namespace}"]
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -194,13 +202,15 @@ def run_once(
     waited_for: Sequence[str] = WAITED_FOR,
     foreign: Sequence[tuple[str, Sequence[str]]] = (),
     topics: Sequence[str] | None = None,
+    remaps: dict[str, dict[str, str]] | None = None,
 ) -> dict[str, int]:
     """One recorded run of the whole graph; returns every node's exit code.
 
     ``sensors`` names a sensor preset (``config/sensors``) for nav_gyro_sim and cmt; ``seed``
     the measurement noise's seed. ``waited_for`` are the nodes fps waits for; ``foreign``
     (name, command) processes of the user's stack (a controller, say) started after the plan's
-    nodes and stopped with them; ``topics`` the recorded topics (default: the pipeline's).
+    nodes and stopped with them; ``topics`` the recorded topics (default: the pipeline's);
+    ``remaps`` per executable, ``{name: target}``, given as ``-r name:=target``.
 
     ``plan`` (default: recorder, then the pipeline and ``viz`` at once) sets the start order
     and delays; the program starts only when fps sees the chain ready, whatever
@@ -234,7 +244,13 @@ def run_once(
             if step.delay > 0.0:
                 watch.spin_for(step.delay)
             nodes.append(
-                start_node(step.executable, params_file, overrides.get(step.executable, {}), log_dir)
+                start_node(
+                    step.executable,
+                    params_file,
+                    overrides.get(step.executable, {}),
+                    log_dir,
+                    remaps=(remaps or {}).get(step.executable),
+                )
             )
         for name, command in foreign:
             nodes.append(start_process(name, command, log_dir))

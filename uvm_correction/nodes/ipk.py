@@ -206,6 +206,16 @@ PARAMETERS = (
         read_only=True,
     ),
     ParameterSpec(
+        "command_lead",
+        0.0,
+        "[s] delay from a target's stamp to its command taking effect (the pipeline's and the controller's; "
+        "for joint_trajectory including trajectory_lead): forward position commands and trajectory points "
+        "are q* advanced along q*' by this",
+        minimum=0.0,
+        maximum=1.0,
+        read_only=True,
+    ),
+    ParameterSpec(
         "controller_joints",
         [],
         "the controllers' joints list, the order of forward_command and joint_trajectory; each an arm "
@@ -291,6 +301,7 @@ class Ipk(Node):
             raise ParameterError(f"parameter 'outputs' = []: name at least one of {list(OUTPUTS)}")
         self.forward_interface = str(p["forward_command_interface"])
         self.trajectory_lead = float(p["trajectory_lead"])  # type: ignore[arg-type]
+        self.command_lead = float(p["command_lead"])  # type: ignore[arg-type]
         self.joint_state_timeout = float(p["joint_state_timeout"])  # type: ignore[arg-type]
         controller_joints = [str(j) for j in p["controller_joints"]]  # type: ignore[attr-defined]
         try:
@@ -558,15 +569,29 @@ class Ipk(Node):
                 joint_state_to_msg(stamp_ns, names.arm_names, outcome.q)
             )
         if "forward_command" in self.outputs:
-            values = outcome.velocity if self.forward_interface == "velocity" else outcome.q
+            if self.forward_interface == "velocity":
+                values = outcome.velocity
+            else:
+                values = self._advanced(outcome, self.command_lead)
             self._command_publishers["forward_command"].publish(
                 forward_command_msg(names.to_controller(values))
             )
         if "joint_trajectory" in self.outputs:
             msg = joint_trajectory_msg(
-                names.controller_names, names.to_controller(outcome.q), self.trajectory_lead
+                names.controller_names,
+                names.to_controller(self._advanced(outcome, self.command_lead)),
+                self.trajectory_lead,
             )
             self._command_publishers["joint_trajectory"].publish(msg)
+
+    def _advanced(self, outcome: IkOutcome, lead: float) -> np.ndarray:
+        """q* advanced by ``lead`` [s] along its velocity, within the position limits. q* is the
+        joints' target at the target's stamp; a forward controller applies it on arrival, a
+        trajectory controller ``trajectory_lead`` after it, both later than that stamp by the
+        pipeline's delay: ``command_lead`` is that whole delay, a fixed figure (a measured age
+        per message would add its jitter to the stream)."""
+        limits = self.arm.limits
+        return np.clip(outcome.q + outcome.velocity * lead, limits.lower, limits.upper)
 
     def _publish_effector(self, q: np.ndarray, stamp_ns: int | None) -> None:
         """``ipk/effector_pose``: the tool pose in the body frame (origin C), forward kinematics of ``q``."""

@@ -1,0 +1,124 @@
+"""The integration examples run as a user's stack would run them: each node its own installed
+process, the user's controller played by a double (test/doubles), nothing of the plant."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from conftest import run_graph
+
+ROOT = Path(__file__).resolve().parents[1]
+DOUBLES = ROOT / "test" / "doubles"
+DURATION = 6.0
+TOPICS = [
+    "odom",
+    "truth/vehicle_pose",
+    "fps/target",
+    "fps/program_start",
+    "cmt/target",
+    "ipk/effector_pose",
+    "joint_states",
+    "status",
+]
+
+
+def test_odometry_in_forward_position_controller_out(install_prefix: Path, tmp_path: Path) -> None:
+    """robot_localization-style Odometry (REP 103 frames, 30 Hz, exact) in, the Alpha 5 arm's
+    forward_position_controller out, read back by a double that moves the joints as commanded;
+    eps over the program from the double's joint_states and the truth."""
+    params = ROOT / "config" / "integration_forward.yaml"
+    controller = [
+        sys.executable,
+        str(DOUBLES / "forward_controller.py"),
+        "--name",
+        "forward_position_controller",
+        "--joints",
+        "alpha_axis_b",
+        "alpha_axis_c",
+        "alpha_axis_d",
+        "alpha_axis_e",
+        "--jaw",
+        "alpha_axis_a",
+        "--initial",  # the arm deployed to its working pose before the correction is engaged
+        *("1.80", "-1.57", "1.60", "3.53"),
+    ]
+    bag = tmp_path / "run"
+    result = run_graph(
+        install_prefix,
+        tmp_path,
+        corrected=True,
+        params_file=params,
+        bag_path=bag,
+        duration=DURATION,
+        log_dir=tmp_path / "logs",
+        waited_for=("recorder", "nav_gyro_sim", "cmt", "ipk"),
+        foreign=[("forward_controller", controller)],
+        topics=TOPICS + ["forward_position_controller/commands"],
+        plan_source="[LaunchStep(e) for e in ('recorder', 'nav_gyro_sim', 'fps', 'cmt', 'ipk')]",
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
+
+    run = load_run(
+        bag,
+        "integration, forward_command",
+        scenario_path=str(ROOT / "config" / "alpha5_scenario.yaml"),
+        run_arm=arm_of_params_file(params),
+    )
+    row = run.row(DURATION)
+    print(f"odometry + forward: eps_max {row.point.maximum * 1e3:.3f} mm, rms {row.point.rms * 1e3:.3f} mm")
+    assert row.point.maximum <= 2e-3, row
+
+
+def test_mavros_odometry_and_imu_in_joint_trajectory_out(install_prefix: Path, tmp_path: Path) -> None:
+    """mavros-style topics (remapped, best effort) in, the Bravo 7 arm in pose mode, a
+    JointTrajectoryController double moving the joints to each point at time_from_start."""
+    params = ROOT / "config" / "integration_trajectory.yaml"
+    mavros = {"odom": "/mavros/local_position/odom", "gyro/imu": "/mavros/imu/data"}
+    joints = ["bravo_axis_g", "bravo_axis_f", "bravo_axis_e", "bravo_axis_d", "bravo_axis_c", "bravo_axis_b"]
+    controller = [
+        sys.executable,
+        str(DOUBLES / "trajectory_controller.py"),
+        "--name",
+        "joint_trajectory_controller",
+        "--joints",
+        *joints,
+        "--jaw",
+        "bravo_axis_a",
+        "--initial",  # the arm deployed to its working pose
+        *("-0.08", "0.29", "-0.31", "-0.09", "-0.66", "-3.03"),
+    ]
+    bag = tmp_path / "run"
+    result = run_graph(
+        install_prefix,
+        tmp_path,
+        corrected=True,
+        params_file=params,
+        bag_path=bag,
+        duration=DURATION,
+        log_dir=tmp_path / "logs",
+        waited_for=("recorder", "nav_gyro_sim", "cmt", "ipk"),
+        foreign=[("trajectory_controller", controller)],
+        topics=[
+            *(topic for topic in TOPICS if topic != "odom"),
+            *mavros.values(),
+            "joint_trajectory_controller/joint_trajectory",
+        ],
+        remaps={"nav_gyro_sim": mavros, "cmt": mavros},
+        plan_source="[LaunchStep(e) for e in ('recorder', 'nav_gyro_sim', 'fps', 'cmt', 'ipk')]",
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
+
+    run = load_run(
+        bag,
+        "integration, joint_trajectory",
+        scenario_path=str(ROOT / "config" / "bravo7_scenario.yaml"),
+        run_arm=arm_of_params_file(params),
+    )
+    row = run.row(DURATION)
+    print(f"mavros + trajectory: eps_max {row.point.maximum * 1e3:.3f} mm, rms {row.point.rms * 1e3:.3f} mm")
+    assert row.point.maximum <= 2e-3, row
