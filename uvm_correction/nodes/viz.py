@@ -38,19 +38,14 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Point, PoseStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64
-from visualization_msgs.msg import Marker, MarkerArray
 
-from uvm_correction.core.expression import ExpressionError, compile_expression
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.stamp_check import FaultLog
-from uvm_correction.core.trajectory import PAPER_GX, PAPER_GZ
-from uvm_correction.core.viz_scene import SceneSettings, Shape, VizScene, arm_tree, path_points
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     frame_problem,
@@ -58,66 +53,32 @@ from uvm_correction.ros.conversions import (
     pose_from_msg,
     stamp_to_ns,
 )
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.markers import (
+    EPS_TOPIC,
+    MARKERS_TOPIC,
+    MarkerOutput,
+    marker_from_shape,
+    scene_from_parameters,
+    scene_parameters,
+)
+from uvm_correction.ros.params import ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
 from uvm_correction.ros.status import StatusReporter
 
+__all__ = ["EPS_TOPIC", "MARKERS_TOPIC", "VizNode", "marker_from_shape", "pose_from_cdr", "tf_message_class"]
+
 JOINTS, TRUTH, TARGET = "joint_states", "truth/vehicle_pose", "fps/target"
-MARKERS_TOPIC = "viz/markers"
-EPS_TOPIC = "viz/eps"
 KEEP = 3
 """Newest serialized samples kept per world-side stream (they bracket the joint stamp)."""
-PATH_EVERY = 1.0
-"""[s] period of re-sending the path marker."""
 WARN_THROTTLE = 1.0
 
 PARAMETERS = (
     ParameterSpec(
         "rate", 10.0, "rate of viz/markers (and /tf) [Hz]", minimum=1.0, maximum=60.0, read_only=True
     ),
-    ParameterSpec(
-        "trace_duration",
-        5.0,
-        "the effector's trace covers this much of the past [s]",
-        minimum=0.0,
-        maximum=120.0,
-        read_only=True,
-    ),
-    ParameterSpec(
-        "deviation_scale",
-        100.0,
-        "the deviation arrow is this many times P_k - P(t) [-]",
-        minimum=1.0,
-        maximum=1e6,
-        read_only=True,
-    ),
-    ParameterSpec(
-        "deviation_max_length",
-        0.5,
-        "longest deviation arrow drawn (label says clipped) [m]",
-        minimum=0.01,
-        maximum=10.0,
-        read_only=True,
-    ),
-    ParameterSpec(
-        "axes_length", 0.3, "length of the vehicle's axes [m]", minimum=0.01, maximum=10.0, read_only=True
-    ),
-    ParameterSpec("gx", PAPER_GX, "path x = gx(y) as fps's, for the path marker [m]", read_only=True),
-    ParameterSpec("gz", PAPER_GZ, "path z = gz(y) as fps's, for the path marker [m]", read_only=True),
-    ParameterSpec("y0", 0.0, "path parameter of the first point, as fps's [m]", read_only=True),
-    ParameterSpec(
-        "path_length",
-        1.0,
-        "the path marker runs from y0 to y0 + this [m]",
-        minimum=0.0,
-        maximum=100.0,
-        read_only=True,
-    ),
-    ParameterSpec(
-        "path_points", 200, "points of the path marker [-]", minimum=2, maximum=10000, read_only=True
-    ),
+    *scene_parameters(),
     ParameterSpec(
         "max_extrapolation",
         0.1,
@@ -165,50 +126,6 @@ def tf_message_class() -> Any | None:
     return TFMessage
 
 
-def _color(rgba: Any) -> ColorRGBA:
-    return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
-
-
-_KIND = {
-    "line_strip": Marker.LINE_STRIP,
-    "line_list": Marker.LINE_LIST,
-    "sphere": Marker.SPHERE,
-    "arrow": Marker.ARROW,
-    "text": Marker.TEXT_VIEW_FACING,
-}
-
-
-def marker_from_shape(shape: Shape, frame: str, stamp_ns: int, points: list[Point] | None = None) -> Marker:
-    """The Marker of one shape (id 0 in its namespace; persists until replaced); ``points``, when
-    given, are the shape's points already as messages (kept across ticks: building them is the cost)."""
-    marker = Marker()
-    marker.header.stamp = ns_to_stamp(stamp_ns)
-    marker.header.frame_id = frame
-    marker.ns = shape.namespace
-    marker.id = 0
-    marker.type = _KIND[shape.kind]
-    marker.action = Marker.ADD
-    marker.pose.orientation.w = 1.0
-    marker.color = _color(shape.color)
-    w = float(shape.width)
-    if shape.kind in ("sphere", "text"):
-        x, y, z = (float(v) for v in shape.points[0])
-        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = x, y, z
-        marker.scale.x = marker.scale.y = marker.scale.z = w
-        marker.text = shape.text
-        return marker
-    if shape.kind == "arrow":
-        marker.scale.x, marker.scale.y, marker.scale.z = w, 2.0 * w, 0.0
-    else:
-        marker.scale.x = w
-    marker.points = (
-        points if points is not None else [Point(x=x, y=y, z=z) for x, y, z in shape.points.tolist()]
-    )
-    if shape.colors is not None:
-        marker.colors = [_color(c) for c in shape.colors]
-    return marker
-
-
 def transform_msg(edge: FrameTransform, stamp_ns: int) -> TransformStamped:
     msg = TransformStamped()
     msg.header.stamp = ns_to_stamp(stamp_ns)
@@ -230,36 +147,20 @@ class VizNode(Node):
         super().__init__("viz", **node_kwargs)
         p = declare_parameters(self, PARAMETERS)
         arm = arm_from_parameters(p)
-        tree, mount = arm_tree(arm)
-        try:
-            gx, gz = (compile_expression(str(p[k]), "y") for k in ("gx", "gz"))
-        except ExpressionError as exc:
-            raise ParameterError(f"parameter 'gx'/'gz': {exc}") from None
-        path = path_points(gx, gz, float(p["y0"]), float(p["path_length"]), int(p["path_points"]))  # type: ignore[arg-type, call-overload]
-        if not np.all(np.isfinite(path)):
-            raise ParameterError(f"parameters 'gx' = {p['gx']!r}, 'gz' = {p['gz']!r}: the path is not finite")
-        settings = SceneSettings(
-            trace_duration=float(p["trace_duration"]),  # type: ignore[arg-type]
-            deviation_scale=float(p["deviation_scale"]),  # type: ignore[arg-type]
-            max_arrow=float(p["deviation_max_length"]),  # type: ignore[arg-type]
-            axes_length=float(p["axes_length"]),  # type: ignore[arg-type]
+        self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE)
+        self.output = MarkerOutput(
+            self, scene_from_parameters(p, arm), str(p["world_frame"]), self.warnings.warn
         )
-        self.scene = VizScene(tree, mount, arm.effector_frame, path, settings)
+        self.scene = self.output.scene
+        tree, mount = self.scene.tree, self.scene.root_in_body
         self.joint_names = list(arm.joint_names)
         self.world_frame, self.body_frame = str(p["world_frame"]), str(p["body_frame"])
         self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
-        self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE)
         self._joints: bytes | None = None
         self._truth: deque[bytes] = deque(maxlen=KEEP)
         self._target: deque[bytes] = deque(maxlen=KEEP)
         self.counts = {"ticks": 0, "marker arrays": 0, "transforms": 0, "refused": 0}
         self._waiting = f"waiting for {JOINTS}"
-        self._last_path_ns = -math.inf
-        self._path_marker: Marker | None = None
-        self._trace_points: deque[Point] = deque()
-        """The trace's points as messages, one per sample of ``scene.trace``."""
-        self._markers = self.create_publisher(MarkerArray, MARKERS_TOPIC, STATE_QOS)
-        self._eps = self.create_publisher(Float64, EPS_TOPIC, STATE_QOS)
         self.create_subscription(JointState, JOINTS, self._on_joints, STATE_QOS, raw=True)
         self.create_subscription(PoseStamped, TRUTH, self._on_truth, SENSOR_QOS, raw=True)
         self.create_subscription(PoseStamped, TARGET, self._on_target, SENSOR_QOS, raw=True)
@@ -275,8 +176,9 @@ class VizNode(Node):
             self.get_logger().info("tf2_msgs does not import here: no /tf (bag_viz adds it to recorded bags)")
         self.status = StatusReporter(self, self._status_values)
         self.create_timer(1.0 / float(p["rate"]), self._on_timer)  # type: ignore[arg-type]
+        scale = self.scene.settings.deviation_scale
         self.get_logger().info(
-            f"{MARKERS_TOPIC} at {float(p['rate']):g} Hz, deviation arrow x{settings.deviation_scale:g}, "  # type: ignore[arg-type]
+            f"{MARKERS_TOPIC} at {float(p['rate']):g} Hz, deviation arrow x{scale:g}, "  # type: ignore[arg-type]
             f"arm {arm.urdf_path} joints {self.joint_names}"
         )
 
@@ -369,20 +271,10 @@ class VizNode(Node):
         targets = self._samples(self._target, TARGET)
         fresh = bool(targets) and t - targets[-1][0] <= self.max_extrapolation
         target = self._at(targets, t)[0] if fresh else None
-        sample = self.scene.update(stamp_ns, positions, position, matrix_from_quaternion(quaternion), target)
-        with_path = stamp_ns - self._last_path_ns >= PATH_EVERY * 1e9 or stamp_ns < self._last_path_ns
-        shapes = self.scene.shapes(with_path=with_path)
-        if not all(np.all(np.isfinite(s.points)) for s in shapes):
-            self.warnings.warn("markers", "markers not published: a shape is not finite")
+        sample = self.output.draw(stamp_ns, positions, position, matrix_from_quaternion(quaternion), target)
+        if sample is None:
             return
-        if with_path:
-            self._last_path_ns = stamp_ns
-        self._markers.publish(
-            MarkerArray(markers=[marker_from_shape(s, self.world_frame, stamp_ns) for s in shapes])
-        )
         self.counts["marker arrays"] += 1
-        if target is not None:
-            self._eps.publish(Float64(data=float(np.linalg.norm(sample.effector - target))))
         if self._tf_class is not None:
             edges = [frame_transform(self.world_frame, self.body_frame, sample.body_pose)]
             edges += [
@@ -391,22 +283,6 @@ class VizNode(Node):
             self._tf.publish(self._tf_class(transforms=[transform_msg(e, stamp_ns) for e in edges]))
             self.counts["transforms"] += 1
         self._set_waiting("" if target is not None else f"{TARGET} stale or not received: no deviation")
-
-    def _marker(self, shape: Shape, stamp_ns: int) -> Marker:
-        """The shape's Marker; the path's is built once, the trace's points once per sample."""
-        if shape.namespace == "path":
-            if self._path_marker is None:
-                self._path_marker = marker_from_shape(shape, self.world_frame, stamp_ns)
-            self._path_marker.header.stamp = ns_to_stamp(stamp_ns)
-            return self._path_marker
-        if shape.namespace == "trace" and len(self.scene.trace) > 1:
-            points = self._trace_points
-            x, y, z = (float(v) for v in self.scene.trace[-1][1])
-            points.append(Point(x=x, y=y, z=z))
-            while len(points) > len(self.scene.trace):
-                points.popleft()
-            return marker_from_shape(shape, self.world_frame, stamp_ns, list(points))
-        return marker_from_shape(shape, self.world_frame, stamp_ns)
 
     def _set_waiting(self, why: str) -> None:
         self._waiting = why
