@@ -74,3 +74,11 @@ arm_plant:
     mount_rpy: [0.0, 0.0, -1.5707963267948966]   # [rad] the arm's x aft: facing forward is axis_e = pi
     target_mode: position
     velocity_limits: [2.0]   # [rad/s] the URDF's 0.5 are below what the drift asks (docs/arms.md)
+    markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
+    markers:              # the drawing, as the viz node's parameters of the same names
+      trace_duration: 5.0     # [s] the effector's trace
+      deviation_scale: 100.0  # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
+      gx: "0.02*sin(7*y)"   # the path, as fps's
+      gz: "-0.35"
+      y0: 0.43
+      path_length: 0.05     # [m] of y: the 10 s program at 0.005 m/s

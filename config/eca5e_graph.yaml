@@ -72,3 +72,11 @@ arm_plant:
     mount_rpy: [0.0, 0.0, 0.0]   # [rad]
     target_mode: position
     velocity_limits: [1.5]   # [rad/s] the file's are 0 (unusable): needed to load at all (docs/arms.md)
+    markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
+    markers:              # the drawing, as the viz node's parameters of the same names
+      trace_duration: 5.0     # [s] the effector's trace
+      deviation_scale: 100.0  # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
+      gx: "0.2 + 0.05*sin(7*y)"   # the path, as fps's
+      gz: "-0.25"
+      y0: 0.9
+      path_length: 0.3     # [m] of y: the 10 s program at 0.03 m/s

@@ -61,6 +61,14 @@ arm_plant:
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]
     mount_position: [0.1, -0.2, 0.6]   # [m]
+    markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
+    markers:              # the drawing, as the viz node's parameters of the same names
+      trace_duration: 5.0     # [s] the effector's trace
+      deviation_scale: 100.0  # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
+      gx: "0.3*sin(7*y) + 0.1"   # the path, as fps's
+      gz: "1.0"
+      y0: 0.0
+      path_length: 1.0     # [m] of y: the 10 s program at 0.1 m/s
 
 viz:
   ros__parameters:

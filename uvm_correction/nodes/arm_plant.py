@@ -19,7 +19,18 @@ Topics
         orientation = the effector frame's world orientation ``R R_eff(q)``.
     out ``arm/deviation`` (Vector3Stamped, ``world_frame``, STATE QoS):
         ``P_k - P(t)``; its norm is eps.
+    out ``viz/markers`` (MarkerArray, ``world_frame``, STATE QoS) and ``viz/eps``
+        (Float64, |P_k - P(t)| [m]) at ``markers_rate`` (0: off): the scene of the
+        ``viz`` node (:mod:`uvm_correction.ros.markers`, parameters ``markers.*``) drawn
+        from the newest published state, see "Markers".
     out ``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change.
+
+Markers
+    A timer of its own at ``markers_rate`` (10 Hz) draws the newest published state: its
+    joints, the truth pose and P(t) as brought to its time for ``arm/effector_pose`` and
+    ``arm/deviation`` (no subscription of its own, nothing on the 1 ms physics path but
+    keeping references). No state with a fresh truth, no markers; no fresh P(t), no target,
+    arrow or eps. ``bench/bench_viz.py --plant`` measures the cost against ``markers_rate`` 0.
 
 Timing
     The physics runs in :class:`~uvm_correction.core.plant.ArmPlant` on the
@@ -175,6 +186,7 @@ from uvm_correction.ros.conversions import (
     require_finite,
     stamp_to_ns,
 )
+from uvm_correction.ros.markers import MarkerOutput, scene_from_parameters, scene_parameters
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
@@ -197,6 +209,8 @@ WARN_THROTTLE = 1.0
 """[s] least interval between two warnings of one kind (topic and field)."""
 REJECTION_MEMORY = 1.0
 """[s] a refused input keeps the status degraded this long."""
+MARKERS_PREFIX = "markers."
+"""Prefix of the drawing's parameters (the ``viz`` node's names without it)."""
 AGE_TOLERANCE = 1e-6
 """[s] rounding allowed when an age is compared with max_extrapolation (grid and stamp arithmetic)."""
 
@@ -340,6 +354,15 @@ PARAMETERS = (
         minimum=0.0,
         maximum=1.0,
     ),
+    ParameterSpec(
+        "markers_rate",
+        10.0,
+        "rate of viz/markers and viz/eps drawn from the plant's state; 0 = off [Hz]",
+        minimum=0.0,
+        maximum=60.0,
+        read_only=True,
+    ),
+    *scene_parameters(MARKERS_PREFIX),
     ParameterSpec("world_frame", "world", "frame id of world-frame topics [-]", read_only=True),
     ParameterSpec("body_frame", "body", "frame id of body-frame topics [-]", read_only=True),
 )
@@ -463,6 +486,9 @@ class ArmPlantNode(Node):
         self._effort_error = ""
         self.fresh = {TRUTH_POSE: False, TRUTH_IMU: False, TARGET: False}
         """Per world-side input: its newest sample within max_extrapolation at the last publish."""
+        self._drawn: tuple[int, FloatArray, FloatArray, FloatArray, FloatArray | None] | None = None
+        """(stamp [ns], q, truth position, rotation, P(t) or None) of the newest published state with
+        a fresh truth, what the markers draw; None when the newest had no fresh truth."""
 
         self._joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self._pose_pub = self.create_publisher(PoseStamped, "arm/effector_pose", STATE_QOS)
@@ -481,10 +507,38 @@ class ArmPlantNode(Node):
         self.status.update(DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}")
         self.timer_period = max(period, 1.0 / float(p["publish_rate"]))  # type: ignore[arg-type]
         self.create_timer(self.timer_period, self._on_timer)
+        self.markers = self._marker_output(p)
         self.get_logger().info(
             f"{self.control_law} CS, h = {period * 1e3:g} ms, "
             f"publishing every {self.timer_period * 1e3:g} ms; joints {self.joint_names}"
         )
+
+    def _marker_output(self, p: Mapping[str, object]) -> MarkerOutput | None:
+        """The markers' publishers and their timer at ``markers_rate`` (None: 0, or an arm that cannot be
+        drawn, warned); a bad ``markers.*`` value is a ParameterError naming it."""
+        rate = float(p["markers_rate"])  # type: ignore[arg-type]
+        if rate <= 0.0:
+            return None
+        try:
+            scene = scene_from_parameters(p, self.arm, MARKERS_PREFIX)
+        except ParameterError:
+            raise
+        except ValueError as exc:
+            self.get_logger().warning(f"viz/markers off: the arm cannot be drawn ({exc})")
+            return None
+        output = MarkerOutput(self, scene, self.world_frame, self.warnings.warn)
+        self.counts["marker arrays"] = 0
+        self.create_timer(1.0 / rate, self._on_markers_timer)
+        return output
+
+    def _on_markers_timer(self) -> None:
+        drawn, output = self._drawn, self.markers
+        if drawn is None or output is None:
+            return
+        stamp_ns, q, position, rotation, target = drawn
+        positions = dict(zip(self.joint_names, q.tolist(), strict=True))
+        if output.draw(stamp_ns, positions, position, rotation, target) is not None:
+            self.counts["marker arrays"] += 1
 
     def _on_parameters(self, changed: dict[str, object]) -> None:
         """Apply accepted runtime changes (the refused ones never reach here)."""
@@ -540,6 +594,9 @@ class ArmPlantNode(Node):
         if self.plant.started:
             self.plant.restart(self._seconds(now_ns))
         self._published_time = None
+        self._drawn = None
+        if self.markers is not None:
+            self.markers.reset()
         for history in (self.truth, self.body_rates, self.specific_force, self.desired):
             history.clear()
         for stream in self.inputs.values():
@@ -781,6 +838,7 @@ class ArmPlantNode(Node):
                 joint_state_to_msg(stamp_ns, self.joint_names, state.position, state.velocity, efforts)
             )
             self.counts["published"] += 1
+            self._drawn = None
             if not self.fresh[TRUTH_POSE]:
                 return
             effector_body, tool_rotation = self.arm.forward_pose(state.position)
@@ -791,9 +849,12 @@ class ArmPlantNode(Node):
             )
             self.counts["effector poses"] += 1
             if not self.fresh[TARGET]:
+                self._drawn = (stamp_ns, state.position, position, rotation, None)
                 return
-            deviation = effector - self.desired.at(t)
+            target = self.desired.at(t)
+            deviation = effector - target
             require_finite("vector", deviation)
+            self._drawn = (stamp_ns, state.position, position, rotation, target)
             msg = Vector3Stamped()
             msg.header.stamp = ns_to_stamp(stamp_ns)
             msg.header.frame_id = self.world_frame
