@@ -41,7 +41,10 @@ if TYPE_CHECKING:
 
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
 VISUALISATION = ("viz",)
-"""Started after the pipeline by default; nobody waits for it, the recorder records its markers."""
+"""The separate marker node, started after the pipeline with ``--viz-node`` only (arm_plant draws the
+markers itself by default); nobody waits for it."""
+MARKERS = "viz/markers"
+"""Recorded whenever a node of the run draws (arm_plant with ``markers_rate`` > 0, or ``viz``)."""
 WAITED_FOR = ("recorder", "nav_gyro_sim", "cmt", "ipk", "arm_plant")
 """The nodes fps waits for (their status says ready) before the program starts."""
 READY_TIMEOUT = 90.0
@@ -169,6 +172,24 @@ def _not_started(watch: GraphWatch) -> str:
     )
 
 
+def plant_draws(params_file: Path, overrides: dict[str, str]) -> bool:
+    """Whether arm_plant publishes viz/markers: its ``markers_rate`` (override, else the params file's
+    ``arm_plant`` section, else the node's default 10 Hz) is above 0."""
+    import yaml
+
+    rate = overrides.get("markers_rate")
+    if rate is None:
+        try:
+            sections = yaml.safe_load(params_file.read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError):
+            return True  # the node reports the file's problem itself
+        rate = ((sections.get("arm_plant") or {}).get("ros__parameters") or {}).get("markers_rate")
+    try:
+        return rate is None or float(rate) > 0.0
+    except (TypeError, ValueError):
+        return True  # refused by the node with a message naming it
+
+
 def run_once(
     *,
     corrected: bool,
@@ -180,30 +201,35 @@ def run_once(
     plan: Sequence[LaunchStep] | None = None,
     sensors: str = "",
     seed: int | None = None,
+    viz_node: bool = False,
 ) -> dict[str, int]:
     """One recorded run of the whole graph; returns every node's exit code.
 
     ``sensors`` names a sensor preset (``config/sensors``) for nav_gyro_sim and cmt; ``seed``
     the measurement noise's seed.
 
-    ``plan`` (default: recorder, then the pipeline and ``viz`` at once) sets the start order
-    and delays; the program starts only when fps sees the chain ready, whatever
-    the order."""
+    ``plan`` (default: recorder, then the pipeline at once, and ``viz`` with ``viz_node``) sets the
+    start order and delays; the program starts only when fps sees the chain ready, whatever
+    the order. ``viz_node`` turns the plant's markers off (``markers_rate`` 0): ``viz`` draws them."""
     from uvm_correction.nodes.recorder import PIPELINE_TOPICS
     from uvm_correction.ros.readiness import GraphWatch
 
     if bag_path.exists():
         raise GraphRunError(f"bag {bag_path} exists already; choose another output folder")
-    steps = (
-        list(plan) if plan is not None else [LaunchStep(e) for e in ("recorder", *PIPELINE, *VISUALISATION)]
-    )
-    recorded = list(PIPELINE_TOPICS) + (["viz/markers"] if any(s.executable == "viz" for s in steps) else [])
+    extra = VISUALISATION if viz_node else ()
+    steps = list(plan) if plan is not None else [LaunchStep(e) for e in ("recorder", *PIPELINE, *extra)]
     overrides: dict[str, dict[str, str]] = {
-        "recorder": {"output": str(bag_path), "topics": "[" + ", ".join(recorded) + "]"},
         "fps": {"wait_for": "[" + ", ".join(WAITED_FOR) + "]", "ready_timeout": f"{ready_timeout:g}"},
         "nav_gyro_sim": {"follow_program_start": "true"},
         "cmt": {"correction_enabled": "true" if corrected else "false"},
+        "arm_plant": {"markers_rate": "0.0"} if viz_node else {},
     }
+    started = {s.executable for s in steps}
+    drawing = "viz" in started or (
+        "arm_plant" in started and plant_draws(params_file, overrides["arm_plant"])
+    )
+    recorded = list(PIPELINE_TOPICS) + ([MARKERS] if drawing else [])
+    overrides["recorder"] = {"output": str(bag_path), "topics": "[" + ", ".join(recorded) + "]"}
     if sensors:
         overrides["nav_gyro_sim"]["sensor_preset"] = sensors
         overrides["cmt"]["sensor_preset"] = sensors
@@ -354,6 +380,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of the measurement noise")
     parser.add_argument(
+        "--viz-node",
+        action="store_true",
+        help="draw viz/markers with the separate viz node (as for an arm without this plant) instead of "
+        "arm_plant (its markers_rate set to 0)",
+    )
+    parser.add_argument(
         "--ready-timeout",
         type=float,
         default=READY_TIMEOUT,
@@ -413,6 +445,7 @@ def main(argv: list[str] | None = None) -> int:
                 ready_timeout=args.ready_timeout,
                 sensors=args.sensors,
                 seed=args.seed,
+                viz_node=args.viz_node,
             )
     except GraphRunError as error:
         print(f"graph_run: {error}", file=sys.stderr)

@@ -209,6 +209,8 @@ WARN_THROTTLE = 1.0
 """[s] least interval between two warnings of one kind (topic and field)."""
 REJECTION_MEMORY = 1.0
 """[s] a refused input keeps the status degraded this long."""
+MARKERS_CPU_KEY = "markers CPU [s]"
+"""Status value: CPU time spent drawing the markers since the start."""
 MARKERS_PREFIX = "markers."
 """Prefix of the drawing's parameters (the ``viz`` node's names without it)."""
 AGE_TOLERANCE = 1e-6
@@ -486,6 +488,9 @@ class ArmPlantNode(Node):
         self._effort_error = ""
         self.fresh = {TRUTH_POSE: False, TRUTH_IMU: False, TARGET: False}
         """Per world-side input: its newest sample within max_extrapolation at the last publish."""
+        self.markers: MarkerOutput | None = None
+        self.markers_cpu = 0.0
+        """[s] CPU time of this thread in the marker ticks so far (status; bench/bench_viz.py --plant)."""
         self._drawn: tuple[int, FloatArray, FloatArray, FloatArray, FloatArray | None] | None = None
         """(stamp [ns], q, truth position, rotation, P(t) or None) of the newest published state with
         a fresh truth, what the markers draw; None when the newest had no fresh truth."""
@@ -535,10 +540,12 @@ class ArmPlantNode(Node):
         drawn, output = self._drawn, self.markers
         if drawn is None or output is None:
             return
+        start = time.thread_time()
         stamp_ns, q, position, rotation, target = drawn
         positions = dict(zip(self.joint_names, q.tolist(), strict=True))
         if output.draw(stamp_ns, positions, position, rotation, target) is not None:
             self.counts["marker arrays"] += 1
+        self.markers_cpu += time.thread_time() - start
 
     def _on_parameters(self, changed: dict[str, object]) -> None:
         """Apply accepted runtime changes (the refused ones never reach here)."""
@@ -931,6 +938,8 @@ class ArmPlantNode(Node):
         values["longest wait for commands [s]"] = f"{self.behind:.6f}"
         self.behind = 0.0
         values["deviation [m]"] = f"{self.last_deviation:.6g}"
+        if self.markers is not None:
+            values[MARKERS_CPU_KEY] = f"{self.markers_cpu:.6f}"
         if plant.started:
             t = plant.time
             values["command age [s]"] = f"{self._age(plant.latest_stamp, t):.6g}"
