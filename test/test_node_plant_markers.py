@@ -8,6 +8,7 @@ by an independent forward kinematics (the arm model's, not the drawing's URDF tr
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uvm_correction.core.arm import ArmModel, default_urdf_path
 from uvm_correction.core.correction import uncorrect
+from uvm_correction.graph_run import plant_draws
 from uvm_correction.ros.conversions import stamp_to_ns
 from uvm_correction.ros.params import ParameterError
 from uvm_correction.ros.qos import STATE_QOS
@@ -96,3 +98,15 @@ def test_a_path_that_is_not_finite_is_a_start_up_error_naming_the_parameter() ->
     bad = [Parameter("markers.gx", value="sqrt(y - 5)")]
     with pytest.raises(ParameterError, match=r"'markers.gx' = 'sqrt\(y - 5\)'.*not finite"), plant_graph(bad):
         pass
+
+
+def test_graph_run_records_the_markers_when_the_plant_draws(tmp_path: Path) -> None:
+    shipped = Path(__file__).resolve().parents[1] / "config" / "paper_graph.yaml"
+    assert plant_draws(shipped, {})  # markers_rate 10 in the shipped file
+    assert not plant_draws(shipped, {"markers_rate": "0.0"})  # --viz-node turns the plant's off
+    off = tmp_path / "off.yaml"
+    off.write_text("arm_plant:\n  ros__parameters:\n    markers_rate: 0.0\n")
+    assert not plant_draws(off, {})
+    unset = tmp_path / "unset.yaml"
+    unset.write_text("arm_plant:\n  ros__parameters:\n    publish_rate: 100.0\n")
+    assert plant_draws(unset, {})  # the node's default, 10 Hz
