@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 from conftest import run_graph
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -126,3 +127,57 @@ def test_mavros_odometry_and_imu_in_joint_trajectory_out(install_prefix: Path, t
     print(f"mavros + trajectory: eps_max {row.point.maximum * 1e3:.3f} mm, rms {row.point.rms * 1e3:.3f} mm")
     assert row.point.maximum <= 12e-3, row  # measured 7.9-8.0 mm in four runs
     assert row.point.rms <= 8e-3, row  # measured 2.1-5.4 mm
+
+
+def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
+    install_prefix: Path, tmp_path: Path
+) -> None:
+    """The paper's graph (plant included). The gripper rests on the first program point while the
+    vehicle drifts; a pilot calls cmt/hold at t = -1 s and cmt/release at t = 3 s. While held,
+    the effector (arm/effector_pose: world, from the truth) stays where it was latched though
+    the vehicle keeps drifting and the program runs; after release the joints never move faster
+    than their limits."""
+    params = ROOT / "config" / "paper_graph.yaml"
+    pilot = [sys.executable, str(DOUBLES / "pilot.py"), "--hold-at", "-1.0", "--release-at", "3.0"]
+    bag = tmp_path / "run"
+    result = run_graph(
+        install_prefix,
+        tmp_path,
+        corrected=True,
+        params_file=params,
+        bag_path=bag,
+        duration=DURATION,
+        log_dir=tmp_path / "logs",
+        foreign=[("pilot", pilot)],
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    answers = {}
+    for line in (tmp_path / "logs" / "pilot.log").read_text().splitlines():
+        parts = line.split(" ", 3)
+        if len(parts) == 4 and parts[0].startswith("cmt/"):
+            answers[parts[0]] = (int(parts[1]), parts[2] == "True", parts[3])
+    assert set(answers) == {"cmt/hold", "cmt/release"}, answers
+    assert answers["cmt/hold"][1] and answers["cmt/release"][1], answers
+
+    from uvm_correction.bag_io import joint_series, pose_series, read_bag
+    from uvm_correction.nodes.report import arm_of_params_file
+
+    series = read_bag(bag, ["/arm/effector_pose", "/joint_states"])
+    stamps, effector, _ = pose_series(series["/arm/effector_pose"])
+    hold_ns, release_ns = answers["cmt/hold"][0], answers["cmt/release"][0]
+    latched = np.array([float(v) for v in answers["cmt/hold"][2].split("(")[1].split(")")[0].split(",")])
+    held = (stamps >= hold_ns) & (stamps <= release_ns)
+    drift = np.linalg.norm(effector[held] - latched, axis=1)  # latched: printed to 0.1 mm
+    print(
+        f"hold: effector within {drift.max() * 1e3:.3f} mm of where it was latched over {held.sum()} samples"
+    )
+    assert held.sum() > 100
+    assert drift.max() <= 2e-3  # the issue's target
+    joint_ns, _, _, velocity, _ = joint_series(series["/joint_states"])
+    after = joint_ns >= release_ns
+    limits = arm_of_params_file(params).arm.limits.velocity
+    fastest = np.max(np.abs(velocity[after]), axis=0)
+    print(
+        f"release: fastest joint velocities {np.round(fastest, 3).tolist()} rad/s, limits {limits.tolist()}"
+    )
+    assert np.all(fastest <= limits * 1.01)
