@@ -172,7 +172,7 @@ def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
         f"hold: effector within {drift.max() * 1e3:.3f} mm of where it was latched over {held.sum()} samples"
     )
     assert held.sum() > 100
-    assert drift.max() <= 2e-3  # the target
+    assert drift.max() <= 2e-3  # the target; measured 0.69 and 1.47 mm (load average 2-4)
     joint_ns, _, _, velocity, _ = joint_series(series["/joint_states"])
     after = joint_ns >= release_ns
     limits = arm_of_params_file(params).arm.limits.velocity
@@ -180,4 +180,4 @@ def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
     print(
         f"release: fastest joint velocities {np.round(fastest, 3).tolist()} rad/s, limits {limits.tolist()}"
     )
-    assert np.all(fastest <= limits * 1.01)
+    assert np.all(fastest <= limits * 1.01)  # measured 0.38-0.41 rad/s at most against 3 rad/s
