@@ -146,7 +146,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -187,7 +187,7 @@ from uvm_correction.ros.conversions import (
     stamp_to_ns,
 )
 from uvm_correction.ros.markers import MarkerOutput, scene_from_parameters, scene_parameters
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
@@ -389,15 +389,14 @@ class InputStream:
     """time.monotonic() of the last refusal."""
 
 
-def joint_actuators(values: Mapping[str, object], joints: int) -> tuple[ActuatorParameters, ...]:
+def joint_actuators(values: ParameterValues, joints: int) -> tuple[ActuatorParameters, ...]:
     """Each joint's motor from the ``actuator.*`` parameters (one value or one per joint, empty = the
     paper's motor; ``actuator.voltage_limit`` empty = ``voltage_limit``); ParameterError names the one."""
     given: dict[str, list[float]] = {
-        name: [float(v) for v in values[f"actuator.{name}"]]  # type: ignore[attr-defined]
-        for name in ACTUATOR_FIELDS
+        name: values.floats(f"actuator.{name}") for name in ACTUATOR_FIELDS
     }
     try:
-        return actuators_per_joint(given, joints, {"voltage_limit": float(values["voltage_limit"])})  # type: ignore[arg-type]
+        return actuators_per_joint(given, joints, {"voltage_limit": values.float("voltage_limit")})
     except ActuatorValueError as exc:
         name = f"actuator.{exc.field}" if exc.field else "actuator"
         shown = given.get(exc.field, "") if exc.field else {k: v for k, v in given.items() if v}
@@ -414,38 +413,39 @@ class ArmPlantNode(Node):
         for warning in self.arm.warnings:
             self.get_logger().warning(warning)
         self.joint_names = list(self.arm.joint_names)
-        self.world_frame = str(p["world_frame"])
-        self.body_frame = str(p["body_frame"])
-        period = float(p["period"])  # type: ignore[arg-type]
+        self.world_frame = p.str("world_frame")
+        self.body_frame = p.str("body_frame")
+        period = p.float("period")
         self.joint_actuators = joint_actuators(p, len(self.joint_names))
         self.actuator = self.joint_actuators[0]
         controller: Controller
-        if p["control_law"] == "proportional":
-            controller = ProportionalControl(float(p["proportional_gain"]), self.joint_actuators)  # type: ignore[arg-type]
+        self.control_law = p.str("control_law")
+        if self.control_law == "proportional":
+            controller = ProportionalControl(p.float("proportional_gain"), self.joint_actuators)
         else:
-            bandwidth = float(p["feedforward_bandwidth"])  # type: ignore[arg-type]
+            bandwidth = p.float("feedforward_bandwidth")
             controller = FeedforwardControl(self.joint_actuators, period, bandwidth)
-        initial = [float(v) for v in p["initial_positions"]]  # type: ignore[attr-defined]
+        initial = p.floats("initial_positions")
         if initial and len(initial) != len(self.joint_names):
             raise ParameterError(
                 f"parameter 'initial_positions' = {initial}: "
                 f"expected {len(self.joint_names)} values [rad] or none"
             )
-        if int(p["reference_window"]) < int(p["reference_degree"]) + 1:  # type: ignore[call-overload]
+        window, degree = p.int("reference_window"), p.int("reference_degree")
+        if window < degree + 1:
             raise ParameterError(
-                f"parameter 'reference_window' = {p['reference_window']}: must be at least "
-                f"reference_degree + 1 = {int(p['reference_degree']) + 1}"  # type: ignore[call-overload]
+                f"parameter 'reference_window' = {window}: must be at least "
+                f"reference_degree + 1 = {degree + 1}"
             )
-        self.control_law = str(p["control_law"])
         urdf = self.arm.limits
         self.limits = PlantLimits(
             urdf.lower,
             urdf.upper,
             urdf.velocity,
-            np.full(len(self.joint_names), float(p["acceleration_limit"])),  # type: ignore[arg-type]
+            np.full(len(self.joint_names), p.float("acceleration_limit")),
         )
-        command_timeout = float(p["command_timeout"])  # type: ignore[arg-type]
-        if float(p["command_delay"]) >= command_timeout:  # type: ignore[arg-type]
+        command_timeout = p.float("command_timeout")
+        if p.float("command_delay") >= command_timeout:
             raise ParameterError(
                 f"parameter 'command_delay' = {p['command_delay']}: must be less than "
                 f"command_timeout = {command_timeout} s"
@@ -459,16 +459,16 @@ class ArmPlantNode(Node):
             initial_position=initial or None,
             command_timeout=command_timeout,
             max_age=max(MAX_COMMAND_AGE, command_timeout),
-            estimator_window=int(p["reference_window"]),  # type: ignore[call-overload]
-            estimator_degree=int(p["reference_degree"]),  # type: ignore[call-overload]
-            command_delay=float(p["command_delay"]),  # type: ignore[arg-type]
+            estimator_window=window,
+            estimator_degree=degree,
+            command_delay=p.float("command_delay"),
         )
         self.max_catch_up_steps = max(1, round(MAX_CATCH_UP / period))
-        self.command_wait = float(p["command_wait"])  # type: ignore[arg-type]
+        self.command_wait = p.float("command_wait")
         self.behind = 0.0
         """[s] the longest the plant waited behind its clock for commands since the last status."""
-        self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
-        self.ready_tolerance = float(p["ready_tolerance"])  # type: ignore[arg-type]
+        self.max_extrapolation = p.float("max_extrapolation")
+        self.ready_tolerance = p.float("ready_tolerance")
         self.truth = PoseHistory(max_extrapolation=self.max_extrapolation)
         self.body_rates = PointHistory(max_extrapolation=self.max_extrapolation)
         self.specific_force = PointHistory(max_extrapolation=self.max_extrapolation)
@@ -498,7 +498,7 @@ class ArmPlantNode(Node):
         self._joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self._pose_pub = self.create_publisher(PoseStamped, "arm/effector_pose", STATE_QOS)
         self._deviation_pub = self.create_publisher(Vector3Stamped, "arm/deviation", STATE_QOS)
-        max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
+        max_future = p.float("max_stamp_future")
         self.inputs: dict[str, InputStream] = {}
         for topic, kind, callback, qos in (
             (COMMAND, JointState, self._on_command, COMMAND_QOS),
@@ -510,7 +510,7 @@ class ArmPlantNode(Node):
             self.inputs[topic] = InputStream(name, StampCheck(name, max_future))
         self.status = StatusReporter(self, self._status_values)
         self.status.update(DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}")
-        self.timer_period = max(period, 1.0 / float(p["publish_rate"]))  # type: ignore[arg-type]
+        self.timer_period = max(period, 1.0 / p.float("publish_rate"))
         self.create_timer(self.timer_period, self._on_timer)
         self.markers = self._marker_output(p)
         self.get_logger().info(
@@ -518,10 +518,10 @@ class ArmPlantNode(Node):
             f"publishing every {self.timer_period * 1e3:g} ms; joints {self.joint_names}"
         )
 
-    def _marker_output(self, p: Mapping[str, object]) -> MarkerOutput | None:
+    def _marker_output(self, p: ParameterValues) -> MarkerOutput | None:
         """The markers' publishers and their timer at ``markers_rate`` (None: 0, or an arm that cannot be
         drawn, warned); a bad ``markers.*`` value is a ParameterError naming it."""
-        rate = float(p["markers_rate"])  # type: ignore[arg-type]
+        rate = p.float("markers_rate")
         if rate <= 0.0:
             return None
         try:
@@ -547,26 +547,26 @@ class ArmPlantNode(Node):
             self.counts["marker arrays"] += 1
         self.markers_cpu += time.thread_time() - start
 
-    def _on_parameters(self, changed: dict[str, object]) -> None:
+    def _on_parameters(self, changed: ParameterValues) -> None:
         """Apply accepted runtime changes (the refused ones never reach here)."""
         if "max_stamp_future" in changed:
             for stream in self.inputs.values():
-                stream.stamps.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+                stream.stamps.max_future = changed.float("max_stamp_future")
         if "command_timeout" in changed:
             try:
-                self.plant.set_command_timeout(float(changed["command_timeout"]))  # type: ignore[arg-type]
+                self.plant.set_command_timeout(changed.float("command_timeout"))
             except ValueError as exc:
                 self.get_logger().error(
                     f"parameter 'command_timeout' not applied ({exc}); "
                     f"the plant keeps {self.plant.command_timeout} s"
                 )
         if "max_extrapolation" in changed:
-            self.max_extrapolation = float(changed["max_extrapolation"])  # type: ignore[arg-type]
+            self.max_extrapolation = changed.float("max_extrapolation")
             self.truth.max_extrapolation = self.max_extrapolation
             for history in (self.body_rates, self.specific_force, self.desired):
                 history.max_extrapolation = self.max_extrapolation
         if "ready_tolerance" in changed:
-            self.ready_tolerance = float(changed["ready_tolerance"])  # type: ignore[arg-type]
+            self.ready_tolerance = changed.float("ready_tolerance")
 
     # -- time ---------------------------------------------------------------------------------
 

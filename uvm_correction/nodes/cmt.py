@@ -150,7 +150,7 @@ from uvm_correction.ros.conversions import (
     stamp_to_ns,
     worse_level,
 )
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
@@ -319,20 +319,20 @@ class Cmt(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("cmt", **node_kwargs)
         p = declare_parameters(self, PARAMETERS, on_change=self._on_parameters)
-        self.correction_enabled = bool(p["correction_enabled"])
-        self.engaged = bool(p["engaged"])
+        self.correction_enabled = p.bool("correction_enabled")
+        self.engaged = p.bool("engaged")
         self._held: np.ndarray | None = None
-        self.pose_mode = str(p["target_mode"]) == "pose"
+        self.pose_mode = p.str("target_mode") == "pose"
         self._tool = IDENTITY_QUATERNION
         """The current fps/target's world tool orientation (x, y, z, w)."""
         self._held_orientation = IDENTITY_QUATERNION
         self._last_output_ns: int | None = None
-        self.world_frame = str(p["world_frame"])
-        self.body_frame = str(p["body_frame"])
+        self.world_frame = p.str("world_frame")
+        self.body_frame = p.str("body_frame")
         self.sync = SensorSync(
-            max_extrapolation=float(p["max_extrapolation"]),  # type: ignore[arg-type]
-            timeout=float(p["sensor_timeout"]),  # type: ignore[arg-type]
-            history=float(p["buffer_duration"]),  # type: ignore[arg-type]
+            max_extrapolation=p.float("max_extrapolation"),
+            timeout=p.float("sensor_timeout"),
+            history=p.float("buffer_duration"),
         )
         self.counts = {
             "published": 0,
@@ -341,7 +341,7 @@ class Cmt(Node):
             "repaired input": 0,
             "gated samples": 0,
         }
-        self.use_estimator = str(p["vehicle_state"]) == "estimator"
+        self.use_estimator = p.str("vehicle_state") == "estimator"
         self.estimator, self._fix_variance = estimator_from_parameters(p)
         self._last_weight = 1.0
         self._weight_stamp_ns: int | None = None
@@ -354,8 +354,8 @@ class Cmt(Node):
         """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._last_ages: dict[str, float | None] = {"position": None, "attitude": None}
         self._last_modes = ""
-        self.vehicle_input = str(p["vehicle_input"])
-        self.convention = FrameConvention(str(p["world_convention"]), str(p["body_convention"]))
+        self.vehicle_input = p.str("vehicle_input")
+        self.convention = FrameConvention(p.str("world_convention"), p.str("body_convention"))
         self._previous_velocity: tuple[int, Vector3] | None = None
         """(stamp [ns], world velocity [m/s]) of the last odom sample, for its acceleration."""
         self._publisher = self.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
@@ -386,7 +386,7 @@ class Cmt(Node):
         self.create_service(Trigger, "cmt/hold", self._on_hold)
         self.create_service(Trigger, "cmt/release", self._on_release)
         self._topics = {"position": self._nav_topic, "attitude": self._gyro_topic}
-        max_future = float(p["max_stamp_future"])  # type: ignore[arg-type]
+        max_future = p.float("max_stamp_future")
         self.stamp_checks = {
             topic: StampCheck(topic, max_future)
             for topic in (self._target_topic, self._nav_topic, self._gyro_topic)
@@ -401,20 +401,20 @@ class Cmt(Node):
             f"(correction {'enabled' if self.correction_enabled else 'disabled'})"
         )
 
-    def _on_parameters(self, changed: dict[str, object]) -> None:
+    def _on_parameters(self, changed: ParameterValues) -> None:
         if "correction_enabled" in changed:
-            self.correction_enabled = bool(changed["correction_enabled"])
+            self.correction_enabled = changed.bool("correction_enabled")
         if "engaged" in changed:
-            self.engaged = bool(changed["engaged"])
+            self.engaged = changed.bool("engaged")
             state = "engaged: correcting" if self.engaged else "disengaged: holding the last target"
             self.get_logger().info(state)
         if "sensor_timeout" in changed:
-            self.sync.timeout = float(changed["sensor_timeout"])  # type: ignore[arg-type]
+            self.sync.timeout = changed.float("sensor_timeout")
         if "max_extrapolation" in changed:
-            self.sync.max_extrapolation = float(changed["max_extrapolation"])  # type: ignore[arg-type]
+            self.sync.max_extrapolation = changed.float("max_extrapolation")
         if "max_stamp_future" in changed:
             for check in self.stamp_checks.values():
-                check.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+                check.max_future = changed.float("max_stamp_future")
 
     # -- status -------------------------------------------------------------------------------
 
@@ -896,18 +896,18 @@ def _diagonal(covariance: np.ndarray) -> tuple[float, float, float]:
     )
 
 
-def estimator_from_parameters(values: dict[str, object]) -> tuple[VehicleEstimator, float]:
+def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator, float]:
     """The estimator and the fix variance [m^2] from ``sensor_preset`` or ``position_noise``."""
-    preset = str(values["sensor_preset"])
+    preset = values.str("sensor_preset")
     if preset:
         try:
             sensors = load_sensor_preset(preset, config_dir())
         except (SensorParameterError, OSError, ValueError) as exc:
             raise ParameterError(f"parameter 'sensor_preset' = {preset!r}: {exc}") from None
     else:
-        sensors = SensorParameters(position_noise=float(values["position_noise"]))  # type: ignore[arg-type]
+        sensors = SensorParameters(position_noise=values.float("position_noise"))
     variance = max(sensors.position_noise**2, EXACT_VARIANCE)
-    blend = float(values["blend_time"])  # type: ignore[arg-type]
+    blend = values.float("blend_time")
     changes = {"blend_time": blend} if blend >= 0.0 else {}
     return VehicleEstimator(EstimatorConfig.for_sensors(sensors, **changes)), variance
 

@@ -59,7 +59,7 @@ from uvm_correction.core.trajectory import (
     TrajectoryIntegrator,
 )
 from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg, time_origin_ns
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_HOLD, ReadinessWatcher
 from uvm_correction.ros.runtime import main_entry
@@ -131,19 +131,19 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 
-def trajectory_from_parameters(values: dict[str, object]) -> ProgramTrajectory:
+def trajectory_from_parameters(values: ParameterValues) -> ProgramTrajectory:
     """The program trajectory; an unusable expression raises ParameterError naming its parameter."""
-    y0 = float(values["y0"])  # type: ignore[arg-type]
+    y0 = values.float("y0")
     expressions = {}
     for name in ("gx", "gz"):
-        text = str(values[name])
+        text = values.str(name)
         try:
             expression = compile_expression(text, "y")
             expression.check_finite([y0])
         except ExpressionError as exc:
             raise ParameterError(f"parameter '{name}' = {text!r}: {exc}") from None
         expressions[name] = expression
-    speed = SpeedProfile.ramped(float(values["speed"]), float(values["ramp_time"]))  # type: ignore[arg-type]
+    speed = SpeedProfile.ramped(values.float("speed"), values.float("ramp_time"))
     return ProgramTrajectory(expressions["gx"], expressions["gz"], speed, y0)
 
 
@@ -154,18 +154,18 @@ class Fps(Node):
         super().__init__("fps", **node_kwargs)
         p = declare_parameters(self, PARAMETERS)
         self.trajectory = trajectory_from_parameters(p)
-        self.world_frame = str(p["world_frame"])
-        rpy = [float(v) for v in p["orientation_rpy"]]  # type: ignore[attr-defined]
+        self.world_frame = p.str("world_frame")
+        rpy = p.floats("orientation_rpy")
         if len(rpy) != 3:
             raise ParameterError(f"parameter 'orientation_rpy' = {rpy}: expected 3 values [rad]")
         self.orientation = quaternion_from_rpy(rpy)
-        self._start_time = float(p["start_time"])  # type: ignore[arg-type]
-        self._max_step = float(p["max_step"])  # type: ignore[arg-type]
+        self._start_time = p.float("start_time")
+        self._max_step = p.float("max_step")
         self._integrator = TrajectoryIntegrator(self.trajectory, 0.0, self._max_step)
         self._start_point = self.trajectory.point(self.trajectory.y0)
-        self._start_margin_ns = round(float(p["start_margin"]) * NS_PER_S)  # type: ignore[arg-type]
-        self._ready_timeout = float(p["ready_timeout"])  # type: ignore[arg-type]
-        wait_for = [] if self._start_time > 0.0 else [str(n) for n in p["wait_for"]]  # type: ignore[attr-defined]
+        self._start_margin_ns = round(p.float("start_margin") * NS_PER_S)
+        self._ready_timeout = p.float("ready_timeout")
+        wait_for = [] if self._start_time > 0.0 else p.strings("wait_for")
         self.readiness = ReadinessWatcher(self, wait_for)
         self.waiting: dict[str, str] = {}
         self._wait_started_ns: int | None = None
@@ -181,7 +181,7 @@ class Fps(Node):
         self._last_y = self.trajectory.y0
         self._publisher = self.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
         self.status = StatusReporter(self, self._status_values)
-        rate = float(p["rate"])  # type: ignore[arg-type]
+        rate = p.float("rate")
         self.create_timer(1.0 / rate, self._on_timer)
         self.get_logger().info(
             f"publishing {self._publisher.topic_name} at {rate:g} Hz: x = {self.trajectory.gx.text}, "

@@ -113,7 +113,7 @@ from uvm_correction.ros.conversions import (
     stamp_to_ns,
     worse_level,
 )
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, CONTROLLER_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
@@ -280,32 +280,32 @@ class Ipk(Node):
         self.arm = arm_from_parameters(p)
         for warning in self.arm.warnings:
             self.get_logger().warning(warning)
-        acceleration = [float(v) for v in p["max_joint_acceleration"]]  # type: ignore[attr-defined]
+        acceleration = p.floats("max_joint_acceleration")
         if len(acceleration) not in (1, len(self.arm.joint_names)):
             raise ParameterError(
                 f"parameter 'max_joint_acceleration' = {acceleration}: expected 1 or "
                 f"{len(self.arm.joint_names)} values [rad/s^2]"
             )
-        self.target_timeout = float(p["target_timeout"])  # type: ignore[arg-type]
+        self.target_timeout = p.float("target_timeout")
         self.stage = IkStage(
             self.arm,
-            solver=str(p["solver"]),
-            max_joint_step=float(p["max_joint_step"]),  # type: ignore[arg-type]
-            limit_velocity=bool(p["limit_velocity"]),
+            solver=p.str("solver"),
+            max_joint_step=p.float("max_joint_step"),
+            limit_velocity=p.bool("limit_velocity"),
             max_acceleration=acceleration,
             hold_timeout=self.target_timeout,
         )
-        self.body_frame = str(p["body_frame"])
-        self.outputs = tuple(dict.fromkeys(str(o) for o in p["outputs"]))  # type: ignore[attr-defined]
+        self.body_frame = p.str("body_frame")
+        self.outputs = tuple(dict.fromkeys(p.strings("outputs")))
         if not self.outputs:
             raise ParameterError(f"parameter 'outputs' = []: name at least one of {list(OUTPUTS)}")
-        self.forward_interface = str(p["forward_command_interface"])
-        self.trajectory_lead = float(p["trajectory_lead"])  # type: ignore[arg-type]
-        self.command_lead = float(p["command_lead"])  # type: ignore[arg-type]
-        self.joint_state_timeout = float(p["joint_state_timeout"])  # type: ignore[arg-type]
-        controller_joints = [str(j) for j in p["controller_joints"]]  # type: ignore[attr-defined]
+        self.forward_interface = p.str("forward_command_interface")
+        self.trajectory_lead = p.float("trajectory_lead")
+        self.command_lead = p.float("command_lead")
+        self.joint_state_timeout = p.float("joint_state_timeout")
+        controller_joints = p.strings("controller_joints")
         try:
-            self.joint_map = JointMap(self.arm.joint_names, controller_joints, str(p["joint_prefix"]))
+            self.joint_map = JointMap(self.arm.joint_names, controller_joints, p.str("joint_prefix"))
         except JointMapError as exc:
             raise ParameterError(f"parameter 'controller_joints' = {controller_joints}: {exc}") from None
         self.counts = {
@@ -339,16 +339,16 @@ class Ipk(Node):
             )
         if "forward_command" in self.outputs:
             self._command_publishers["forward_command"] = self.create_publisher(
-                Float64MultiArray, str(p["forward_command_topic"]), CONTROLLER_QOS
+                Float64MultiArray, p.str("forward_command_topic"), CONTROLLER_QOS
             )
         if "joint_trajectory" in self.outputs:
             self._command_publishers["joint_trajectory"] = self.create_publisher(
-                JointTrajectory, str(p["joint_trajectory_topic"]), CONTROLLER_QOS
+                JointTrajectory, p.str("joint_trajectory_topic"), CONTROLLER_QOS
             )
         self._output_topics = {
             "joint_state": "ipk/joint_command",
-            "forward_command": str(p["forward_command_topic"]),
-            "joint_trajectory": str(p["joint_trajectory_topic"]),
+            "forward_command": p.str("forward_command_topic"),
+            "joint_trajectory": p.str("joint_trajectory_topic"),
         }
         self._pose_publisher = self.create_publisher(PoseStamped, "ipk/effector_pose", STATE_QOS)
         self._subscription = self.create_subscription(PoseStamped, "cmt/target", self._on_target, COMMAND_QOS)
@@ -357,7 +357,7 @@ class Ipk(Node):
         )
         self.topic = self._subscription.topic_name
         self.joint_topic = self._joint_subscription.topic_name
-        self.stamp_check = StampCheck(self.topic, float(p["max_stamp_future"]))  # type: ignore[arg-type]
+        self.stamp_check = StampCheck(self.topic, p.float("max_stamp_future"))
         self.status = StatusReporter(self, self._status_values)
         self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, f"waiting for {self.topic}")
         self._refresh_status()
@@ -369,14 +369,14 @@ class Ipk(Node):
             + ", ".join(f"{name} on {pub.topic_name}" for name, pub in self._command_publishers.items())
         )
 
-    def _on_parameters(self, changed: dict[str, object]) -> None:
+    def _on_parameters(self, changed: ParameterValues) -> None:
         if "target_timeout" in changed:
-            self.target_timeout = float(changed["target_timeout"])  # type: ignore[arg-type]
+            self.target_timeout = changed.float("target_timeout")
             self.stage.hold_timeout = self.target_timeout
         if "max_stamp_future" in changed:
-            self.stamp_check.max_future = float(changed["max_stamp_future"])  # type: ignore[arg-type]
+            self.stamp_check.max_future = changed.float("max_stamp_future")
         if "joint_state_timeout" in changed:
-            self.joint_state_timeout = float(changed["joint_state_timeout"])  # type: ignore[arg-type]
+            self.joint_state_timeout = changed.float("joint_state_timeout")
 
     # -- status -------------------------------------------------------------------------------
 

@@ -67,7 +67,7 @@ import dataclasses
 import heapq
 import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -102,7 +102,7 @@ from uvm_correction.ros.conversions import (
     pose_to_msg,
     time_origin_ns,
 )
-from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_KEY, ready_text
 from uvm_correction.ros.runtime import main_entry
@@ -306,14 +306,15 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 # --------------------------------------------------------------------------------------------
 
 
-def motion_from_parameters(values: Mapping[str, object]) -> VehicleMotion:
+def motion_from_parameters(values: ParameterValues) -> VehicleMotion:
     """The motion law from the ``motion.<axis>.*`` parameters; ParameterError on mismatched lists."""
     series: dict[str, SineSeries] = {}
     for axis in AXES:
         prefix = f"motion.{axis}"
-        amplitudes = [float(v) for v in values[f"{prefix}.amplitudes"]]  # type: ignore[attr-defined]
-        frequencies = [float(v) for v in values[f"{prefix}.angular_frequencies"]]  # type: ignore[attr-defined]
-        phases = [float(v) for v in values[f"{prefix}.phases"]]  # type: ignore[attr-defined]
+        axis_values = values.section(f"{prefix}.")
+        amplitudes = axis_values.floats("amplitudes")
+        frequencies = axis_values.floats("angular_frequencies")
+        phases = axis_values.floats("phases")
         if not phases:
             phases = [0.0] * len(amplitudes)
         if not (len(amplitudes) == len(frequencies) == len(phases)):
@@ -323,7 +324,7 @@ def motion_from_parameters(values: Mapping[str, object]) -> VehicleMotion:
                 "(phases may be empty)"
             )
         terms = tuple(SineTerm(a, w, p) for a, w, p in zip(amplitudes, frequencies, phases, strict=True))
-        series[axis] = SineSeries(offset=float(values[f"{prefix}.offset"]), terms=terms)  # type: ignore[arg-type]
+        series[axis] = SineSeries(offset=axis_values.float("offset"), terms=terms)
     return VehicleMotion(**series)
 
 
@@ -332,15 +333,15 @@ def specific_force_body(rotation: FloatArray, acceleration_world: FloatArray, gr
     return np.asarray(rotation).T @ (np.asarray(acceleration_world) + np.array([0.0, 0.0, gravity]))
 
 
-def sensors_from_parameters(values: Mapping[str, object]) -> SensorParameters:
+def sensors_from_parameters(values: ParameterValues) -> SensorParameters:
     """The sensor model's parameters: the preset's (with this node's seed) or this node's own."""
-    preset = str(values["sensor_preset"])
+    preset = values.str("sensor_preset")
     try:
         if preset:
-            return dataclasses.replace(load_sensor_preset(preset, config_dir()), seed=int(values["seed"]))  # type: ignore[call-overload]
+            return dataclasses.replace(load_sensor_preset(preset, config_dir()), seed=values.int("seed"))
         mapping = {name: values[name] for name in SensorParameters.names() if name in values}
         for name in ("nav_latency", "gyro_latency"):
-            if float(mapping[name]) < 0.0:  # type: ignore[arg-type]
+            if values.float(name) < 0.0:
                 mapping[name] = None
         return SensorParameters.from_mapping(mapping)
     except (SensorParameterError, OSError, ValueError) as exc:
@@ -416,10 +417,10 @@ class NavGyroSim(Node):
         super().__init__("nav_gyro_sim", **node_kwargs)
         p = declare_parameters(self, PARAMETERS)
         self.motion = motion_from_parameters(p)
-        self.world_frame = str(p["world_frame"])
-        self.body_frame = str(p["body_frame"])
-        self._start_time = float(p["start_time"])  # type: ignore[arg-type]
-        self._gravity = float(p["gravity"])  # type: ignore[arg-type]
+        self.world_frame = p.str("world_frame")
+        self.body_frame = p.str("body_frame")
+        self._start_time = p.float("start_time")
+        self._gravity = p.float("gravity")
         self.sensors = sensors_from_parameters(p)
         self._sensor_model = SensorModel(self.sensors)
         self._nav_delay_ns = round(self.sensors.nav_delay * NS_PER_S)
@@ -428,17 +429,17 @@ class NavGyroSim(Node):
         self._due: list[tuple[int, int, Callable[[], None], str]] = []
         """Samples whose delivery time (jitter) is still ahead: (delivery, order, publish, topic)."""
         self._order = itertools.count()
-        self._follow_start = bool(p["follow_program_start"]) and self._start_time <= 0.0
-        self._motion_lead = float(p["motion_lead"])  # type: ignore[arg-type]
+        self._follow_start = p.bool("follow_program_start") and self._start_time <= 0.0
+        self._motion_lead = p.float("motion_lead")
         self.time_origin_ns: int | None = None
         if self._follow_start:
             self.create_subscription(Header, PROGRAM_START_TOPIC, self._on_program_start, LATCHED_QOS)
         else:
             self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
         self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth/vehicle_pose": 0, "truth/imu": 0}
-        self._flu = str(p["body_axes"]) == "flu"
+        self._flu = p.str("body_axes") == "flu"
         self._odom_pub = None
-        if bool(p["publish_odometry"]):
+        if p.bool("publish_odometry"):
             self._odom_pub = self.create_publisher(Odometry, "odom", SENSOR_QOS)
             self.counts["odom"] = 0
         self._last_reading: tuple[tuple[int, float], ExactReading] | None = None
@@ -451,7 +452,7 @@ class NavGyroSim(Node):
         self._rates = {
             "nav_rate": self.sensors.nav_rate,
             "gyro_rate": self.sensors.gyro_rate,
-            "truth_rate": float(p["truth_rate"]),  # type: ignore[arg-type]
+            "truth_rate": p.float("truth_rate"),
         }
         self.create_timer(1.0 / self._rates["nav_rate"], self._on_nav_timer)
         self.create_timer(1.0 / self._rates["gyro_rate"], self._on_gyro_timer)
@@ -460,7 +461,7 @@ class NavGyroSim(Node):
             f"publishing {self._nav_pub.topic_name} at {self._rates['nav_rate']:g} Hz, "
             f"{self._gyro_pub.topic_name} at {self._rates['gyro_rate']:g} Hz, truth at "
             f"{self._rates['truth_rate']:g} Hz; latency {self.sensors.nav_delay:g} / "
-            f"{self.sensors.gyro_delay:g} s; sensor preset {p['sensor_preset'] or 'none'}"
+            f"{self.sensors.gyro_delay:g} s; sensor preset {p.str('sensor_preset') or 'none'}"
         )
 
     # -- time ---------------------------------------------------------------------------------

@@ -236,18 +236,18 @@ class Recorder(Node):
         self.exit_code = 0
         self._writer: BagWriter | None = None
         p = declare_parameters(self, PARAMETERS)
-        self._topics = [self.resolve_topic_name(t) for t in p["topics"]]  # type: ignore[attr-defined]
+        self._topics = [self.resolve_topic_name(t) for t in p.strings("topics")]
         if not self._topics:
             raise ParameterError("parameter 'topics' = []: nothing to record (allowed: a non-empty list)")
-        out = str(p["output"])
+        out = p.str("output")
         self.output = Path(out) if out else default_output()
         if self.output.exists():
             raise ParameterError(
                 f"parameter 'output' = {out!r}: {self.output} exists already; "
                 "the recorder never overwrites a bag (choose a new directory)"
             )
-        self._max_duration = float(p["max_duration"])  # type: ignore[arg-type]
-        self._depth = int(p["queue_depth"])  # type: ignore[call-overload]
+        self._max_duration = p.float("max_duration")
+        self._depth = p.int("queue_depth")
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._pending = list(dict.fromkeys(self._topics))
         self._connections: dict[str, Connection] = {}
@@ -257,7 +257,7 @@ class Recorder(Node):
         self._raw_subs: dict[str, Any] = {}
         self._failed: set[str] = set()
 
-        self._writer = BagWriter(self.output, chunk_size=int(p["chunk_size"]))  # type: ignore[call-overload]
+        self._writer = BagWriter(self.output, chunk_size=p.int("chunk_size"))
         self._writer.open()
         self._started = time.monotonic()
         self.get_logger().info(f"recording {self._pending} into {self.output}")
@@ -266,12 +266,12 @@ class Recorder(Node):
         # Discovery and flushing run on the steady clock: under use_sim_time they must not wait for /clock.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(
-            float(p["discovery_period"]),  # type: ignore[arg-type]
+            p.float("discovery_period"),
             self._discover,
             clock=steady,
         )
         self._discover()
-        flush_period = float(p["flush_period"])  # type: ignore[arg-type]
+        flush_period = p.float("flush_period")
         if flush_period > 0.0:
             self.create_timer(flush_period, self._flush, clock=steady)
         if self._max_duration > 0.0:

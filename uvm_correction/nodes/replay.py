@@ -99,23 +99,23 @@ class Replay(Node):
         self.exit_code = 0
         self._reader: Reader | None = None
         p = declare_parameters(self, PARAMETERS)
-        bag = str(p["bag"])
+        bag = p.str("bag")
         if not bag:
             raise ParameterError("parameter 'bag' = '': a bag directory is required")
         self.bag = Path(bag)
         if not (self.bag / "metadata.yaml").is_file():
             raise ParameterError(f"parameter 'bag' = {bag!r}: no rosbag2 directory (metadata.yaml missing)")
-        self._rate = float(p["rate"])  # type: ignore[arg-type]
-        self._publish_clock = bool(p["publish_clock"])
-        self._clock_period_ns = int(1e9 / float(p["clock_frequency"]))  # type: ignore[arg-type]
-        self._loop = bool(p["loop"])
+        self._rate = p.float("rate")
+        self._publish_clock = p.bool("publish_clock")
+        self._clock_period_ns = int(1e9 / p.float("clock_frequency"))
+        self._loop = p.bool("loop")
         self._on_finished = on_finished if on_finished is not None else (lambda: request_shutdown(self))
         self.finished = False
         self.published: dict[str, int] = {}
 
         self._reader = Reader(self.bag)
         self._reader.open()
-        wanted = {_norm(t) for t in p["topics"]}  # type: ignore[attr-defined]
+        wanted = {_norm(t) for t in p.strings("topics")}
         conns = [c for c in self._reader.connections if not wanted or c.topic in wanted]
         missing = sorted(wanted - {c.topic for c in conns})
         if missing:
@@ -136,23 +136,23 @@ class Replay(Node):
         if self._empty:
             self.get_logger().warning(f"nothing to play in {self.bag} for the chosen topics")
         self._bag_start = 0 if self._empty else self._reader.start_time
-        self._play_start = self._bag_start + int(float(p["start_offset"]) * 1e9)  # type: ignore[arg-type]
+        self._play_start = self._bag_start + int(p.float("start_offset") * 1e9)
         self._iter: Iterator[tuple[Connection, int, bytes]] | None = None
         self._next: tuple[Connection, int, bytes] | None = None
         self._wall_start_ns = 0
         self._last_clock_wall = -(2**62)
-        self._wait_subs = bool(p["wait_for_subscribers"])
-        self._wait_nodes = [str(n) for n in p["wait_for"]]  # type: ignore[attr-defined]
-        self._wait_deadline = time.monotonic() + float(p["wait_timeout"])  # type: ignore[arg-type]
-        self._not_before = time.monotonic() + float(p["start_delay"])  # type: ignore[arg-type]
+        self._wait_subs = p.bool("wait_for_subscribers")
+        self._wait_nodes = p.strings("wait_for")
+        self._wait_deadline = time.monotonic() + p.float("wait_timeout")
+        self._not_before = time.monotonic() + p.float("start_delay")
         self._started = False
-        self._end_linger = float(p["end_linger"])  # type: ignore[arg-type]
+        self._end_linger = p.float("end_linger")
         self._ended_at: float | None = None
         self.get_logger().info(
             f"playing {len(self._conns)} topic(s) of {self.bag} at rate {self._rate:g}"
             f"{' (loop)' if self._loop else ''}"
         )
-        self._timer = self.create_timer(float(p["tick"]), self._on_tick)  # type: ignore[arg-type]
+        self._timer = self.create_timer(p.float("tick"), self._on_tick)
 
     # ------------------------------------------------------------------ playback
 

@@ -149,13 +149,13 @@ class VizNode(Node):
         arm = arm_from_parameters(p)
         self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE)
         self.output = MarkerOutput(
-            self, scene_from_parameters(p, arm), str(p["world_frame"]), self.warnings.warn
+            self, scene_from_parameters(p, arm), p.str("world_frame"), self.warnings.warn
         )
         self.scene = self.output.scene
         tree, mount = self.scene.tree, self.scene.root_in_body
         self.joint_names = list(arm.joint_names)
-        self.world_frame, self.body_frame = str(p["world_frame"]), str(p["body_frame"])
-        self.max_extrapolation = float(p["max_extrapolation"])  # type: ignore[arg-type]
+        self.world_frame, self.body_frame = p.str("world_frame"), p.str("body_frame")
+        self.max_extrapolation = p.float("max_extrapolation")
         self._joints: bytes | None = None
         self._truth: deque[bytes] = deque(maxlen=KEEP)
         self._target: deque[bytes] = deque(maxlen=KEEP)
@@ -164,7 +164,7 @@ class VizNode(Node):
         self.create_subscription(JointState, JOINTS, self._on_joints, STATE_QOS, raw=True)
         self.create_subscription(PoseStamped, TRUTH, self._on_truth, SENSOR_QOS, raw=True)
         self.create_subscription(PoseStamped, TARGET, self._on_target, SENSOR_QOS, raw=True)
-        self._tf_class = tf_message_class() if p["publish_tf"] else None
+        self._tf_class = tf_message_class() if p.bool("publish_tf") else None
         self._static, self._moving = arm_transforms(tree, self.body_frame, mount, set(self.joint_names))
         if self._tf_class is not None:
             self._tf = self.create_publisher(self._tf_class, "/tf", 100)
@@ -172,13 +172,13 @@ class VizNode(Node):
             now = self.get_clock().now().nanoseconds
             static_pub.publish(self._tf_class(transforms=[transform_msg(e, now) for e in self._static]))
             self._static_pub = static_pub  # kept alive: latched for late subscribers
-        elif p["publish_tf"]:
+        elif p.bool("publish_tf"):
             self.get_logger().info("tf2_msgs does not import here: no /tf (bag_viz adds it to recorded bags)")
         self.status = StatusReporter(self, self._status_values)
-        self.create_timer(1.0 / float(p["rate"]), self._on_timer)  # type: ignore[arg-type]
+        self.create_timer(1.0 / p.float("rate"), self._on_timer)
         scale = self.scene.settings.deviation_scale
         self.get_logger().info(
-            f"{MARKERS_TOPIC} at {float(p['rate']):g} Hz, deviation arrow x{scale:g}, "  # type: ignore[arg-type]
+            f"{MARKERS_TOPIC} at {p.float('rate'):g} Hz, deviation arrow x{scale:g}, "
             f"arm {arm.urdf_path} joints {self.joint_names}"
         )
 

@@ -7,14 +7,14 @@ parameter (``ipk`` ``max_joint_acceleration``, ``arm_plant`` ``acceleration_limi
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 from uvm_correction.core.arm import arm_from_description, default_urdf_path
 from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, ArmDescriptionError
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.paths import config_file
-from uvm_correction.ros.params import ParameterError, ParameterSpec
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues
 
 DEFAULT_MOUNT_POSITION = [0.1, -0.2, 0.6]
 
@@ -71,30 +71,26 @@ ARM_PARAMETERS = (
 )
 
 
-def _floats(values: Mapping[str, object], name: str) -> tuple[float, ...]:
-    return tuple(float(v) for v in values[name])  # type: ignore[attr-defined]
-
-
-def arm_from_parameters(values: Mapping[str, object]) -> SerialArm:
+def arm_from_parameters(parameters: Mapping[str, object]) -> SerialArm:
     """The arm of validated ``ARM_PARAMETERS`` values; a description that does not fit is a ParameterError."""
+    values = ParameterValues(parameters)
     for name in ("mount_position", "mount_rpy"):
-        if len(_floats(values, name)) != 3:
-            raise ParameterError(f"parameter '{name}' = {list(_floats(values, name))}: expected 3 values")
-    urdf = str(values["urdf"])
+        if len(values.floats(name)) != 3:
+            raise ParameterError(f"parameter '{name}' = {values.floats(name)}: expected 3 values")
+    urdf = values.str("urdf")
     path = Path(urdf) if urdf else default_urdf_path()
     if urdf and not path.is_absolute() and config_file(urdf).is_file():
         path = config_file(urdf)
-    joints: Sequence[str] = values["joints"]  # type: ignore[assignment]
-    mount, rpy = _floats(values, "mount_position"), _floats(values, "mount_rpy")
+    mount, rpy = values.floats("mount_position"), values.floats("mount_rpy")
     description = ArmDescription(
         urdf=path,
         mount_position=(mount[0], mount[1], mount[2]),
         mount_rpy=(rpy[0], rpy[1], rpy[2]),
-        base_link=str(values["base_link"]),
-        tip_link=str(values["tip_link"]),
-        joints=tuple(str(j) for j in joints),
-        velocity_limits=_floats(values, "velocity_limits"),
-        target_mode=str(values["target_mode"]),
+        base_link=values.str("base_link"),
+        tip_link=values.str("tip_link"),
+        joints=tuple(values.strings("joints")),
+        velocity_limits=tuple(values.floats("velocity_limits")),
+        target_mode=values.str("target_mode"),
     )
     try:
         return arm_from_description(description)

@@ -24,7 +24,7 @@ from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.trajectory import PAPER_GX, PAPER_GZ
 from uvm_correction.core.viz_scene import ArmSample, SceneSettings, Shape, VizScene, arm_tree, path_points
 from uvm_correction.ros.conversions import ns_to_stamp
-from uvm_correction.ros.params import ParameterError, ParameterSpec
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues
 from uvm_correction.ros.qos import STATE_QOS
 
 MARKERS_TOPIC = "viz/markers"
@@ -57,25 +57,25 @@ def scene_parameters(prefix: str = "") -> tuple[ParameterSpec, ...]:
     )
 
 
-def scene_from_parameters(values: Mapping[str, object], arm: SerialArm, prefix: str = "") -> VizScene:
+def scene_from_parameters(values: ParameterValues, arm: SerialArm, prefix: str = "") -> VizScene:
     """The scene of ``arm`` from :func:`scene_parameters`' values; ParameterError names a bad one
     (a path that does not compile or is not finite); ValueError for an arm without a URDF."""
-    p = {name[len(prefix) :]: value for name, value in values.items() if name.startswith(prefix)}
+    p = values.section(prefix)
     tree, mount = arm_tree(arm)
     try:
-        gx, gz = (compile_expression(str(p[k]), "y") for k in ("gx", "gz"))
+        gx, gz = (compile_expression(p.str(k), "y") for k in ("gx", "gz"))
     except ExpressionError as exc:
         raise ParameterError(f"parameter '{prefix}gx'/'{prefix}gz': {exc}") from None
-    path = path_points(gx, gz, float(p["y0"]), float(p["path_length"]), int(p["path_points"]))  # type: ignore[arg-type, call-overload]
+    path = path_points(gx, gz, p.float("y0"), p.float("path_length"), p.int("path_points"))
     if not np.all(np.isfinite(path)):
         raise ParameterError(
             f"parameters '{prefix}gx' = {p['gx']!r}, '{prefix}gz' = {p['gz']!r}: the path is not finite"
         )
     settings = SceneSettings(
-        trace_duration=float(p["trace_duration"]),  # type: ignore[arg-type]
-        deviation_scale=float(p["deviation_scale"]),  # type: ignore[arg-type]
-        max_arrow=float(p["deviation_max_length"]),  # type: ignore[arg-type]
-        axes_length=float(p["axes_length"]),  # type: ignore[arg-type]
+        trace_duration=p.float("trace_duration"),
+        deviation_scale=p.float("deviation_scale"),
+        max_arrow=p.float("deviation_max_length"),
+        axes_length=p.float("axes_length"),
     )
     return VizScene(tree, mount, arm.effector_frame, path, settings)
 

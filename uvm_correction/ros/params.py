@@ -4,7 +4,8 @@ Each node describes its parameters once, as a sequence of :class:`ParameterSpec`
 :func:`validate` checks values against such a table without ROS (usable in tests
 and offline tools); :func:`declare_parameters` declares the table on an rclpy
 node with full descriptors, validates the start-up values and guards every
-later runtime change.
+later runtime change. Nodes read the values through :class:`ParameterValues`,
+which hands each one out with its Python type (``values.float("rate")``).
 
 Type rules:
 
@@ -19,14 +20,17 @@ Type rules:
 
 from __future__ import annotations
 
+import builtins
 import difflib
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, TypeGuard
 
 if TYPE_CHECKING:
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
 
 ParameterValueType = float | int | bool | str | list[float] | list[str]
 Kind = Literal["float", "int", "bool", "str", "float_list", "str_list"]
@@ -53,6 +57,92 @@ class ParameterSpec:
 
 class ParameterError(ValueError):
     """A parameter value is of the wrong type, out of range or not an allowed choice."""
+
+
+class ParameterValues(Mapping[str, object]):
+    """Declared (or runtime-changed) parameter values with typed access.
+
+    A read-only mapping ``{name: value}``; each accessor returns the value with
+    its Python type and raises :class:`ParameterError` naming the parameter when
+    it is missing or of another type. The type rules are those of the tables:
+    :meth:`float` takes an ``int`` (not a ``bool``), lists may be tuples.
+    """
+
+    def __init__(self, values: Mapping[str, object], prefix: builtins.str = "") -> None:
+        self._values = dict(values)
+        self._prefix = prefix
+
+    def __getitem__(self, name: builtins.str) -> object:
+        return self._values[name]
+
+    def __iter__(self) -> Iterator[builtins.str]:
+        return iter(self._values)
+
+    def __len__(self) -> builtins.int:
+        return len(self._values)
+
+    def __repr__(self) -> builtins.str:
+        return f"ParameterValues({self._values!r})"
+
+    def section(self, prefix: builtins.str) -> ParameterValues:
+        """The values whose names start with ``prefix``, under their names without it."""
+        return ParameterValues(
+            {name[len(prefix) :]: v for name, v in self._values.items() if name.startswith(prefix)},
+            self._prefix + prefix,
+        )
+
+    def float(self, name: builtins.str) -> builtins.float:
+        value = self._get(name)
+        if _is_number(value):
+            return builtins.float(value)
+        raise self._wrong(name, value, "float")
+
+    def int(self, name: builtins.str) -> builtins.int:
+        value = self._get(name)
+        if isinstance(value, builtins.int) and not isinstance(value, builtins.bool):
+            return value
+        raise self._wrong(name, value, "int")
+
+    def bool(self, name: builtins.str) -> builtins.bool:
+        value = self._get(name)
+        if isinstance(value, builtins.bool):
+            return value
+        raise self._wrong(name, value, "bool")
+
+    def str(self, name: builtins.str) -> builtins.str:
+        value = self._get(name)
+        if isinstance(value, builtins.str):
+            return value
+        raise self._wrong(name, value, "str")
+
+    def floats(self, name: builtins.str) -> list[builtins.float]:
+        """A ``list[float]`` parameter, as a new list."""
+        value = self._get(name)
+        if isinstance(value, list | tuple) and all(_is_number(v) for v in value):
+            return [builtins.float(v) for v in value]
+        raise self._wrong(name, value, "list[float]")
+
+    def strings(self, name: builtins.str) -> list[builtins.str]:
+        """A ``list[str]`` parameter, as a new list."""
+        value = self._get(name)
+        if isinstance(value, list | tuple) and all(isinstance(v, builtins.str) for v in value):
+            return list(value)
+        raise self._wrong(name, value, "list[str]")
+
+    def _get(self, name: builtins.str) -> object:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise ParameterError(f"parameter '{self._prefix}{name}' has no value") from None
+
+    def _wrong(self, name: builtins.str, value: object, expected: builtins.str) -> ParameterError:
+        return ParameterError(
+            f"parameter '{self._prefix}{name}' = {value!r}: expected {expected}, got {type(value).__name__}"
+        )
+
+
+def _is_number(value: object) -> TypeGuard[int | float]:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _kind_of(spec: ParameterSpec) -> Kind:
@@ -162,10 +252,10 @@ def check_specs(specs: Sequence[ParameterSpec]) -> None:
 
 # --------------------------------------------------------------------------- rclpy side
 
-OnChange = Callable[[dict[str, object]], None]
+OnChange = Callable[[ParameterValues], None]
 
 
-def _ros_type(kind: Kind):  # type: ignore[no-untyped-def]
+def _ros_type(kind: Kind) -> Parameter.Type:
     from rclpy.parameter import Parameter
 
     return {
@@ -178,7 +268,7 @@ def _ros_type(kind: Kind):  # type: ignore[no-untyped-def]
     }[kind]
 
 
-def _descriptor(spec: ParameterSpec):  # type: ignore[no-untyped-def]
+def _descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
     kind = spec.kind
@@ -212,12 +302,12 @@ def _descriptor(spec: ParameterSpec):  # type: ignore[no-untyped-def]
 def _coerce_for_ros(spec: ParameterSpec, value: object) -> object:
     """Bring a validated value to the exact Python type rclpy expects for the descriptor."""
     kind = spec.kind
-    if kind == "float":
-        return float(value)  # type: ignore[arg-type]
-    if kind == "float_list":
-        return [float(v) for v in value]  # type: ignore[attr-defined]
-    if kind == "str_list":
-        return [str(v) for v in value]  # type: ignore[attr-defined]
+    if kind == "float" and _is_number(value):
+        return float(value)
+    if kind == "float_list" and isinstance(value, list | tuple):
+        return [float(v) for v in value]
+    if kind == "str_list" and isinstance(value, list | tuple):
+        return [str(v) for v in value]
     return value
 
 
@@ -225,7 +315,7 @@ def declare_parameters(
     node: Node,
     specs: Sequence[ParameterSpec],
     on_change: OnChange | None = None,
-) -> dict[str, object]:
+) -> ParameterValues:
     """Declare ``specs`` on ``node``, validate start-up values, guard runtime changes.
 
     * Each parameter is declared with a ``ParameterDescriptor`` (type, description,
@@ -235,8 +325,8 @@ def declare_parameters(
       (``-p rate:=2``) is accepted and stored as ``2.0``.
     * An on-set callback refuses invalid runtime changes
       (``SetParametersResult(successful=False, reason=...)``), so the old value stays.
-    * ``on_change`` (optional) is called after an accepted runtime change with a
-      dict ``{name: new validated value}`` of the changed parameters.
+    * ``on_change`` (optional) is called after an accepted runtime change with the
+      :class:`ParameterValues` ``{name: new validated value}`` of the changed parameters.
 
     Returns the validated start-up values.
     """
@@ -290,7 +380,7 @@ def declare_parameters(
     def _post_set(params: list[Parameter]) -> None:
         changed = {p.name: pending.pop(p.name) for p in params if p.name in pending}
         if changed and on_change is not None:
-            on_change(changed)
+            on_change(ParameterValues(changed))
 
     for message in unknown_overrides(node, specs, overrides):
         node.get_logger().warning(message)
@@ -299,7 +389,7 @@ def declare_parameters(
         node.add_post_set_parameters_callback(_post_set)
     else:  # pragma: no cover - older rclpy
         raise RuntimeError("rclpy without post-set parameter callbacks is not supported")
-    return values
+    return ParameterValues(values)
 
 
 def unknown_overrides(
