@@ -19,10 +19,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol, cast
 
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
 
 class BagNotClosedError(ValueError):
@@ -53,8 +55,76 @@ class TopicSeries:
         return len(self.messages)
 
 
-def _typestore():  # type: ignore[no-untyped-def]
+def _typestore() -> Typestore:
     return get_typestore(Stores.ROS2_JAZZY)
+
+
+# The fields read from deserialized messages (rosbags returns them as ``object``).
+
+
+class Stamp(Protocol):
+    sec: int
+    nanosec: int
+
+
+class Header(Protocol):
+    stamp: Stamp
+
+
+class Vector3(Protocol):
+    x: float
+    y: float
+    z: float
+
+
+class Quaternion(Protocol):
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class Pose(Protocol):
+    position: Vector3
+    orientation: Quaternion
+
+
+class PoseStampedMessage(Protocol):
+    header: Header
+    pose: Pose
+
+
+class JointStateMessage(Protocol):
+    header: Header
+    name: Sequence[str]
+
+
+class Vector3StampedMessage(Protocol):
+    header: Header
+    vector: Vector3
+
+
+# Typed views of a series' messages; the caller knows the topic's message type.
+
+
+def pose_messages(series: TopicSeries) -> list[PoseStampedMessage]:
+    """The messages of a ``geometry_msgs/PoseStamped`` series."""
+    return cast("list[PoseStampedMessage]", series.messages)
+
+
+def joint_state_messages(series: TopicSeries) -> list[JointStateMessage]:
+    """The messages of a ``sensor_msgs/JointState`` series."""
+    return cast("list[JointStateMessage]", series.messages)
+
+
+def vector3_messages(series: TopicSeries) -> list[Vector3StampedMessage]:
+    """The messages of a ``geometry_msgs/Vector3Stamped`` series."""
+    return cast("list[Vector3StampedMessage]", series.messages)
+
+
+def header_messages(series: TopicSeries) -> list[Header]:
+    """The messages of a ``std_msgs/Header`` series."""
+    return cast("list[Header]", series.messages)
 
 
 def _norm(topic: str) -> str:
@@ -84,8 +154,9 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> dict[str,
     return {t: TopicSeries(t, types[t], np.asarray(times[t], dtype=np.int64), msgs[t]) for t in sorted(types)}
 
 
-def _stamp_ns(stamp: object) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)  # type: ignore[attr-defined]
+def stamp_ns(stamp: Stamp) -> int:
+    """A message stamp in [ns]."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def pose_series(series: TopicSeries) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -94,10 +165,10 @@ def pose_series(series: TopicSeries) -> tuple[np.ndarray, np.ndarray, np.ndarray
     stamps = np.empty(n, dtype=np.int64)
     pos = np.empty((n, 3))
     quat = np.empty((n, 4))
-    for i, m in enumerate(series.messages):
-        stamps[i] = _stamp_ns(m.header.stamp)  # type: ignore[attr-defined]
-        p = m.pose.position  # type: ignore[attr-defined]
-        q = m.pose.orientation  # type: ignore[attr-defined]
+    for i, m in enumerate(pose_messages(series)):
+        stamps[i] = stamp_ns(m.header.stamp)
+        p = m.pose.position
+        q = m.pose.orientation
         pos[i] = (p.x, p.y, p.z)
         quat[i] = (q.x, q.y, q.z, q.w)
     return stamps, pos, quat
@@ -115,13 +186,14 @@ def joint_series(
     if not series.messages:
         empty = np.empty((0, 0))
         return np.empty(0, dtype=np.int64), [], empty, empty.copy(), empty.copy()
-    names = list(series.messages[0].name)  # type: ignore[attr-defined]
-    n, k = len(series.messages), len(names)
+    messages = joint_state_messages(series)
+    names = list(messages[0].name)
+    n, k = len(messages), len(names)
     stamps = np.empty(n, dtype=np.int64)
     out = {key: np.full((n, k), np.nan) for key in ("position", "velocity", "effort")}
-    for i, m in enumerate(series.messages):
-        stamps[i] = _stamp_ns(m.header.stamp)  # type: ignore[attr-defined]
-        msg_names = list(m.name)  # type: ignore[attr-defined]
+    for i, m in enumerate(messages):
+        stamps[i] = stamp_ns(m.header.stamp)
+        msg_names = list(m.name)
         try:
             idx = [msg_names.index(j) for j in names]
         except ValueError as exc:

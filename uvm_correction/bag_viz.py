@@ -44,7 +44,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from uvm_correction.bag_io import joint_series, pose_series, read_bag
+from uvm_correction.bag_io import joint_series, pose_series, read_bag, vector3_messages
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.sensor_sync import slerp
@@ -190,8 +190,9 @@ def build_messages(bag: Path, frames: ArmFrames) -> Added:
         messages.append((int(log_ns), TF, bytes(data)))
     if DEVIATION in series:
         float64 = ts.types["std_msgs/msg/Float64"]
-        for log_ns, msg in zip(series[DEVIATION].log_times_ns, series[DEVIATION].messages, strict=True):
-            v = msg.vector  # type: ignore[attr-defined]
+        deviations = vector3_messages(series[DEVIATION])
+        for log_ns, msg in zip(series[DEVIATION].log_times_ns, deviations, strict=True):
+            v = msg.vector
             eps = float(np.sqrt(v.x * v.x + v.y * v.y + v.z * v.z))
             messages.append(
                 (int(log_ns), EPS, bytes(ts.serialize_cdr(float64(data=eps), "std_msgs/msg/Float64")))

@@ -137,8 +137,9 @@ def given_joints(
     params: ActuatorParameters | Sequence[ActuatorParameters] | None,
 ) -> tuple[ActuatorParameters, ...]:
     """:func:`per_joint` for as many joints as given (one set, or None for the default: one)."""
-    single = params is None or isinstance(params, ActuatorParameters)
-    return per_joint(params, 1 if single else len(params))  # type: ignore[arg-type]
+    if params is None or isinstance(params, ActuatorParameters):
+        return per_joint(params, 1)
+    return per_joint(params, len(params))
 
 
 def joint_array(params: Sequence[ActuatorParameters], name: str) -> FloatArray:

@@ -1031,7 +1031,8 @@ def _exp(x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64])
     if np.any(small):
         q = (0.5 * x, 0.5 * y, 0.5 * z, 1.0 - angle * angle / 8.0)
         norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        out = tuple(np.where(small, qi / norm, oi) for qi, oi in zip(q, out, strict=True))  # type: ignore[assignment]
+        qx, qy, qz, qw = (np.where(small, qi / norm, oi) for qi, oi in zip(q, out, strict=True))
+        out = (qx, qy, qz, qw)
     return out
 
 

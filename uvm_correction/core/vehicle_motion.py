@@ -31,7 +31,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import NamedTuple, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,7 +46,7 @@ AXES: tuple[str, ...] = ("x", "y", "z", "alpha", "beta", "gamma")
 _HALF_PI = 0.5 * math.pi
 
 
-def _is_number(value: object) -> bool:
+def _is_number(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
     if isinstance(value, bool | np.bool_):
         return False
     return isinstance(value, int | float | np.integer | np.floating)
@@ -273,7 +273,7 @@ def _known(mapping: Mapping[str, object], allowed: Sequence[str], path: str) -> 
 def _number(value: object, path: str) -> float:
     if not _is_number(value):
         raise ValueError(f"{path}: expected a number, got {type(value).__name__} {value!r}")
-    number = float(value)  # type: ignore[arg-type]
+    number = float(value)
     if not math.isfinite(number):
         raise ValueError(f"{path}: expected a finite number, got {value!r}")
     return number

@@ -37,7 +37,7 @@ import numpy as np
 import yaml
 
 from uvm_correction.accuracy_table import AccuracyRow, format_table
-from uvm_correction.bag_io import joint_series, pose_series, read_bag
+from uvm_correction.bag_io import TopicSeries, header_messages, joint_series, pose_series, read_bag, stamp_ns
 from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.metrics import point_deviation, summarize
 from uvm_correction.core.rotation import matrix_from_quaternion
@@ -124,8 +124,8 @@ def _interpolate(times: np.ndarray, sample_times: np.ndarray, values: np.ndarray
     return np.stack([np.interp(times, sample_times, values[:, i]) for i in range(values.shape[1])], -1)
 
 
-def _sorted_pose(series: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    stamps, positions, quaternions = pose_series(series)  # type: ignore[arg-type]
+def _sorted_pose(series: TopicSeries) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    stamps, positions, quaternions = pose_series(series)
     order = np.argsort(stamps, kind="stable")
     return stamps[order], positions[order], quaternions[order]
 
@@ -162,13 +162,13 @@ def _arm_columns(names: list[str], run_arm: RunArm, topic: str) -> list[int]:
 
 
 def rebuilt_effector(
-    joints: object, truth: object, scenario_path: str | None, run_arm: RunArm | None = None
+    joints: TopicSeries, truth: TopicSeries, scenario_path: str | None, run_arm: RunArm | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """(stamps [ns], Pk (N, 3)) from joint states (by name) and the bracketing ground-truth poses;
     the arm is ``run_arm``'s, else the scenario's."""
     if run_arm is None:
         run_arm = RunArm(load_arm(load_scenario(scenario_path)))
-    joint_ns, names, positions, _, _ = joint_series(joints)  # type: ignore[arg-type]
+    joint_ns, names, positions, _, _ = joint_series(joints)
     positions = positions[:, _arm_columns(names, run_arm, JOINTS_TOPIC)]
     truth_ns, truth_position, truth_quaternion = _sorted_pose(truth)
     keep = (joint_ns >= truth_ns[0]) & (joint_ns <= truth_ns[-1])
@@ -202,8 +202,7 @@ def load_run(
     target_ns, desired, _ = _sorted_pose(series[topics[TARGET_TOPIC]])
     announced = series.get(start_topic)
     if announced is not None and len(announced):
-        stamp = announced.messages[-1].stamp  # type: ignore[attr-defined]
-        start_ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+        start_ns = stamp_ns(header_messages(announced)[-1].stamp)
     else:
         moved = np.flatnonzero(np.linalg.norm(desired - desired[0], axis=1) > MOVE_THRESHOLD)
         if moved.size == 0:

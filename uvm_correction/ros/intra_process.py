@@ -137,7 +137,8 @@ def connect(nodes: Sequence[Node]) -> IntraProcessBus:
             node.destroy_subscription(subscription)
     for route in bus.routes.values():
         dds_publish = route.publisher.publish
-        # An instance attribute shadows Publisher.publish: the node's own calls now go through the bus.
+        # Instance attributes shadow Publisher.publish and get_subscription_count: the node's own calls
+        # now go through the bus. Replacing a method is deliberate here, hence the two ignores.
         route.publisher.publish = _bound_publish(bus, route, dds_publish)  # type: ignore[method-assign,assignment]
         route.dds_subscription_count = route.publisher.get_subscription_count
         route.publisher.get_subscription_count = _counting_in_process(route)  # type: ignore[method-assign]

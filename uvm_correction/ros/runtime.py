@@ -29,7 +29,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from typing import NoReturn
+from typing import NoReturn, Protocol
 
 import rclpy
 from rclpy.context import Context
@@ -174,9 +174,18 @@ def run_nodes(
     return code
 
 
-def request_shutdown(node: Node, exit_code: int = EXIT_OK) -> None:
+class EndingNode(Protocol):
+    """A node that may end its own process: it has ``exit_code`` (read by :func:`run_node`)."""
+
+    exit_code: int
+
+    @property
+    def context(self) -> Context: ...
+
+
+def request_shutdown(node: EndingNode, exit_code: int = EXIT_OK) -> None:
     """Let a node end its own process (e.g. replay at the end of the bag)."""
-    node.exit_code = exit_code  # type: ignore[attr-defined]
+    node.exit_code = exit_code
     node.context.try_shutdown()
 
 
