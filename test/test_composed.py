@@ -140,8 +140,9 @@ def test_whole_pipeline_in_one_process_tracks_and_stops_on_sigint(
         assert_file_rates(graph.started_lines())
         routes = [line for line in graph.output().splitlines() if "in-process:" in line]
         # cmt's three inputs, cmt -> ipk, ipk -> plant, the plant's truth and path inputs, fps's program
-        # start to nav_gyro_sim, the plant's joint_states to ipk (its measured joints)
-        assert len(routes) == (9 if intra_process else 0), routes
+        # start to nav_gyro_sim, the plant's joint_states to ipk (its measured joints), ipk's effector
+        # pose to cmt (for hold)
+        assert len(routes) == (10 if intra_process else 0), routes
     finally:
         graph.kill()
 
