@@ -77,7 +77,7 @@ def measure_hop(topic: str, type_name: str, rate: float, duration: float, log_di
         stdout_pipe=True,
     )
     try:
-        output, _ = publisher.popen.communicate(timeout=duration + 60.0)
+        output, _ = publisher.process.communicate(timeout=duration + 60.0)
         time.sleep(0.3)  # the last messages in flight
     finally:
         codes = stop([publisher, listener])

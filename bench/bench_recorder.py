@@ -136,7 +136,7 @@ def flood(executor: str, rate: float, duration: float, log_dir: Path) -> FloodRe
     )
     try:
         cpu0, t0 = cpu_seconds(recorder.pid), time.monotonic()
-        output, _ = publisher.popen.communicate(timeout=duration * 4 + 60.0)
+        output, _ = publisher.process.communicate(timeout=duration * 4 + 60.0)
         cpu1, t1 = cpu_seconds(recorder.pid), time.monotonic()
         time.sleep(1.0)  # let the recorder drain its queues
     finally:

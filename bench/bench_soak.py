@@ -39,18 +39,18 @@ import json
 import os
 import re
 import struct
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
+from common import cpu_seconds
 from graph import LAYOUTS  # the latency benchmarks' layouts: one process per node, or composed groups
 
-from uvm_correction.graph_run import stop_nodes
+from uvm_correction import graph_run
+from uvm_correction.ros.local_dds import default_domain, local_dds_env
 
 REPO = Path(__file__).resolve().parents[1]
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
@@ -91,14 +91,7 @@ LOAD: dict[str, float] = {}
 
 def child_env() -> dict[str, str]:
     """Localhost-only DDS, no static peers, a domain id of this run (101..200 unless one is set)."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env.setdefault("ROS_DOMAIN_ID", str(101 + os.getpid() % 100))
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env.setdefault("ROS_LOG_DIR", str(Path(tempfile.gettempdir()) / "uvm_correction_ros_log"))
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+    return local_dds_env(fallback_domain=default_domain(101), PYTHONUNBUFFERED="1")
 
 
 def write_params(path: Path, rate: float, duration: float) -> None:
@@ -112,10 +105,9 @@ def write_params(path: Path, rate: float, duration: float) -> None:
 
 
 @dataclass
-class NodeProcess:
-    name: str
-    process: subprocess.Popen[bytes]
-    log: Path
+class NodeProcess(graph_run.NodeProcess):
+    """A soaked process with its memory and CPU figures."""
+
     rss_kb: list[tuple[float, int]] = field(default_factory=list)
     """(time since the program's start [s], VmRSS [kB]) samples."""
     cpu_start: float = 0.0
@@ -139,15 +131,6 @@ def read_rss_kb(pid: int) -> int | None:
     return int(match.group(1)) if match else None
 
 
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of ``pid`` so far."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return float("nan")
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def start_node(
     name: str, params: Path, overrides: dict[str, str], log_dir: Path, group: tuple[str, ...] = ()
 ) -> NodeProcess:
@@ -159,12 +142,8 @@ def start_node(
     command += ["--ros-args", "--params-file", str(params)]
     for key, value in overrides.items():
         command += ["-p", f"{key}:={value}"]
-    log = log_dir / f"{name}.log"
-    with log.open("wb") as out:
-        process = subprocess.Popen(
-            command, stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=REPO, start_new_session=True
-        )
-    return NodeProcess(name, process, log)
+    started = graph_run.start_process(name, command, log_dir, env=child_env(), cwd=REPO)
+    return NodeProcess(started.name, started.process, started.log_path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -314,7 +293,7 @@ def run(args: argparse.Namespace, out: Path) -> tuple[list[NodeProcess], dict[st
             for node in nodes:
                 if node.process.poll() is not None:
                     code = node.process.returncode
-                    raise SystemExit(f"{node.name} exited early with code {code}; see {node.log}")
+                    raise SystemExit(f"{node.name} exited early with code {code}; see {node.log_path}")
             if time.time() >= next_sample:
                 t = time.time() - start_time
                 for node in nodes:
@@ -327,8 +306,8 @@ def run(args: argparse.Namespace, out: Path) -> tuple[list[NodeProcess], dict[st
             node.cpu_share = (cpu_seconds(node.process.pid) - node.cpu_start) / args.duration
     finally:
         # The recorder goes last, so that it sees every message.
-        codes = stop_nodes(nodes[1:], timeout=30.0)  # type: ignore[arg-type]
-        codes.update(stop_nodes(nodes[:1], timeout=120.0))  # type: ignore[arg-type]
+        codes = graph_run.stop_nodes(nodes[1:], timeout=30.0)
+        codes.update(graph_run.stop_nodes(nodes[:1], timeout=120.0))
     return nodes, codes, start_time
 
 
@@ -387,7 +366,7 @@ def report(
         print(f"\n{exc}")
         return results
     by_name = {name: n for n in nodes for name in n.name.split("+")}  # a composed process per node
-    received = recorder_counts(by_name["recorder"].log)
+    received = recorder_counts(by_name["recorder"].log_path)
     print(
         "\nmessages: published vs in the bag, the whole run and a steady window after warm-up "
         "(by header stamp, between two of the publisher's status messages); ~ = approximate"
@@ -400,7 +379,7 @@ def report(
     after_ns = int((t0 + args.warmup) * NS)
     for node, topics in COUNTED.items():
         exact = node in EXACT
-        published: dict[str, int] = published_totals(by_name[node].log) if exact else {}
+        published: dict[str, int] = published_totals(by_name[node].log_path) if exact else {}
         if not exact and facts.status.get(node):
             last = facts.status[node][-1][1]
             published = {t: int(last[k]) for t, k in topics.items() if k in last}

@@ -81,8 +81,8 @@ def one_run(
         # The benchmark's own fixed windows: it measures, it does not wait for a state.
         watch.spin_for(settle)
         for proc in procs:
-            if proc.popen.poll() is not None:
-                raise SystemExit(f"{proc.name} exited early; see {proc.log}")
+            if proc.process.poll() is not None:
+                raise SystemExit(f"{proc.name} exited early; see {proc.log_path}")
         if markers_rate > 0.0:
             watch.wait(
                 lambda: _markers_cpu(watch) is not None,

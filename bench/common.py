@@ -14,7 +14,6 @@ from __future__ import annotations
 import itertools
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from uvm_correction.graph_run import NodeProcess, start_process, stop_nodes
+from uvm_correction.ros.local_dds import local_dds_env, use_local_dds
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
@@ -39,9 +41,9 @@ CLK_TCK = os.sysconf("SC_CLK_TCK")
 NAMESPACE_PREFIX = "/uvm_bench_"
 _run_index = itertools.count()
 
-# Belt and braces: nothing here starts rclpy, but any import of it would see these.
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_STATIC_PEERS", None)
+# Belt and braces: nothing here starts rclpy, but any import of it would see these. The domain is
+# each run's own (ros_env), so none is chosen here.
+use_local_dds(pick_domain=False)
 
 
 def domain_id() -> int:
@@ -67,12 +69,7 @@ def without_namespace(topic: str) -> str:
 
 def ros_env(domain: int, **extra: str) -> dict[str, str]:
     """Environment of a child that starts rclpy: localhost-only DDS, ``domain``, the colcon install first."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env["ROS_DOMAIN_ID"] = str(domain)
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env.setdefault("ROS_LOG_DIR", str(Path(tempfile.gettempdir()) / "uvm_correction_ros_log"))
+    env = local_dds_env(domain=domain)
     site = PREFIX / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(PREFIX), *filter(None, [env.get("AMENT_PREFIX_PATH")])])
     env["PYTHONPATH"] = os.pathsep.join([str(site), *filter(None, [env.get("PYTHONPATH")])])
@@ -108,56 +105,29 @@ def build() -> None:
     subprocess.run(["bash", str(script)], check=True, cwd=REPO, stdout=subprocess.DEVNULL)
 
 
-@dataclass
-class Proc:
-    """A started child process and its log."""
-
-    name: str
-    popen: subprocess.Popen[bytes]
-    log: Path
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
+Proc = NodeProcess
+"""A started child process and its log (``name``, ``process``, ``log_path``, ``pid``)."""
 
 
 def start(
     name: str, command: list[str], env: dict[str, str], log_dir: Path, *, stdout_pipe: bool = False
 ) -> Proc:
-    """Start ``command`` in its own session; stderr (and stdout unless piped) go to ``log_dir/<name>.log``."""
-    log_dir.mkdir(parents=True, exist_ok=True)
-    log = log_dir / f"{name}.log"
-    with log.open("wb") as out:
-        popen = subprocess.Popen(
-            command,
-            env=env,
-            cwd=REPO,
-            stdout=subprocess.PIPE if stdout_pipe else out,
-            stderr=out,
-            start_new_session=True,
-        )
-    return Proc(name, popen, log)
+    """:func:`~uvm_correction.graph_run.start_process` in the repository's folder."""
+    return start_process(name, command, log_dir, env=env, cwd=REPO, stdout_pipe=stdout_pipe)
 
 
 def stop(procs: list[Proc], timeout: float = 15.0) -> dict[str, int]:
-    """SIGINT each process, wait for all of them (SIGKILL after ``timeout`` s); the exit codes."""
-    for proc in procs:
-        if proc.popen.poll() is None:
-            proc.popen.send_signal(signal.SIGINT)
-    codes: dict[str, int] = {}
-    deadline = time.monotonic() + timeout
-    for proc in procs:
-        try:
-            codes[proc.name] = proc.popen.wait(max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            proc.popen.kill()
-            codes[proc.name] = proc.popen.wait()
-    return codes
+    """:func:`~uvm_correction.graph_run.stop_nodes` with the benchmarks' longer grace time."""
+    return stop_nodes(procs, timeout)
 
 
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU time [s] of process ``pid`` so far (``/proc/<pid>/stat`` utime + stime)."""
-    text = Path(f"/proc/{pid}/stat").read_text()
+    """User + system CPU time [s] of process ``pid`` so far (``/proc/<pid>/stat`` utime + stime);
+    NaN once the process is gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return float("nan")
     fields = text[text.rindex(")") + 2 :].split()  # after "pid (comm) ": fields start at 3 (state)
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 

@@ -228,14 +228,14 @@ def run_graph(config: GraphConfig, log_dir: Path) -> GraphResult:
         stdout_pipe=True,
     )
     seen: dict[str, float] = {}
-    assert probe.popen.stdout is not None
-    threading.Thread(target=_watch, args=(probe.popen.stdout, seen), daemon=True).start()
+    assert probe.process.stdout is not None
+    threading.Thread(target=_watch, args=(probe.process.stdout, seen), daemon=True).start()
     graph = _start_graph(config, params, ns, env, log_dir)
     procs = [*graph, probe]
     try:
         deadline = time.time() + 40.0
         while not (COMMAND in seen and PLANT_STATE in seen) and time.time() < deadline:
-            if any(p.popen.poll() is not None for p in procs):
+            if any(p.process.poll() is not None for p in procs):
                 raise RuntimeError(f"{config.label}: a process exited early; logs in {log_dir}")
             time.sleep(0.05)
         if not (COMMAND in seen and PLANT_STATE in seen):

@@ -3,23 +3,20 @@
 from __future__ import annotations
 
 import os
-import tempfile
-
-# Set before any test imports rclpy: Fast DDS reads these at rclpy.init().
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.pop("ROS_STATIC_PEERS", None)
-os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-os.environ.setdefault("ROS_LOG_DIR", os.path.join(tempfile.gettempdir(), "uvm_correction_test_ros_log"))
-os.environ.setdefault("MPLBACKEND", "Agg")
-
-
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+
+from uvm_correction.ros.local_dds import default_domain, use_local_dds
+
+# Set before any test imports rclpy: Fast DDS reads these at rclpy.init().
+TEST_ROS_LOG_DIR = Path(tempfile.gettempdir()) / "uvm_correction_test_ros_log"
+use_local_dds(domain=default_domain(), log_dir=str(TEST_ROS_LOG_DIR))
+os.environ.setdefault("MPLBACKEND", "Agg")
 
 ROOT = Path(__file__).resolve().parents[1]
 

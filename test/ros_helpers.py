@@ -8,8 +8,9 @@ state) and spins with deadline loops instead of sleeps::
         executor = make_executor(ctx, node)
         assert spin_until(executor, lambda: len(received) >= 10, timeout=5.0)
 
-DDS stays on this machine: ``test/conftest.py`` sets ROS_AUTOMATIC_DISCOVERY_RANGE,
-unsets ROS_STATIC_PEERS and picks a ROS_DOMAIN_ID before rclpy is imported.
+DDS stays on this machine: ``test/conftest.py`` applies
+:func:`uvm_correction.ros.local_dds.use_local_dds` (localhost discovery, no static
+peers, a ROS_DOMAIN_ID of the session) before rclpy is imported.
 :func:`subprocess_env` returns the same settings for child processes.
 """
 
@@ -27,6 +28,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
+from uvm_correction.ros.local_dds import local_dds_env
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -99,10 +102,7 @@ def wait_for_publishers(
 
 def subprocess_env(**extra: str) -> dict[str, str]:
     """Environment for a child ROS process: localhost-only DDS, same domain, repo on PYTHONPATH."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env.setdefault("ROS_DOMAIN_ID", "0")
+    env = local_dds_env(fallback_domain=0)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])])
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)

@@ -76,9 +76,15 @@ def find_executable(executable: str, package: str = PACKAGE) -> Path:
 
 @dataclass
 class NodeProcess:
+    """A started child process and its log (:func:`start_process`)."""
+
     name: str
     process: subprocess.Popen[bytes]
     log_path: Path
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
 
 
 NICENESS = -10
@@ -129,26 +135,36 @@ def start_node(
         command += ["-r", f"{name}:={target}"]
     if namespace:
         command += ["-r", f"__ns:={namespace}"]
-    log_dir.mkdir(parents=True, exist_ok=True)
-    log_path = log_dir / f"{executable}.log"
-    with log_path.open("wb") as log:
-        process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    return NodeProcess(executable, process, log_path)
+    return start_process(executable, command, log_dir)
 
 
-def start_process(name: str, command: Sequence[str], log_dir: Path) -> NodeProcess:
-    """Start a process that is not one of this package's nodes, logging to ``log_dir/<name>.log``."""
+def start_process(
+    name: str,
+    command: Sequence[str],
+    log_dir: Path,
+    *,
+    env: dict[str, str] | None = None,
+    cwd: Path | None = None,
+    stdout_pipe: bool = False,
+) -> NodeProcess:
+    """Start ``command`` in a session of its own; stderr (and stdout unless ``stdout_pipe``) go to
+    ``log_dir/<name>.log``. ``env`` None: this process's environment."""
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / f"{name}.log"
     with log_path.open("wb") as log:
         process = subprocess.Popen(
-            list(command), stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+            list(command),
+            env=env,
+            cwd=cwd,
+            stdout=subprocess.PIPE if stdout_pipe else log,
+            stderr=log,
+            start_new_session=True,
         )
     return NodeProcess(name, process, log_path)
 
 
-def stop_nodes(nodes: list[NodeProcess], timeout: float = 10.0) -> dict[str, int]:
-    """SIGINT every node, wait for it, and return the exit codes."""
+def stop_nodes(nodes: Sequence[NodeProcess], timeout: float = 10.0) -> dict[str, int]:
+    """SIGINT every process, wait for all of them (SIGKILL after ``timeout`` s); the exit codes."""
     for node in nodes:
         if node.process.poll() is None:
             node.process.send_signal(signal.SIGINT)

@@ -412,11 +412,6 @@ class Recorder(Node):
         """Messages received per topic."""
         return dict(self._received)
 
-    @property
-    def written_counts(self) -> dict[str, int]:
-        """Messages handed to the bag writer per topic (on disk once the bag is closed)."""
-        return dict(self._written)
-
     def close_bag(self) -> dict[str, tuple[int, int]]:
         """Stop recording and close the bag (idempotent); return ``{topic: (received, written)}``."""
         writer = self._writer

@@ -513,12 +513,6 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
 
 
-def bad_fields_text(msg: object) -> str:
-    """``"field=value, ..."`` for every non-finite numeric field of ``msg`` ("" if none)."""
-    fields = msg_fields(msg)
-    return ", ".join(f"{name}={fields[name]}" for name in non_finite_fields(fields))
-
-
 def worse_level(a: bytes, b: bytes) -> bytes:
     """The worse of two ``DiagnosticStatus`` levels; STALE (3) counts worst, as its value says."""
     return a if ord(a) >= ord(b) else b

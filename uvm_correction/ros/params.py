@@ -324,11 +324,3 @@ def unknown_overrides(
         )
     return messages
 
-
-def describe(specs: Sequence[ParameterSpec]) -> str:
-    """Human-readable table of ``specs`` (for --help texts and docs)."""
-    lines = []
-    for s in specs:
-        ro = " (read-only)" if s.read_only else ""
-        lines.append(f"{s.name} [{s.kind}] = {s.default!r}{ro}: {s.description}; {_range_text(s)}")
-    return "\n".join(lines)
