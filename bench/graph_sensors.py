@@ -23,8 +23,7 @@ from common import PYTHON, REPO, build, domain_id, ros_env
 
 from uvm_correction.bag_io import pose_series, read_bag
 from uvm_correction.core.correction import correct
-from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.sensor_sync import slerp
+from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.nodes.report import load_run
 
 PARAMS = REPO / "config" / "paper_graph.yaml"

@@ -46,8 +46,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from uvm_correction.bag_io import joint_series, pose_series, read_bag
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
-from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.sensor_sync import slerp
+from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.core.viz_scene import arm_tree
 from uvm_correction.paths import config_file
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters

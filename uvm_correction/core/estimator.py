@@ -986,7 +986,7 @@ class VehicleEstimator:
         for i in range(3):
             position[rows, i] = c[i] + c[3 + i] * tau + (c[22 + i] - c[6 + i]) * h
         turn = [(c[16 + i] - c[13 + i]) * since + c[19 + i] * hs for i in range(3)]
-        q = _normalised(_product((c[9], c[10], c[11], c[12]), _exp(*turn)))
+        q = _normalised(quaternion_product((c[9], c[10], c[11], c[12]), _exp(*turn)))
         w = self._blend_w
         if w != 0.0:
             bt = (t - c[27]) * 1e-9
@@ -995,7 +995,7 @@ class VehicleEstimator:
             for i in range(3):
                 position[rows, i] += (o[i] + (o[3 + i] + w * o[i]) * bt) * decay
             blend = [(o[6 + i] + (o[9 + i] + w * o[6 + i]) * bt) * decay for i in range(3)]
-            q = _normalised(_product(q, _exp(*blend)))
+            q = _normalised(quaternion_product(q, _exp(*blend)))
         for i in range(4):
             quaternion[rows, i] = q[i]
 
@@ -1033,18 +1033,6 @@ def _exp(x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64])
         norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
         out = tuple(np.where(small, qi / norm, oi) for qi, oi in zip(q, out, strict=True))  # type: ignore[assignment]
     return out
-
-
-def _product(a: _Columns, b: _Columns) -> _Columns:
-    """:func:`quaternion_product` per element."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
 
 
 def _normalised(q: _Columns) -> _Columns:

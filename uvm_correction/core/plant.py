@@ -115,7 +115,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator, per_joint
 from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter, clamp
-from uvm_correction.core.sensor_sync import slerp
+from uvm_correction.core.pose_at import Policy, bracket
+from uvm_correction.core.rotation import slerp
 
 FloatArray = NDArray[np.float64]
 
@@ -589,14 +590,8 @@ class _StepConstants(NamedTuple):
 
 def _bracket(times: deque[float], time: float, max_extrapolation: float) -> tuple[int, int, float]:
     """Indices (i, j) and fraction f with value(time) = v_i + f (v_j - v_i) (see :class:`PointHistory`)."""
-    n = len(times)
-    if n == 1 or time <= times[0]:
-        return 0, 0, 0.0
-    if time >= times[-1]:
-        ahead = min(time - times[-1], max_extrapolation)
-        return n - 2, n - 1, 1.0 + ahead / (times[-1] - times[-2])
-    j = next(i for i in range(1, n) if times[i] >= time)
-    return j - 1, j, (time - times[j - 1]) / (times[j] - times[j - 1])
+    found = bracket(times, time, max_extrapolation, Policy.CLAMP)
+    return found.i, found.j, found.fraction
 
 
 class PointHistory:

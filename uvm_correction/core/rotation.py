@@ -140,6 +140,53 @@ def canonical_quaternion(quaternion: ArrayLike) -> FloatArray:
     return np.where(q[..., 3:4] < 0.0, -q, q)
 
 
+_NLERP_DOT = 1.0 - 1e-12
+"""Above this |q0 . q1| slerp falls back to normalised linear interpolation (identical to rounding)."""
+
+
+def slerp(q0: ArrayLike, q1: ArrayLike, fraction: float) -> FloatArray:
+    """Shortest-arc spherical interpolation of (x, y, z, w) quaternions, ``w >= 0`` result.
+
+    ``fraction`` 0 gives q0, 1 gives q1 (as rotations); values outside [0, 1]
+    extrapolate along the same great circle.
+    """
+    a = np.asarray(q0, dtype=float)
+    b = np.asarray(q1, dtype=float)
+    a = a / np.linalg.norm(a)
+    b = b / np.linalg.norm(b)
+    dot = float(np.dot(a, b))
+    if dot < 0.0:
+        b, dot = -b, -dot
+    if dot > _NLERP_DOT:
+        q = a + fraction * (b - a)
+    else:
+        theta = math.acos(min(1.0, dot))
+        s = math.sin(theta)
+        q = (math.sin((1.0 - fraction) * theta) / s) * a + (math.sin(fraction * theta) / s) * b
+    return canonical_quaternion(q / np.linalg.norm(q))
+
+
+def quaternion_from_rotation_vector(rotation_vector: ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of a rotation by ``|v|`` [rad] about ``v / |v|``."""
+    v = np.asarray(rotation_vector, dtype=float)
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        q = np.array([0.5 * v[0], 0.5 * v[1], 0.5 * v[2], 1.0])
+        return q / np.linalg.norm(q)
+    axis = v / angle
+    half = 0.5 * angle
+    return np.array([*(math.sin(half) * axis), math.cos(half)])
+
+
+def integrate_body_rate(
+    quaternion: ArrayLike, angular_velocity_body: ArrayLike, duration: float
+) -> FloatArray:
+    """Attitude after ``duration`` [s] at a constant body rate [rad/s]: ``q * exp(omega dt / 2)``."""
+    step = quaternion_from_rotation_vector(np.asarray(angular_velocity_body, dtype=float) * duration)
+    q = quaternion_multiply(np.asarray(quaternion, dtype=float), step)
+    return canonical_quaternion(q / np.linalg.norm(q))
+
+
 def quaternion_from_angles(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:
     """Unit quaternion (x, y, z, w) of eq. (4): ``qz(beta) * qx(alpha) * qy(gamma)``.
 
@@ -262,8 +309,9 @@ Quaternion4 = tuple[float, float, float, float]
 """A unit quaternion (x, y, z, w) as plain floats."""
 
 
-def quaternion_product(a: Quaternion4, b: Quaternion4) -> Quaternion4:
-    """Hamilton product ``a * b`` of two (x, y, z, w) tuples (:func:`quaternion_multiply` on floats)."""
+def quaternion_product(a: tuple[_F, _F, _F, _F], b: tuple[_F, _F, _F, _F]) -> tuple[_F, _F, _F, _F]:
+    """Hamilton product ``a * b`` of two (x, y, z, w) tuples (:func:`quaternion_multiply` on floats,
+    or per element on tuples of equal-shape arrays)."""
     ax, ay, az, aw = a
     bx, by, bz, bw = b
     return (

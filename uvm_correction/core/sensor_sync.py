@@ -50,7 +50,11 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion, quaternion_multiply
+from uvm_correction.core.pose_at import Policy, Where, bracket
+from uvm_correction.core.rotation import integrate_body_rate, matrix_from_quaternion, slerp
+from uvm_correction.core.rotation import (  # re-exported: the quaternion helpers' old home
+    quaternion_from_rotation_vector as quaternion_from_rotation_vector,
+)
 from uvm_correction.core.stamp_check import seconds_text
 
 FloatArray = NDArray[np.float64]
@@ -62,9 +66,6 @@ QUATERNION_NORM_TOLERANCE = 0.01
 
 QUATERNION_UNIT_TOLERANCE = 1e-6
 """Below this ``| |q| - 1 |`` a quaternion counts as unit: rounding (float32 sources), not a repair."""
-
-_NLERP_DOT = 1.0 - 1e-12
-"""Above this |q0 . q1| slerp falls back to normalised linear interpolation (identical to rounding)."""
 
 
 class SampleMode(Enum):
@@ -153,51 +154,8 @@ class SyncResult:
 
 
 # --------------------------------------------------------------------------------------------
-# Quaternion helpers.
+# Quaternion checks (the interpolation helpers are in rotation.py).
 # --------------------------------------------------------------------------------------------
-
-
-def slerp(q0: ArrayLike, q1: ArrayLike, fraction: float) -> FloatArray:
-    """Shortest-arc spherical interpolation of (x, y, z, w) quaternions, ``w >= 0`` result.
-
-    ``fraction`` 0 gives q0, 1 gives q1 (as rotations); values outside [0, 1]
-    extrapolate along the same great circle.
-    """
-    a = np.asarray(q0, dtype=float)
-    b = np.asarray(q1, dtype=float)
-    a = a / np.linalg.norm(a)
-    b = b / np.linalg.norm(b)
-    dot = float(np.dot(a, b))
-    if dot < 0.0:
-        b, dot = -b, -dot
-    if dot > _NLERP_DOT:
-        q = a + fraction * (b - a)
-    else:
-        theta = math.acos(min(1.0, dot))
-        s = math.sin(theta)
-        q = (math.sin((1.0 - fraction) * theta) / s) * a + (math.sin(fraction * theta) / s) * b
-    return canonical_quaternion(q / np.linalg.norm(q))
-
-
-def quaternion_from_rotation_vector(rotation_vector: ArrayLike) -> FloatArray:
-    """Unit quaternion (x, y, z, w) of a rotation by ``|v|`` [rad] about ``v / |v|``."""
-    v = np.asarray(rotation_vector, dtype=float)
-    angle = float(np.linalg.norm(v))
-    if angle < 1e-12:
-        q = np.array([0.5 * v[0], 0.5 * v[1], 0.5 * v[2], 1.0])
-        return q / np.linalg.norm(q)
-    axis = v / angle
-    half = 0.5 * angle
-    return np.array([*(math.sin(half) * axis), math.cos(half)])
-
-
-def integrate_body_rate(
-    quaternion: ArrayLike, angular_velocity_body: ArrayLike, duration: float
-) -> FloatArray:
-    """Attitude after ``duration`` [s] at a constant body rate [rad/s]: ``q * exp(omega dt / 2)``."""
-    step = quaternion_from_rotation_vector(np.asarray(angular_velocity_body, dtype=float) * duration)
-    q = quaternion_multiply(np.asarray(quaternion, dtype=float), step)
-    return canonical_quaternion(q / np.linalg.norm(q))
 
 
 def check_quaternion(quaternion: ArrayLike, tolerance: float = QUATERNION_NORM_TOLERANCE) -> str:
@@ -344,10 +302,8 @@ class _Channel:
                     age,
                 ),
             )
-        i = bisect.bisect_left(self.stamps, stamp_ns)
-        if i < len(self.stamps) and self.stamps[i] == stamp_ns:
-            return "exact", i, None
-        if i == 0:
+        found = bracket(self.stamps, stamp_ns, max_extrapolation_ns, Policy.REFUSE)
+        if found.where is Where.BEFORE:
             return (
                 "",
                 -1,
@@ -359,9 +315,7 @@ class _Channel:
                     age,
                 ),
             )
-        if i < len(self.stamps):
-            return "between", i, None
-        if stamp_ns - newest > max_extrapolation_ns:
+        if found.where is Where.BEYOND:
             return (
                 "",
                 -1,
@@ -373,7 +327,8 @@ class _Channel:
                     age,
                 ),
             )
-        return "after", i, None
+        where = {Where.EXACT: "exact", Where.BETWEEN: "between", Where.AFTER: "after"}[found.where]
+        return where, found.j, None
 
 
 class SensorSync:

@@ -40,6 +40,7 @@ from uvm_correction.accuracy_table import AccuracyRow, format_table
 from uvm_correction.bag_io import joint_series, pose_series, read_bag
 from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.metrics import point_deviation, summarize
+from uvm_correction.core.pose_at import Policy, interpolate_columns, poses_at
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import ScenarioError, load_scenario
 from uvm_correction.core.serial_arm import SerialArm
@@ -120,10 +121,6 @@ def _topic(namespace: str, name: str) -> str:
     return f"/{namespace.strip('/')}/{name}" if namespace.strip("/") else f"/{name}"
 
 
-def _interpolate(times: np.ndarray, sample_times: np.ndarray, values: np.ndarray) -> np.ndarray:
-    return np.stack([np.interp(times, sample_times, values[:, i]) for i in range(values.shape[1])], -1)
-
-
 def _sorted_pose(series: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     stamps, positions, quaternions = pose_series(series)  # type: ignore[arg-type]
     order = np.argsort(stamps, kind="stable")
@@ -173,14 +170,7 @@ def rebuilt_effector(
     truth_ns, truth_position, truth_quaternion = _sorted_pose(truth)
     keep = (joint_ns >= truth_ns[0]) & (joint_ns <= truth_ns[-1])
     joint_ns, positions = joint_ns[keep], positions[keep]
-    # Signs of successive quaternions aligned so that component-wise interpolation is the short way.
-    aligned = truth_quaternion.copy()
-    for i in range(1, len(aligned)):
-        if np.dot(aligned[i], aligned[i - 1]) < 0.0:
-            aligned[i] = -aligned[i]
-    quaternion = _interpolate(joint_ns.astype(float), truth_ns.astype(float), aligned)
-    quaternion /= np.linalg.norm(quaternion, axis=1, keepdims=True)
-    vehicle = _interpolate(joint_ns.astype(float), truth_ns.astype(float), truth_position)
+    vehicle, quaternion = poses_at(joint_ns, truth_ns, truth_position, truth_quaternion, Policy.NLERP)
     effector = uncorrect(run_arm.arm.forward_many(positions), vehicle, matrix_from_quaternion(quaternion))
     return joint_ns, effector
 
@@ -224,7 +214,7 @@ def load_run(
     inside = on_program(effector_ns)
     relative = (effector_ns[inside] - start_ns) * 1e-9
     effector = effector[inside]
-    desired_at = _interpolate(relative, target_t, desired)
+    desired_at = interpolate_columns(relative, target_t, desired)
     path_error, _ = scenario.trajectory().distance_to_path(effector, desired_at[:, 1])
     live_error = np.empty(0)
     live = series.get(topics[EFFECTOR_TOPIC])
@@ -232,7 +222,8 @@ def load_run(
         live_ns, live_effector, _ = _sorted_pose(live)
         live_inside = on_program(live_ns)
         live_t = (live_ns[live_inside] - start_ns) * 1e-9
-        live_error = point_deviation(live_effector[live_inside], _interpolate(live_t, target_t, desired))
+        live_desired = interpolate_columns(live_t, target_t, desired)
+        live_error = point_deviation(live_effector[live_inside], live_desired)
     return BagRun(
         label,
         relative,
