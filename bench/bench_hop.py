@@ -19,7 +19,19 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from common import PYTHON, Stats, domain_id, log_root, namespace, ros_env, start, stats, stop, write_json
+from common import (
+    PYTHON,
+    Stats,
+    domain_id,
+    log_root,
+    namespace,
+    ros_env,
+    start,
+    start_probe,
+    stats,
+    stop,
+    write_json,
+)
 from probe import load_listen
 
 HOPS = (
@@ -47,35 +59,17 @@ class HopResult:
 def measure_hop(topic: str, type_name: str, rate: float, duration: float, log_dir: Path) -> HopResult:
     """One publisher and one subscriber process on ``topic`` at ``rate`` Hz for ``duration`` s."""
     env = ros_env(domain_id())
-    ns = ["--namespace", namespace()]
+    ns = namespace()
     name = topic.replace("/", "_")
     out = log_dir / f"hop_{name}.npz"
     listener = start(
         f"hop_listen_{name}",
-        [PYTHON, "bench/probe.py", *ns, "listen", f"{topic}:{type_name}", "--out", str(out)],
+        [PYTHON, "bench/probe.py", "--namespace", ns, "listen", f"{topic}:{type_name}", "--out", str(out)],
         env,
         log_dir,
     )
-    publisher = start(
-        f"hop_publish_{name}",
-        [
-            PYTHON,
-            "bench/probe.py",
-            *ns,
-            "publish",
-            "--topic",
-            topic,
-            "--type",
-            type_name,
-            "--rate",
-            str(rate),
-            "--duration",
-            str(duration),
-        ],
-        env,
-        log_dir,
-        stdout_pipe=True,
-    )
+    publish = ["publish", "--topic", topic, "--type", type_name]
+    publisher = start_probe(f"hop_publish_{name}", ns, publish, rate, duration, env, log_dir)
     try:
         output, _ = publisher.process.communicate(timeout=duration + 60.0)
         time.sleep(0.3)  # the last messages in flight

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from common import (
-    PYTHON,
     cpu_seconds,
     domain_id,
     executable,
@@ -38,6 +37,7 @@ from common import (
     namespace,
     ros_env,
     start,
+    start_probe,
     stop,
     without_namespace,
     write_json,
@@ -117,23 +117,7 @@ def flood(executor: str, rate: float, duration: float, log_dir: Path) -> FloodRe
         env,
         log_dir,
     )
-    publisher = start(
-        f"flood_{executor}_{rate:.0f}",
-        [
-            PYTHON,
-            "bench/probe.py",
-            "--namespace",
-            ns,
-            "flood",
-            "--rate",
-            str(rate),
-            "--duration",
-            str(duration),
-        ],
-        env,
-        log_dir,
-        stdout_pipe=True,
-    )
+    publisher = start_probe(f"flood_{executor}_{rate:.0f}", ns, ["flood"], rate, duration, env, log_dir)
     try:
         cpu0, t0 = cpu_seconds(recorder.pid), time.monotonic()
         output, _ = publisher.process.communicate(timeout=duration * 4 + 60.0)

@@ -116,6 +116,15 @@ def start(
     return start_process(name, command, log_dir, env=env, cwd=REPO, stdout_pipe=stdout_pipe)
 
 
+def start_probe(
+    name: str, ns: str, command: list[str], rate: float, duration: float, env: dict[str, str], log_dir: Path
+) -> Proc:
+    """``bench/probe.py --namespace <ns> <command> --rate <rate> --duration <duration>``, its stdout (the
+    JSON report on its last line) piped."""
+    probe = [PYTHON, "bench/probe.py", "--namespace", ns, *command, "--rate", str(rate)]
+    return start(name, [*probe, "--duration", str(duration)], env, log_dir, stdout_pipe=True)
+
+
 def stop(procs: list[Proc], timeout: float = 15.0) -> dict[str, int]:
     """:func:`~uvm_correction.graph_run.stop_nodes` with the benchmarks' longer grace time."""
     return stop_nodes(procs, timeout)

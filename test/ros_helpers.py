@@ -82,22 +82,20 @@ def wait_for_subscribers(
     executor: SingleThreadedExecutor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every publisher has >= ``count`` matched subscriptions."""
-    return spin_until(
-        executor,
-        lambda: all(p.get_subscription_count() >= count for p in publishers),  # type: ignore[attr-defined]
-        timeout,
-    )
+    return _wait_for_matches(executor, publishers, "get_subscription_count", count, timeout)
 
 
 def wait_for_publishers(
     executor: SingleThreadedExecutor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every subscription has >= ``count`` matched publishers."""
-    return spin_until(
-        executor,
-        lambda: all(s.get_publisher_count() >= count for s in subscriptions),  # type: ignore[attr-defined]
-        timeout,
-    )
+    return _wait_for_matches(executor, subscriptions, "get_publisher_count", count, timeout)
+
+
+def _wait_for_matches(
+    executor: SingleThreadedExecutor, endpoints: Sequence[object], counter: str, count: int, timeout: float
+) -> bool:
+    return spin_until(executor, lambda: all(getattr(e, counter)() >= count for e in endpoints), timeout)
 
 
 def subprocess_env(**extra: str) -> dict[str, str]:

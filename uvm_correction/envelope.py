@@ -17,7 +17,6 @@ chosen). Prints a table, writes ``--json`` (a list, one object per cell: ``ampli
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -25,10 +24,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from uvm_correction import offline_sim
 from uvm_correction.core.arm_description import ArmDescriptionError
 from uvm_correction.core.envelope import ENGINES, CellResult, default_workers, jonswap_motion, sweep
-from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
-from uvm_correction.core.sensor_model import SensorParameterError, load_sensor_preset
+from uvm_correction.core.scenario import Scenario, ScenarioError
 
 
 def _scales(text: str) -> list[float]:
@@ -82,20 +81,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def scenario_for(args: argparse.Namespace) -> Scenario:
-    """The scenario file with the command line's sensors and sea applied."""
-    scenario = load_scenario(args.scenario)
-    measurement = scenario.measurement
-    try:
-        if args.sensors is not None:
-            measurement = MeasurementModel.from_sensors(
-                load_sensor_preset(args.sensors), preset=str(args.sensors), estimator=True
-            )
-        if args.seed is not None:
-            measurement = dataclasses.replace(measurement, seed=args.seed)
-            measurement.sensor_parameters()
-    except SensorParameterError as error:
-        raise ScenarioError(str(error)) from None
-    scenario = scenario.with_changes(measurement=measurement)
+    """The scenario file with the command line's sensors (as offline_sim's) and sea applied."""
+    scenario = offline_sim.scenario_for(args)
     if args.sea == "jonswap":
         try:
             motion = jonswap_motion(

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 MM = 1000.0
@@ -31,10 +32,7 @@ def plot_effector(
     axes[3].set_xlabel("t [s]")
     axes[3].grid(alpha=0.3)
     figure.suptitle(title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_deviation_comparison(
@@ -53,10 +51,7 @@ def plot_deviation_comparison(
         axis.grid(alpha=0.3, which="both")
         axis.legend(loc="upper right", fontsize=8)
     figure.suptitle(title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_joints(
@@ -92,10 +87,7 @@ def plot_joints(
         axis.set_xlabel("t [s]")
     figure.suptitle(f"{title} (dashed: limits)")
     figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_vehicle_estimate(
@@ -124,6 +116,11 @@ def plot_vehicle_estimate(
     for axis in axes[3:]:
         axis.grid(alpha=0.3)
     figure.suptitle(title)
+    return _save(figure, path)
+
+
+def _save(figure: Figure, path: Path) -> Path:
+    """Write ``figure`` to ``path`` (its folder made if needed) and free it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     plt.close(figure)

@@ -435,14 +435,18 @@ class SensorSync:
 
     # -- output -------------------------------------------------------------------------------
 
+    def _locate(self, ch: _Channel, stamp_ns: int) -> tuple[str, int, float, ChannelResult | None]:
+        """:meth:`_Channel.locate` with this buffer's bounds, and the age [s] of the newest sample."""
+        where, i, failure = ch.locate(int(stamp_ns), self._max_extrapolation_ns, self._timeout_ns)
+        age = ch.age_s(stamp_ns)
+        return where, i, math.nan if age is None else age, failure
+
     def position_at(self, stamp_ns: int) -> ChannelResult:
         """Pc at ``stamp_ns``: exact, interpolated, extrapolated, or a failure."""
         ch = self._position
-        where, i, failure = ch.locate(int(stamp_ns), self._max_extrapolation_ns, self._timeout_ns)
+        where, i, age, failure = self._locate(ch, stamp_ns)
         if failure is not None:
             return failure
-        age = ch.age_s(stamp_ns)
-        assert age is not None
         if where == "exact":
             return ChannelResult(SampleMode.EXACT, None, "", age, (ch.rows[i][0].copy(),))
         if where == "between":
@@ -462,11 +466,9 @@ class SensorSync:
     def attitude_at(self, stamp_ns: int) -> ChannelResult:
         """(quaternion, body rate) at ``stamp_ns``: exact, slerp, integrated, or a failure."""
         ch = self._attitude
-        where, i, failure = ch.locate(int(stamp_ns), self._max_extrapolation_ns, self._timeout_ns)
+        where, i, age, failure = self._locate(ch, stamp_ns)
         if failure is not None:
             return failure
-        age = ch.age_s(stamp_ns)
-        assert age is not None
         if where == "exact":
             q, w = ch.rows[i]
             return ChannelResult(SampleMode.EXACT, None, "", age, (q.copy(), w.copy()))

@@ -265,25 +265,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv if argv is not None else sys.argv[1:])
     try:
         run_arm = arm_of_params_file(args.params_file) if args.params_file is not None else None
+        bags = [(args.corrected, "graph, corrected"), (args.uncorrected, "graph, uncorrected")]
         runs = [
-            load_run(
-                args.corrected,
-                "graph, corrected",
-                scenario_path=args.scenario,
-                namespace=args.namespace,
-                run_arm=run_arm,
-            )
+            load_run(bag, label, scenario_path=args.scenario, namespace=args.namespace, run_arm=run_arm)
+            for bag, label in bags
+            if bag is not None
         ]
-        if args.uncorrected is not None:
-            runs.append(
-                load_run(
-                    args.uncorrected,
-                    "graph, uncorrected",
-                    scenario_path=args.scenario,
-                    namespace=args.namespace,
-                    run_arm=run_arm,
-                )
-            )
         rows = [run.row(args.duration) for run in runs]
     except (ReportError, ValueError) as error:
         print(f"report: {error}", file=sys.stderr)

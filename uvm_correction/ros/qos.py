@@ -43,40 +43,25 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-SENSOR_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=5,
-    reliability=ReliabilityPolicy.BEST_EFFORT,
-    durability=DurabilityPolicy.VOLATILE,
-)
 
-COMMAND_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+def _keep_last(
+    depth: int, reliability: ReliabilityPolicy, durability: DurabilityPolicy = DurabilityPolicy.VOLATILE
+) -> QoSProfile:
+    """A keep-last profile ``depth`` deep (every profile here keeps the last N)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability, durability=durability
+    )
 
-STATE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
 
-CONTROLLER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+SENSOR_QOS = _keep_last(5, ReliabilityPolicy.BEST_EFFORT)
 
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+COMMAND_QOS = _keep_last(100, ReliabilityPolicy.RELIABLE)
+
+STATE_QOS = _keep_last(100, ReliabilityPolicy.RELIABLE)
+
+CONTROLLER_QOS = _keep_last(10, ReliabilityPolicy.RELIABLE)
+
+CLOCK_QOS = _keep_last(1, ReliabilityPolicy.RELIABLE)
 
 TOPIC_QOS: dict[str, QoSProfile] = {
     "nav/pose": SENSOR_QOS,
@@ -99,11 +84,6 @@ def qos_for(topic: str) -> QoSProfile:
     return TOPIC_QOS.get(topic.lstrip("/"), STATE_QOS)
 
 
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+LATCHED_QOS = _keep_last(1, ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)
 """``fps/program_start``: one value that a late subscriber must still get."""
 TOPIC_QOS["fps/program_start"] = LATCHED_QOS
