@@ -8,8 +8,9 @@ state) and spins with deadline loops instead of sleeps::
         executor = make_executor(ctx, node)
         assert spin_until(executor, lambda: len(received) >= 10, timeout=5.0)
 
-DDS stays on this machine: ``test/conftest.py`` sets ROS_AUTOMATIC_DISCOVERY_RANGE,
-unsets ROS_STATIC_PEERS and picks a ROS_DOMAIN_ID before rclpy is imported.
+DDS stays on this machine: ``test/conftest.py`` applies
+:func:`uvm_correction.ros.local_dds.use_local_dds` (localhost discovery, no static
+peers, a ROS_DOMAIN_ID of the session) before rclpy is imported.
 :func:`subprocess_env` returns the same settings for child processes.
 """
 
@@ -27,6 +28,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
+from uvm_correction.ros.local_dds import local_dds_env
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -79,30 +82,25 @@ def wait_for_subscribers(
     executor: SingleThreadedExecutor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every publisher has >= ``count`` matched subscriptions."""
-    return spin_until(
-        executor,
-        lambda: all(p.get_subscription_count() >= count for p in publishers),  # type: ignore[attr-defined]
-        timeout,
-    )
+    return _wait_for_matches(executor, publishers, "get_subscription_count", count, timeout)
 
 
 def wait_for_publishers(
     executor: SingleThreadedExecutor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every subscription has >= ``count`` matched publishers."""
-    return spin_until(
-        executor,
-        lambda: all(s.get_publisher_count() >= count for s in subscriptions),  # type: ignore[attr-defined]
-        timeout,
-    )
+    return _wait_for_matches(executor, subscriptions, "get_publisher_count", count, timeout)
+
+
+def _wait_for_matches(
+    executor: SingleThreadedExecutor, endpoints: Sequence[object], counter: str, count: int, timeout: float
+) -> bool:
+    return spin_until(executor, lambda: all(getattr(e, counter)() >= count for e in endpoints), timeout)
 
 
 def subprocess_env(**extra: str) -> dict[str, str]:
     """Environment for a child ROS process: localhost-only DDS, same domain, repo on PYTHONPATH."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.pop("ROS_STATIC_PEERS", None)
-    env.setdefault("ROS_DOMAIN_ID", "0")
+    env = local_dds_env(fallback_domain=0)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])])
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
