@@ -29,6 +29,8 @@ from typing import TYPE_CHECKING
 
 import yaml
 
+from uvm_correction.params_file import keyed_under
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import (
@@ -114,7 +116,7 @@ def keyed_params(source: Path, ns: str, path: Path) -> Path:
     """``source`` with its node sections keyed by the nodes' full names under ``ns`` (a plain
     ``arm_plant:`` key reaches only a ``/arm_plant`` node, not one in the run's namespace)."""
     sections = yaml.safe_load(source.read_text(encoding="utf-8"))
-    keyed = {key if key.startswith("/") else f"{ns}/{key}": value for key, value in sections.items()}
+    keyed = keyed_under(sections, ns)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(keyed, sort_keys=False), encoding="utf-8")
     return path

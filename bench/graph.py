@@ -57,6 +57,8 @@ from common import (
 )
 from probe import load_listen, load_plant_status
 
+from uvm_correction.params_file import keyed_under
+
 LAYOUTS: dict[str, tuple[tuple[str, ...], ...]] = {
     "processes": (("nav_gyro_sim",), ("fps",), ("cmt",), ("ipk",), ("arm_plant",)),
     "composed2": (("nav_gyro_sim",), ("fps",), ("cmt", "ipk"), ("arm_plant",)),
@@ -166,7 +168,7 @@ def write_params(path: Path, rate: float, start_time: float, span: float, namesp
     nav.update(nav_rate=rate, gyro_rate=rate, start_time=start_time)
     fps = params["fps"]["ros__parameters"]
     fps.update(rate=rate, start_time=start_time, speed=fps["speed"] * PROGRAM_SPAN / max(PROGRAM_SPAN, span))
-    keyed = {key if key.startswith("/") else f"{namespace}/{key}": value for key, value in params.items()}
+    keyed = keyed_under(params, namespace)
     path.write_text(yaml.safe_dump(keyed, sort_keys=False))
     return path
 

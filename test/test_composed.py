@@ -35,6 +35,7 @@ from ros_helpers import REPO_ROOT, make_executor, ros_context, spin_until, subpr
 from sensor_msgs.msg import JointState
 
 from uvm_correction.composed import DEFAULT_NODES, PIPELINE, node_names
+from uvm_correction.params_file import keyed_under
 from uvm_correction.ros.qos import qos_for
 
 PARAMS = REPO_ROOT / "config" / "paper_graph.yaml"
@@ -85,7 +86,7 @@ class Composed:
 def namespaced_params(directory: Path, namespace: str) -> Path:
     """``config/paper_graph.yaml`` with each node's section keyed ``<namespace>/<node>``."""
     params = yaml.safe_load(PARAMS.read_text())
-    keyed = {key if key.startswith("/") else f"{namespace}/{key}": value for key, value in params.items()}
+    keyed = keyed_under(params, namespace)
     path = directory / "params.yaml"
     path.write_text(yaml.safe_dump(keyed))
     return path

@@ -23,6 +23,7 @@ from ros_helpers import REPO_ROOT, make_executor, ros_context, spin_until
 from sensor_msgs.msg import JointState
 from test_composed import Composed
 
+from uvm_correction.params_file import keyed_under
 from uvm_correction.ros.qos import qos_for
 
 NS_PER_S = 1_000_000_000
@@ -63,7 +64,7 @@ def program_start(targets: list[PoseStamped]) -> float:
 def namespaced(directory: Path, namespace: str, arm: str) -> Path:
     params = yaml.safe_load((REPO_ROOT / "config" / f"{arm}_graph.yaml").read_text())
     path = directory / "params.yaml"
-    path.write_text(yaml.safe_dump({f"{namespace}/{key}": value for key, value in params.items()}))
+    path.write_text(yaml.safe_dump(keyed_under(params, namespace)))
     return path
 
 

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from doubles.common import SYSTEM_DEFAULT_QOS
 from doubles.forward_controller import ForwardControllerDouble
@@ -35,6 +34,7 @@ from uvm_correction.core.ik_stage import IkStage
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.nodes.ipk import PARAMETERS, Ipk
+from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.arm_params import arm_from_parameters
 from uvm_correction.ros.conversions import pose_from_msg, pose_to_msg, stamp_to_ns
 from uvm_correction.ros.params import ParameterError, validate
@@ -54,8 +54,7 @@ IDENTITY = [0.0, 0.0, 0.0, 1.0]
 
 def alpha5_parameters(**extra: Any) -> dict[str, Any]:
     """ipk's parameters of config/alpha5_graph.yaml, with ``extra``."""
-    text = (REPO_ROOT / "config" / "alpha5_graph.yaml").read_text()
-    values: dict[str, Any] = dict(yaml.safe_load(text)["ipk"]["ros__parameters"])
+    values: dict[str, Any] = node_values(load_params_file(REPO_ROOT / "config" / "alpha5_graph.yaml"), "ipk")
     values.update(joint_prefix=PREFIX, controller_joints=CONTROLLER_JOINTS)
     values.update(extra)
     return values

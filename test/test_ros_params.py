@@ -167,3 +167,10 @@ def test_unknown_startup_parameter_is_named_with_the_closest_known_one() -> None
             assert not node.has_parameter("rtae")
         finally:
             node.destroy_node()
+
+
+def test_the_shared_keys_are_the_arm_parameters_and_the_frames() -> None:
+    from uvm_correction.ros.arm_params import ARM_PARAMETERS
+    from uvm_correction.ros.params import SHARED_KEYS
+
+    assert {spec.name for spec in ARM_PARAMETERS} | {"world_frame", "body_frame"} == SHARED_KEYS

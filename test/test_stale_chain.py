@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from doubles.forward_controller import ForwardControllerDouble
 from geometry_msgs.msg import PoseStamped
@@ -19,6 +18,7 @@ from ros_helpers import make_executor, ros_context, spin_until, wait_for_subscri
 from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.nodes.ipk import Ipk
 from uvm_correction.nodes.report import arm_of_params_file
+from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.conversions import odometry_to_msg, pose_to_msg
 from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
 
@@ -29,9 +29,7 @@ PERIOD = 0.01  # [s] targets and odometry at 100 Hz
 
 
 def ipk_parameters() -> dict[str, Any]:
-    values: dict[str, Any] = dict(
-        yaml.safe_load((ROOT / "config" / "alpha5_graph.yaml").read_text())["ipk"]["ros__parameters"]
-    )
+    values: dict[str, Any] = node_values(load_params_file(ROOT / "config" / "alpha5_graph.yaml"), "ipk")
     values.update(outputs=["forward_command"], joint_prefix="alpha_", target_timeout=0.25)
     return values
 

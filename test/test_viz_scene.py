@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from uvm_correction.core.kinematic_tree import (
     KinematicTree,
@@ -15,6 +14,7 @@ from uvm_correction.core.kinematic_tree import (
     quaternion_from_matrix,
 )
 from uvm_correction.core.viz_scene import SceneSettings, VizScene, arm_tree
+from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import validate
 
@@ -23,7 +23,7 @@ ARM_KEYS = {spec.name for spec in ARM_PARAMETERS}
 
 
 def graph_arm(name: str):  # type: ignore[no-untyped-def]
-    values = yaml.safe_load((CONFIG / f"{name}_graph.yaml").read_text())["arm_plant"]["ros__parameters"]
+    values = node_values(load_params_file(CONFIG / f"{name}_graph.yaml"), "arm_plant")
     return arm_from_parameters(validate(ARM_PARAMETERS, {k: v for k, v in values.items() if k in ARM_KEYS}))
 
 

@@ -38,7 +38,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from rosbags.highlevel import AnyReader, AnyReaderError
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -48,6 +47,7 @@ from uvm_correction.bag_io import joint_series, pose_series, read_bag, vector3_m
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.core.viz_scene import arm_tree
+from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
 from uvm_correction.paths import config_file
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import ParameterError, validate
@@ -86,12 +86,11 @@ class ArmFrames:
 
 
 def arm_frames(params_file: Path, node: str = "arm_plant") -> ArmFrames:
-    """The arm and frames of ``node``'s section of a graph parameter file."""
+    """The arm and frames ``node`` reads from a graph parameter file (its section over ``/**``)."""
     try:
-        sections = yaml.safe_load(params_file.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise BagVizError(f"params file {params_file}: cannot read it: {error}") from None
-    values = (sections.get(node) or {}).get("ros__parameters") or {}
+        values = node_values(load_params_file(params_file), node)
+    except ParamsFileError as error:
+        raise BagVizError(str(error)) from None
     names = {spec.name for spec in ARM_PARAMETERS}
     try:
         arm_values = validate(ARM_PARAMETERS, {k: v for k, v in values.items() if k in names})

@@ -210,15 +210,14 @@ def _not_started(watch: GraphWatch, waited_for: Sequence[str] = WAITED_FOR) -> s
 def plant_draws(params_file: Path, overrides: dict[str, str]) -> bool:
     """Whether arm_plant publishes viz/markers: its ``markers_rate`` (override, else the params file's
     ``arm_plant`` section, else the node's default 10 Hz) is above 0."""
-    import yaml
+    from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
 
     rate = overrides.get("markers_rate")
     if rate is None:
         try:
-            sections = yaml.safe_load(params_file.read_text(encoding="utf-8")) or {}
-        except (OSError, yaml.YAMLError):
+            rate = node_values(load_params_file(params_file), "arm_plant").get("markers_rate")
+        except ParamsFileError:
             return True  # the node reports the file's problem itself
-        rate = ((sections.get("arm_plant") or {}).get("ros__parameters") or {}).get("markers_rate")
     try:
         return rate is None or float(rate) > 0.0
     except (TypeError, ValueError):

@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import yaml
 
 from uvm_correction.accuracy_table import AccuracyRow, format_table
 from uvm_correction.bag_io import TopicSeries, header_messages, joint_series, pose_series, read_bag, stamp_ns
@@ -45,6 +44,7 @@ from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import ScenarioError, load_scenario
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import load_arm
+from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
 from uvm_correction.plots import plot_deviation_comparison, plot_effector
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import ParameterError
@@ -135,11 +135,13 @@ class RunArm(NamedTuple):
 
 
 def arm_of_params_file(path: Path) -> RunArm:
-    """The arm of a graph's params file: its ``ipk`` section's arm parameters (the defaults of
+    """The arm of a graph's params file: ``ipk``'s arm parameters (its section over ``/**``; the defaults of
     :data:`~uvm_correction.ros.arm_params.ARM_PARAMETERS` for the ones it leaves out) and
     ``joint_prefix``; the run's own arm, not a scenario's copy of it."""
-    data = yaml.safe_load(path.read_text()) or {}
-    section = (data.get("ipk") or data.get("/ipk") or {}).get("ros__parameters") or {}
+    try:
+        section = node_values(load_params_file(path), "ipk")
+    except ParamsFileError as error:
+        raise ReportError(str(error)) from None
     values: dict[str, object] = {spec.name: spec.default for spec in ARM_PARAMETERS}
     values.update({k: v for k, v in section.items() if k in values})
     try:

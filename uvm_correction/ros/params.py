@@ -392,6 +392,25 @@ def declare_parameters(
     return ParameterValues(values)
 
 
+SHARED_KEYS = frozenset(
+    {
+        "world_frame",
+        "body_frame",
+        "urdf",
+        "base_link",
+        "tip_link",
+        "joints",
+        "mount_position",
+        "mount_rpy",
+        "velocity_limits",
+        "target_mode",
+    }
+)
+"""Keys a params file's ``/**`` section carries for the nodes that declare them (the frames and
+the arm of :data:`~uvm_correction.ros.arm_params.ARM_PARAMETERS`); another node ignores them
+without a warning (a typo of one of its own parameters is still named)."""
+
+
 def unknown_overrides(
     node: Node, specs: Sequence[ParameterSpec], overrides: Mapping[str, object]
 ) -> list[str]:
@@ -405,7 +424,7 @@ def unknown_overrides(
     known = [s.name for s in specs]
     messages = []
     for name in sorted(overrides):
-        if node.has_parameter(name) or name.startswith("qos_overrides."):
+        if node.has_parameter(name) or name.startswith("qos_overrides.") or name in SHARED_KEYS:
             continue
         close = difflib.get_close_matches(name, known, n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else f"; its parameters: {', '.join(known)}"
