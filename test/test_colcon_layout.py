@@ -181,16 +181,19 @@ def test_replayed_inputs_drive_live_correction_ik_and_plant(install_prefix: Path
     assert result.returncode == 0, result.stdout + result.stderr
 
     from uvm_correction.bag_io import bag_summary
-    from uvm_correction.nodes.report import load_run
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
 
     summary = bag_summary(bag)
     for topic in ("/cmt/target", "/ipk/joint_command", "/joint_states"):
         # Every replayed program point is corrected, solved and tracked, but for a few at the start.
         assert summary[topic][1] >= 0.9 * summary["/fps/target"][1], (topic, summary)
-    replayed = load_run(bag, "replayed", scenario_path=None).row(10.0)
+    replayed = load_run(bag, "replayed", scenario_path=None, run_arm=arm_of_params_file(PARAMS)).row(10.0)
+    print(f"replayed: eps_max {replayed.point.maximum * 1e3:.4f} mm, rms {replayed.point.rms * 1e3:.4f} mm")
     # Without correction this run is 115 mm at worst, 74 mm RMS: the live nodes really corrected it.
-    assert replayed.point.rms < 1e-3
-    assert replayed.point.maximum < 5e-3
+    # Measured (load average 3-5 on 2 cores): 0.026 mm RMS, 0.24 mm at worst (0.03 / 0.10 mm calm);
+    # a feedforward 15 % off gives 0.28 mm RMS (0.85 T1) and 0.13 mm RMS (1.15 T1).
+    assert replayed.point.rms <= 0.08e-3
+    assert replayed.point.maximum <= 0.75e-3
 
 
 def test_installed_node_honours_a_namespace_and_a_remap(install_prefix: Path, tmp_path: Path) -> None:

@@ -47,10 +47,13 @@ def runs(scenario: Scenario, arm: ArmModel) -> dict[tuple[bool, str], RunResult]
 
 
 def test_corrected_feedforward_reaches_the_paper_accuracy(runs: dict[tuple[bool, str], RunResult]) -> None:
+    """The paper's target is 0.3 mm and a ratio of 300; the bounds sit at 2x what is measured, so
+    that a feedforward off by 15 % (eps_max 0.19 mm, 12x) fails them."""
     corrected, uncorrected = runs[(True, "feedforward")], runs[(False, "feedforward")]
-    assert corrected.point_summary().maximum <= 0.3e-3
-    assert corrected.path_summary().maximum <= 0.3e-3
-    assert accuracy_ratio(uncorrected.point_summary(), corrected.point_summary()) >= 300.0
+    assert corrected.point_summary().maximum <= 30e-6  # measured 15.0 um
+    assert corrected.path_summary().maximum <= 25e-6  # measured 12.1 um
+    assert corrected.point_summary().rms <= 14e-6  # measured 6.8 um
+    assert accuracy_ratio(uncorrected.point_summary(), corrected.point_summary()) >= 3800.0  # measured 7676
     assert corrected.saturated_ticks == 0
 
 
@@ -58,9 +61,9 @@ def test_proportional_control_is_much_worse(runs: dict[tuple[bool, str], RunResu
     best = runs[(True, "feedforward")].point_summary().maximum
     corrected_p = runs[(True, "proportional")].point_summary().maximum
     uncorrected_p = runs[(False, "proportional")].point_summary().maximum
-    assert corrected_p >= 100.0 * best
-    assert corrected_p >= 1e-3
-    assert uncorrected_p / corrected_p < 300.0
+    assert corrected_p >= 1000.0 * best  # measured 51.3 mm against 15.0 um: 3400x
+    assert corrected_p >= 25e-3  # measured 51.3 mm
+    assert uncorrected_p / corrected_p < 4.5  # measured 116 / 51.3 mm = 2.3
 
 
 def test_run_records_have_consistent_shapes(runs: dict[tuple[bool, str], RunResult]) -> None:

@@ -455,7 +455,10 @@ def replay_main(args: argparse.Namespace, out: Path) -> int:
     for label, path in (("recorded", args.replay), ("replayed", bag)):
         print(f"\n{label}: {path}", flush=True)
         command = [str(find_executable("report")), "--corrected", str(path), "--duration", str(args.duration)]
-        command += ["--no-plots"] if label == "recorded" else ["--output", str(out / "plots")]
+        if label == "recorded":
+            command += ["--no-plots"]
+        else:  # the arm the replayed run used: the params file's
+            command += ["--output", str(out / "plots"), "--params-file", str(args.params_file)]
         code = code or subprocess.call(command)
     return code
 
