@@ -55,9 +55,9 @@ def test_realistic_navigation_through_the_graph(install_prefix: Path, tmp_path: 
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
-    from uvm_correction.nodes.report import load_run
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
 
-    row = load_run(bag, case, scenario_path=None).row(DURATION)
+    row = load_run(bag, case, scenario_path=None, run_arm=arm_of_params_file(params)).row(DURATION)
     print(f"{case}: eps_max {row.point.maximum * 1e3:.3f} mm, eps_rms {row.point.rms * 1e3:.3f} mm")
     assert row.point.maximum <= max_bound, row
     assert row.point.rms <= rms_bound, row

@@ -45,9 +45,11 @@ def test_shuffled_start_with_random_delays_still_tracks_from_t0(install_prefix: 
     result = start_graph(install_prefix, tmp_path, plan, ready_timeout=90.0)
     assert result.returncode == 0, (steps, result.stdout + result.stderr)
 
-    from uvm_correction.nodes.report import load_run
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
 
-    run = load_run(tmp_path / "run", "graph, corrected", scenario_path=None)
+    run = load_run(
+        tmp_path / "run", "graph, corrected", scenario_path=None, run_arm=arm_of_params_file(PARAMS)
+    )
     row = run.row(DURATION)
     # Measured 0.012 mm at t = 0 and 0.22 mm at worst over 4 s (2 cores, another test process beside it);
     # the target is 1 mm. Without the handshake a late chain gave 40 to 400 mm.
