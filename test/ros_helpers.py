@@ -8,6 +8,11 @@ state) and spins with deadline loops instead of sleeps::
         executor = make_executor(ctx, node)
         assert spin_until(executor, lambda: len(received) >= 10, timeout=5.0)
 
+Executors: :func:`make_executor` gives the kind the nodes ship with
+(``uvm_correction.ros.runtime``: the events executor), or the one named by
+``UVM_EXECUTOR`` (``single``, ``multi``, ``events``), as the nodes' processes do;
+``test_executors.py`` runs a node suite under the other kinds.
+
 DDS stays on this machine: ``test/conftest.py`` sets ROS_AUTOMATIC_DISCOVERY_RANGE,
 unsets ROS_STATIC_PEERS and picks a ROS_DOMAIN_ID before rclpy is imported.
 :func:`subprocess_env` returns the same settings for child processes.
@@ -25,8 +30,10 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
+
+from uvm_correction.ros.runtime import create_executor, executor_kind
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,16 +52,17 @@ def ros_context(args: list[str] | None = None) -> Iterator[Context]:
         ctx.try_shutdown()
 
 
-def make_executor(ctx: Context, *nodes: Node) -> SingleThreadedExecutor:
-    """A ``SingleThreadedExecutor`` bound to ``ctx`` with ``nodes`` added."""
-    executor = SingleThreadedExecutor(context=ctx)
+def make_executor(ctx: Context, *nodes: Node, kind: str | None = None) -> Executor:
+    """An executor bound to ``ctx`` with ``nodes`` added: ``kind``, else ``$UVM_EXECUTOR``, else the
+    nodes' default (:data:`uvm_correction.ros.runtime.DEFAULT_EXECUTOR`, the events executor)."""
+    executor = create_executor(executor_kind(kind), ctx)
     for node in nodes:
         executor.add_node(node)
     return executor
 
 
 def spin_until(
-    executor: SingleThreadedExecutor,
+    executor: Executor,
     predicate: Callable[[], bool],
     timeout: float,
     step: float = 0.02,
@@ -68,7 +76,7 @@ def spin_until(
     return bool(predicate())
 
 
-def spin_for(executor: SingleThreadedExecutor, duration: float, step: float = 0.02) -> None:
+def spin_for(executor: Executor, duration: float, step: float = 0.02) -> None:
     """Spin ``executor`` for ``duration`` [s]."""
     deadline = time.monotonic() + duration
     while time.monotonic() < deadline:
@@ -76,7 +84,7 @@ def spin_for(executor: SingleThreadedExecutor, duration: float, step: float = 0.
 
 
 def wait_for_subscribers(
-    executor: SingleThreadedExecutor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
+    executor: Executor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every publisher has >= ``count`` matched subscriptions."""
     return spin_until(
@@ -87,7 +95,7 @@ def wait_for_subscribers(
 
 
 def wait_for_publishers(
-    executor: SingleThreadedExecutor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
+    executor: Executor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
     """Spin until every subscription has >= ``count`` matched publishers."""
     return spin_until(

@@ -220,9 +220,9 @@ def test_installed_node_honours_a_namespace_and_a_remap(install_prefix: Path, tm
             names: set[str] = set()
             while time.monotonic() < deadline and not wanted <= names:
                 names = {name for name, _ in probe.get_topic_names_and_types()}
-                time.sleep(0.1)
+                time.sleep(0.1)  # poll interval of a condition wait on the graph, not a fixed delay
             probe.destroy_node()
-        assert wanted <= names, names
+        assert wanted <= names, f"topics missing after 15 s: {sorted(wanted - names)}; seen {sorted(names)}"
         assert "/uvm/nav/pose" not in names and "/cmt/target" not in names
     finally:
         process.send_signal(signal.SIGINT)

@@ -41,6 +41,19 @@ PARAMS = REPO_ROOT / "config" / "paper_graph.yaml"
 TOPICS: dict[str, type] = {"ipk/joint_command": JointState, "arm/deviation": Vector3Stamped}
 COUNT = 150
 """Messages of each topic to wait for (1.5 s at the file's 100 Hz)."""
+IN_PROCESS_ROUTES = {
+    "/fps/program_start from fps to nav_gyro_sim",
+    "/fps/target from fps to cmt, arm_plant",
+    "/nav/pose from nav_gyro_sim to cmt",
+    "/gyro/imu from nav_gyro_sim to cmt",
+    "/ipk/effector_pose from ipk to cmt",
+    "/cmt/target from cmt to ipk",
+    "/joint_states from arm_plant to ipk",
+    "/ipk/joint_command from ipk to arm_plant",
+    "/truth/vehicle_pose from nav_gyro_sim to arm_plant",
+    "/truth/imu from nav_gyro_sim to arm_plant",
+}
+"""Topics the pipeline's nodes serve each other in one process (namespace left out)."""
 EPS_LIMIT = 5e-3
 """[m] limit on the median eps of the last 50 deviations (shipped runs 0.2 mm; uncorrected 115 mm max)."""
 
@@ -48,7 +61,7 @@ EPS_LIMIT = 5e-3
 class Composed:
     """A ``composed`` child process logging to a file."""
 
-    def __init__(self, log: Path, *names: str, executor: str = "single", params: Path = PARAMS, ns: str = ""):
+    def __init__(self, log: Path, *names: str, executor: str = "events", params: Path = PARAMS, ns: str = ""):
         self.log = log
         ros_args = ["--ros-args", "--params-file", str(params), *(["-r", f"__ns:={ns}"] if ns else [])]
         with log.open("w") as out:
@@ -138,10 +151,12 @@ def test_whole_pipeline_in_one_process_tracks_and_stops_on_sigint(
         assert float(np.median(eps[-50:])) < EPS_LIMIT
         assert graph.interrupt() == 0, graph.output()[-3000:]
         assert_file_rates(graph.started_lines())
-        routes = [line for line in graph.output().splitlines() if "in-process:" in line]
-        # cmt's three inputs, cmt -> ipk, ipk -> plant, the plant's truth and path inputs, fps's program
-        # start to nav_gyro_sim, the plant's joint_states to ipk (its measured joints)
-        assert len(routes) == (9 if intra_process else 0), routes
+        routes = {
+            line.split("in-process: ", 1)[1].split(" (", 1)[0].replace(namespace, "")
+            for line in graph.output().splitlines()
+            if "in-process:" in line
+        }
+        assert routes == (IN_PROCESS_ROUTES if intra_process else set()), routes
     finally:
         graph.kill()
 
@@ -151,7 +166,9 @@ def test_shipped_params_file_reaches_each_node_by_name(tmp_path: Path) -> None:
     try:
         deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline and len(graph.started_lines()) < 2:
-            time.sleep(0.1)
+            time.sleep(0.1)  # poll interval of a condition wait on the log, not a fixed delay
+        missing = "no start-up lines of fps and nav_gyro_sim within 30 s"
+        assert len(graph.started_lines()) >= 2, f"{missing}: {graph.output()[-3000:]}"
         assert graph.interrupt() == 0, graph.output()[-3000:]
     finally:
         graph.kill()

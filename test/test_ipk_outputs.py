@@ -23,7 +23,7 @@ from doubles.common import SYSTEM_DEFAULT_QOS
 from doubles.forward_controller import ForwardControllerDouble
 from doubles.trajectory_controller import TrajectoryControllerDouble
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_helpers import REPO_ROOT, make_executor, ros_context, spin_until, wait_for_subscribers
@@ -72,7 +72,7 @@ def controller_order(arm: SerialArm) -> list[int]:
 
 @dataclass
 class Rig:
-    executor: SingleThreadedExecutor
+    executor: Executor
     ipk: Ipk
     probe: Node
     target_publisher: Any

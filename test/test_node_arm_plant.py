@@ -21,7 +21,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
@@ -70,7 +70,7 @@ Command = np.ndarray | Callable[[float], np.ndarray] | None
 
 @dataclass
 class Graph:
-    executor: SingleThreadedExecutor
+    executor: Executor
     node: ArmPlantNode
     probe: Node
     publishers: dict[str, object]

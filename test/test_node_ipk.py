@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
 from sensor_msgs.msg import JointState
@@ -27,7 +27,7 @@ IDENTITY = [0.0, 0.0, 0.0, 1.0]
 
 @dataclass
 class Graph:
-    executor: SingleThreadedExecutor
+    executor: Executor
     node: Ipk
     publisher: object
     commands: list[JointState]

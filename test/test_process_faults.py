@@ -88,6 +88,8 @@ has taken over 30 s twice here (the new cmt's targets reached ipk but not the pr
 plant heard no command), and the old participant's lease (20 s) may have to run out first."""
 RESUMED_EPS = 1e-3
 """[m] eps below this counts as tracking again."""
+STEADY_SAMPLES = 50
+"""arm/deviation messages in a row below RESUMED_EPS (0.5 s at 100 Hz) before the next kill."""
 VELOCITY_LIMIT = 3.0
 """[rad/s] every joint of config/puma3.urdf."""
 
@@ -171,6 +173,15 @@ def tracking_since(probe: Probe, t: float) -> float:
     return math.inf
 
 
+def tracking_steadily(probe: Probe, t: float) -> bool:
+    """The last :data:`STEADY_SAMPLES` ``arm/deviation`` received after ``t`` all have eps < RESUMED_EPS."""
+    after = [msg for rx, msg in probe.received["arm/deviation"] if rx > t][-STEADY_SAMPLES:]
+    return len(after) == STEADY_SAMPLES and all(
+        math.dist((m.vector.x, m.vector.y, m.vector.z), (0, 0, 0)) < RESUMED_EPS  # type: ignore[attr-defined]
+        for m in after
+    )
+
+
 def eps_trace(probe: Probe, t0: float, t1: float) -> str:
     """eps [mm] every 0.1 s of receive time in [t0, t1], for failure messages."""
     rows, next_t = [], t0
@@ -198,11 +209,17 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
                 40,
             ), {t: len(v) for t, v in probe.received.items()}
             for name in PIPELINE:
-                spin_for(executor, 1.0)
+                since = time.time()
+                assert spin_until(
+                    executor, lambda t=since: tracking_steadily(probe, t), RESUME_LIMIT + 5.0
+                ), (
+                    f"before killing {name}: not {STEADY_SAMPLES} arm/deviation in a row under "
+                    f"{RESUMED_EPS * 1e3} mm: " + eps_trace(probe, since, time.time())
+                )
                 kill_time = time.time()
                 processes[name].send_signal(signal.SIGKILL)
                 processes[name].wait(5)
-                spin_for(executor, DOWN_TIME)
+                spin_for(executor, DOWN_TIME)  # the fault under test: the node stays away this long
                 restart_time = time.time()
                 processes[name] = start(name, start_time, tmp_path)
                 assert spin_until(
@@ -213,7 +230,6 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
                 returned = probe.returned_after(name, restart_time)
                 assert returned is not None
                 spin_until(executor, lambda r=returned: tracking_since(probe, r) < math.inf, RESUME_LIMIT)
-                spin_for(executor, 1.0)  # tracking on, before the next kill
                 restarts.append((name, kill_time, restart_time))
             executor.shutdown()
             node.destroy_node()
@@ -255,7 +271,8 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
     assert len(started) == 2, started  # the first start and the restart
     stamp_ns, joints = int(started[-1][0]), dict(j.rsplit(" ", 1) for j in started[-1][1].split(", "))
     given = {
-        stamp_to_ns(m.header.stamp): m for _, m in probe.received["ipk/joint_command"]  # type: ignore[attr-defined]
+        stamp_to_ns(m.header.stamp): m
+        for _, m in probe.received["ipk/joint_command"]  # type: ignore[attr-defined]
     }
     assert stamp_ns in given, f"the restarted plant started on a command the probe never saw ({stamp_ns} ns)"
     command = given[stamp_ns]

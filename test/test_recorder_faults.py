@@ -32,7 +32,7 @@ from mcap.records import Channel, Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -182,7 +182,7 @@ def recorder_values(msg: DiagnosticArray) -> list[dict[str, str]]:
 @dataclass
 class Harness:
     node: Node
-    executor: SingleThreadedExecutor
+    executor: Executor
     publishers: dict[str, Publisher]
     recorder_status: list[dict[str, str]]
     sent: dict[str, int] = field(default_factory=lambda: dict.fromkeys(TOPICS, 0))
