@@ -36,8 +36,9 @@ EPS_LIMIT = 2e-3
 process beside it 0.14 to 3.0 mm (6 runs, one above 2 mm: a scheduling stall of the one process
 while the 5-joint arm's path moves at 3 cm/s), so the worst case is load, not tracking."""
 MEDIAN_LIMIT = 0.06e-3
-"""[m] bound on the median eps, which stalls do not move: measured 0.006 to 0.022 mm, alone or
-with a CPU-bound process beside it."""
+"""[m] bound on the median eps, which stalls do not move: measured 0.005 to 0.022 mm, alone or
+with a CPU-bound process beside it (load average 1.7 to 3, 9 runs). The feedforward 15 % off
+(0.85 or 1.15 T1) gives 0.093 to 0.199 mm: this bound catches it on every arm."""
 
 
 def stamp(msg: PoseStamped | Vector3Stamped) -> float:
