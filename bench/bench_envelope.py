@@ -1,12 +1,14 @@
 """Speed of the envelope sweep on the paper's scenario: cells per second, serial against every core.
 
-Each sweep includes starting its worker processes (and each worker building its arm); the
-serial sweep runs in this process. The grid is the paper's motion scaled 0.5 to 1.25 in
-amplitude and frequency (the cells that hold; a cell the IK loses goes sample by sample and
-costs several times more), then the command's default grid. Prints cells/s, the speed-up
-against serial and the targets (1.7x on 2 cores, 10 cells/s). Run from the repository root::
+Grids: the paper's motion scaled 0.5 to 1.25 in amplitude and frequency (16 cells that hold),
+the command's default 4x3 and a 6x6 over 0.5 to 4 (cells the IK loses go sample by sample and
+cost several times more). Per grid: serial in this process (its CPU per cell), then a
+:class:`CellPool` and, with ``--dask``, a local Dask cluster: their start (processes up,
+runner built in each) and the sweep timed apart, cells/s and the speed-up against serial given
+with the start included and without it. Prints the load average before and after (the machine
+is shared: measure below 1.5). Run from the repository root::
 
-    .venv/bin/python bench/bench_envelope.py [--dask]
+    .venv/bin/python bench/bench_envelope.py [--dask] [--grids holding,default,6x6]
 """
 
 from __future__ import annotations
@@ -14,53 +16,89 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
+from typing import Any
 
-from uvm_correction.core.envelope import default_workers, sweep
+from uvm_correction.core.envelope import (
+    CellPool,
+    CellResult,
+    CellRunner,
+    DaskCells,
+    default_workers,
+    grid,
+    single_threaded_blas,
+)
 from uvm_correction.core.scenario import load_scenario
 
 SPEED_UP_TARGET = 1.7
 CELLS_PER_SECOND_TARGET = 10.0
 TOLERANCE = 1e-3
 GRIDS = {
-    "holding 4x4": ([0.5, 0.75, 1.0, 1.25], [0.5, 0.75, 1.0, 1.25]),
-    "default 4x3": ([0.5, 1.0, 2.0, 4.0], [0.5, 1.0, 2.0]),
+    "holding": ([0.5, 0.75, 1.0, 1.25], [0.5, 0.75, 1.0, 1.25]),
+    "default": ([0.5, 1.0, 2.0, 4.0], [0.5, 1.0, 2.0]),
+    "6x6": ([0.5, 0.75, 1.0, 1.5, 2.0, 4.0], [0.5, 0.75, 1.0, 1.25, 1.5, 2.0]),
 }
+
+
+def _serial(runner: CellRunner, cells: list[tuple[float, float]]) -> tuple[list[CellResult], float, float]:
+    """(cells, wall [s], CPU [s]) of the serial sweep in this process."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    with single_threaded_blas():
+        results = [runner.run(a, f) for a, f in cells]
+    return results, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _parallel(
+    start: Callable[[], Any], cells: list[tuple[float, float]]
+) -> tuple[list[CellResult], float, float]:
+    """(cells, start [s], sweep [s]) on the engine ``start`` makes (closed afterwards)."""
+    began = time.perf_counter()
+    engine = start()
+    try:
+        started = time.perf_counter()
+        results = engine.run(cells)
+        return results, started - began, time.perf_counter() - started
+    finally:
+        engine.close()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dask", action="store_true", help="also time a local Dask cluster")
+    parser.add_argument("--grids", default=",".join(GRIDS), help=f"some of {', '.join(GRIDS)}")
     args = parser.parse_args()
     scenario = load_scenario(None)
     workers = default_workers()
-    print(f"{workers} cores; load average before {os.getloadavg()[0]:.2f}")
-    for name, (amplitudes, frequencies) in GRIDS.items():
-        cells = len(amplitudes) * len(frequencies)
-        timings = {}
-        engines = [("serial", 1, "local"), (f"{workers} processes", workers, "local")]
-        if args.dask:
-            engines.append((f"dask, {workers} workers", workers, "dask"))
-        results = {}
-        for label, count, engine in engines:
-            started = time.perf_counter()
-            results[label] = sweep(scenario, amplitudes, frequencies, TOLERANCE, workers=count, engine=engine)
-            timings[label] = time.perf_counter() - started
-        serial = timings["serial"]
-        identical = all(
-            [c.record() for c in r] == [c.record() for c in results["serial"]] for r in results.values()
+    print(f"{workers} cores; load average before {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    runner = CellRunner(scenario, TOLERANCE)
+    runner.run(1.0, 1.0)  # warm: imports and caches, as a worker's first cell is not
+    for name in args.grids.split(","):
+        amplitudes, frequencies = GRIDS[name]
+        cells = grid(amplitudes, frequencies)
+        count = len(cells)
+        serial, serial_wall, serial_cpu = _serial(runner, cells)
+        print(
+            f"{name} ({len(amplitudes)}x{len(frequencies)}), serial: {count} cells in {serial_wall:.2f} s, "
+            f"{count / serial_wall:.1f} cells/s, CPU {serial_cpu / count:.3f} s per cell"
         )
-        for label, wall in timings.items():
-            rate = cells / wall
-            speed_up = serial / wall
-            line = f"{name}, {label}: {cells} cells in {wall:.2f} s, {rate:.1f} cells/s, "
-            line += f"speed-up {speed_up:.2f}x"
-            if label != "serial":
-                met = "met" if speed_up >= SPEED_UP_TARGET else "not met"
-                line += f" (target {SPEED_UP_TARGET}x: {met}); "
-                line += f"{rate / CELLS_PER_SECOND_TARGET:.2f} of {CELLS_PER_SECOND_TARGET:g} cells/s"
-            print(line)
-        print(f"{name}: cells identical across engines: {identical}")
-    print(f"load average after {os.getloadavg()[0]:.2f}")
+        engines: list[tuple[str, Callable[[], Any]]] = [
+            (f"pool of {workers}", lambda: CellPool(scenario, TOLERANCE, workers))
+        ]
+        if args.dask:
+            engines.append((f"dask, {workers} workers", lambda: DaskCells(scenario, TOLERANCE, workers)))
+        for label, start in engines:
+            results, start_s, sweep_s = _parallel(start, cells)
+            total = start_s + sweep_s
+            identical = [c.record() for c in results] == [c.record() for c in serial]
+            met = "met" if serial_wall / total >= SPEED_UP_TARGET else "not met"
+            print(
+                f"{name}, {label}: start {start_s:.2f} s, sweep {sweep_s:.2f} s; "
+                f"with the start {count / total:.1f} cells/s, speed-up {serial_wall / total:.2f}x "
+                f"(target {SPEED_UP_TARGET}x: {met}); without it {count / sweep_s:.1f} cells/s, "
+                f"{serial_wall / sweep_s:.2f}x; cells identical to serial: {identical}"
+            )
+    print(f"load average after {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"targets: >= {SPEED_UP_TARGET}x on 2 cores, >= {CELLS_PER_SECOND_TARGET:g} cells/s")
 
 
 if __name__ == "__main__":

@@ -42,17 +42,19 @@ process or machine runs it (serial, :func:`sweep` with a process pool, or Dask).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from uvm_correction.core.actuator import DiscreteActuator
 from uvm_correction.core.arm import WAIST_AXIS_TOLERANCE, ArmModel
@@ -488,15 +490,34 @@ def _runner(scenario: Scenario, tolerance: float) -> CellRunner:
     return _RUNNER
 
 
+def single_threaded_blas() -> contextlib.AbstractContextManager[Any]:
+    """numpy's BLAS held to one thread (a context). A cell's (N, 3) by (3, 3) products wake
+    OpenBLAS's thread pool, whose threads then spin on the other core after each product: a
+    serial paper cell cost 0.24 s of CPU instead of 0.15 s, and each pool worker took CPU from
+    the other. The values are the same (each product element is one thread's work either way)."""
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def run_cell(
     scenario: Scenario, tolerance: float, amplitude_scale: float, frequency_scale: float
 ) -> CellResult:
-    """One cell in this process (the task a worker runs; the runner is built once per process)."""
+    """One cell in this process (the runner is built once per process)."""
     return _runner(scenario, tolerance).run(amplitude_scale, frequency_scale)
+
+
+def run_chunk(scenario: Scenario, tolerance: float, cells: Sequence[tuple[float, float]]) -> list[CellResult]:
+    """Consecutive cells in this process (the task a worker runs), its BLAS on one thread."""
+    runner = _runner(scenario, tolerance)
+    with single_threaded_blas():
+        return [runner.run(a, f) for a, f in cells]
 
 
 def _initialise(scenario: Scenario, tolerance: float) -> None:
     _runner(scenario, tolerance)
+
+
+def _worker_ready() -> int:
+    return os.getpid()
 
 
 def grid(amplitude_scales: Sequence[float], frequency_scales: Sequence[float]) -> list[tuple[float, float]]:
@@ -506,9 +527,146 @@ def grid(amplitude_scales: Sequence[float], frequency_scales: Sequence[float]) -
     return [(float(a), float(f)) for a in amplitude_scales for f in frequency_scales]
 
 
+def chunks(cells: Sequence[tuple[float, float]], workers: int) -> list[list[tuple[float, float]]]:
+    """``cells`` cut in order into chunks, about eight per worker (at least one cell each): few
+    enough that a task's overhead (~1 ms on the pool, a few on Dask) stays under 1 % of its
+    cells' ~0.15 s each, many enough that the last chunks (a cell the IK loses costs up to 2 s)
+    leave no worker idle for long."""
+    size = max(1, math.ceil(len(cells) / (8 * max(workers, 1))))
+    return [list(cells[i : i + size]) for i in range(0, len(cells), size)]
+
+
 def default_workers() -> int:
     """Every core this process may run on."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+Progress = Callable[[int, int], None]
+
+
+def _collect(
+    futures: dict[Any, int],
+    sizes: Sequence[int],
+    wait_any: Callable[[set[Any]], tuple[set[Any], set[Any]]],
+    progress: Progress | None,
+) -> list[CellResult]:
+    """The chunks' cells in chunk order, ``progress`` called as each chunk arrives."""
+    results: list[list[CellResult] | None] = [None] * len(sizes)
+    pending, done, total = set(futures), 0, sum(sizes)
+    while pending:
+        finished, pending = wait_any(pending)
+        for future in finished:
+            index = futures[future]
+            results[index] = future.result()
+            done += sizes[index]
+            if progress is not None:
+                progress(done, total)
+    return [cell for chunk in results if chunk is not None for cell in chunk]
+
+
+class CellPool:
+    """Worker processes for one scenario's cells: started once (each with its runner) and fed
+    chunks of cells, in as many sweeps as wanted; a context manager.
+
+    Forked from this process where the platform forks: each worker starts with this process's
+    modules and runner in milliseconds (spawn or forkserver pay about a second per worker
+    importing Pinocchio)."""
+
+    def __init__(self, scenario: Scenario, tolerance: float, workers: int) -> None:
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers!r}")
+        self.scenario, self.tolerance, self.workers = scenario, float(tolerance), int(workers)
+        _runner(scenario, tolerance)  # a scenario the arm cannot be built for fails here, in this process
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        self._executor = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_initialise,
+            initargs=(scenario, self.tolerance),
+        )
+        # every worker started and its runner built before the first sweep is timed
+        wait([self._executor.submit(_worker_ready) for _ in range(self.workers)])
+
+    def run(self, cells: Sequence[tuple[float, float]], progress: Progress | None = None) -> list[CellResult]:
+        """The cells, in their order."""
+        parts = chunks(cells, self.workers)
+        futures: dict[Future[list[CellResult]], int] = {
+            self._executor.submit(run_chunk, self.scenario, self.tolerance, part): i
+            for i, part in enumerate(parts)
+        }
+
+        def wait_any(pending: set[Any]) -> tuple[set[Any], set[Any]]:
+            done, rest = wait(pending, return_when=FIRST_COMPLETED)
+            return set(done), set(rest)
+
+        return _collect(futures, [len(p) for p in parts], wait_any, progress)
+
+    def close(self) -> None:
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> CellPool:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+class DaskCells:
+    """The same chunks on a Dask cluster: at ``address``, or a local cluster of ``workers``
+    processes (one thread each) started once; the scenario is sent to every worker once. Needs
+    ``dask`` and ``distributed``; a context manager."""
+
+    def __init__(
+        self, scenario: Scenario, tolerance: float, workers: int, address: str | None = None
+    ) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as error:
+            raise ScenarioError(f"engine dask needs the dask and distributed packages ({error})") from None
+        self.tolerance = float(tolerance)
+        self._cluster = None
+        if address is None:
+            self._cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+        try:
+            self._client = Client(address if self._cluster is None else self._cluster)
+            self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+            self._scenario = self._client.scatter(scenario, broadcast=True)
+            # every worker's runner built before the first sweep is timed
+            self._client.run(_initialise, scenario, self.tolerance)
+        except BaseException:
+            self.close()
+            raise
+
+    def run(self, cells: Sequence[tuple[float, float]], progress: Progress | None = None) -> list[CellResult]:
+        """The cells, in their order."""
+        from distributed import wait as dask_wait
+
+        parts = chunks(cells, self.workers)
+        futures = self._client.map(
+            run_chunk, [self._scenario] * len(parts), [self.tolerance] * len(parts), parts, pure=False
+        )
+        index = {future: i for i, future in enumerate(futures)}
+
+        def wait_any(pending: set[Any]) -> tuple[set[Any], set[Any]]:
+            done, rest = dask_wait(list(pending), return_when="FIRST_COMPLETED")
+            return set(done), set(rest)
+
+        return _collect(index, [len(p) for p in parts], wait_any, progress)
+
+    def close(self) -> None:
+        client = getattr(self, "_client", None)
+        if client is not None:
+            client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def __enter__(self) -> DaskCells:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
 
 
 def sweep(
@@ -520,14 +678,14 @@ def sweep(
     workers: int | None = None,
     engine: str = "local",
     dask_address: str | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
 ) -> list[CellResult]:
     """Every cell of the grid (in :func:`grid` order), on ``workers`` processes.
 
-    ``engine`` ``local``: one process (``workers`` 1) or a pool of ``workers`` processes
-    (default every core; forked from this process, runner included, where the platform forks). ``dask``: the
-    same tasks on a Dask cluster, at ``dask_address`` or on a local cluster of ``workers``
-    processes started for the sweep (needs ``dask`` and ``distributed``). ``progress(done, total)``.
+    ``engine`` ``local``: this process (``workers`` 1) or a :class:`CellPool` of ``workers``
+    processes (default every core). ``dask``: the same chunks on a Dask cluster
+    (:class:`DaskCells`), at ``dask_address`` or on a local cluster of ``workers`` processes
+    started for the sweep. ``progress(done, total)``.
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
@@ -537,93 +695,17 @@ def sweep(
     count = default_workers() if workers is None else int(workers)
     if count < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
-    _runner(scenario, tolerance)  # a scenario the arm cannot be built for fails here, in this process
+    runner = _runner(scenario, tolerance)  # a scenario the arm cannot be built for fails here
     if engine == "dask":
-        return _sweep_dask(scenario, cells, tolerance, count, dask_address, progress)
+        with DaskCells(scenario, tolerance, min(count, len(cells)), dask_address) as cluster:
+            return cluster.run(cells, progress)
     if count == 1:
         results = []
-        for i, (a, f) in enumerate(cells):
-            results.append(run_cell(scenario, tolerance, a, f))
-            if progress is not None:
-                progress(i + 1, len(cells))
-        return results
-    return _sweep_pool(scenario, cells, tolerance, count, progress)
-
-
-def _collect(
-    futures: dict[Any, int], total: int, progress: Callable[[int, int], None] | None
-) -> list[CellResult]:
-    results: list[CellResult | None] = [None] * total
-    pending = set(futures)
-    done = 0
-    while pending:
-        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-        for future in finished:
-            results[futures[future]] = future.result()
-            done += 1
-            if progress is not None:
-                progress(done, total)
-    return [r for r in results if r is not None]
-
-
-def _sweep_pool(
-    scenario: Scenario,
-    cells: Iterable[tuple[float, float]],
-    tolerance: float,
-    workers: int,
-    progress: Callable[[int, int], None] | None,
-) -> list[CellResult]:
-    # fork: each worker starts with this process's modules and runner (built by sweep), in
-    # milliseconds; spawn or forkserver pay about a second per worker importing Pinocchio.
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    context = multiprocessing.get_context(method)
-    cell_list = list(cells)
-    with ProcessPoolExecutor(
-        max_workers=min(workers, len(cell_list)),
-        mp_context=context,
-        initializer=_initialise,
-        initargs=(scenario, tolerance),
-    ) as pool:
-        futures: dict[Future[CellResult], int] = {
-            pool.submit(run_cell, scenario, tolerance, a, f): i for i, (a, f) in enumerate(cell_list)
-        }
-        return _collect(futures, len(cell_list), progress)
-
-
-def _sweep_dask(
-    scenario: Scenario,
-    cells: list[tuple[float, float]],
-    tolerance: float,
-    workers: int,
-    address: str | None,
-    progress: Callable[[int, int], None] | None,
-) -> list[CellResult]:
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError as error:
-        raise ScenarioError(f"engine dask needs the dask and distributed packages ({error})") from None
-    cluster = None
-    if address is None:
-        cluster = LocalCluster(
-            n_workers=min(workers, len(cells)), threads_per_worker=1, processes=True, dashboard_address=None
-        )
-    try:
-        with Client(address if cluster is None else cluster) as client:
-            futures = client.map(
-                run_cell,
-                [scenario] * len(cells),
-                [tolerance] * len(cells),
-                [a for a, _ in cells],
-                [f for _, f in cells],
-                pure=False,
-            )
-            index = {future.key: i for i, future in enumerate(futures)}
-            results: list[CellResult | None] = [None] * len(cells)
-            for done, future in enumerate(as_completed(futures), start=1):
-                results[index[future.key]] = future.result()
+        with single_threaded_blas():
+            for i, (a, f) in enumerate(cells):
+                results.append(runner.run(a, f))
                 if progress is not None:
-                    progress(done, len(cells))
-            return [r for r in results if r is not None]
-    finally:
-        if cluster is not None:
-            cluster.close()
+                    progress(i + 1, len(cells))
+        return results
+    with CellPool(scenario, tolerance, min(count, len(cells))) as pool:
+        return pool.run(cells, progress)

@@ -837,11 +837,14 @@ class VehicleEstimator:
 
         Meant to be called with non-decreasing stamps (a control loop); a stamp before the
         previous one restarts the blending from the raw estimate."""
-        stamp_ns = int(stamp_ns)
+        return self._output(int(stamp_ns), True)
+
+    def _output(self, stamp_ns: int, std: bool) -> VehicleState | None:
+        """:meth:`output`; its std fields zeros unless ``std`` (they cost a third of it)."""
         s = self._state_for(stamp_ns)
         if s is None or not (s[_POS_ON] and s[_ATT_ON]):
             return None
-        raw = self._predict(s, stamp_ns)
+        raw = self._predict(s, stamp_ns, std)
         w = self._blend_w
         if w == 0.0:
             return raw
@@ -946,7 +949,7 @@ class VehicleEstimator:
             while j < total and due[j] <= k:
                 self.add(deliveries[j])
                 j += 1
-            state = self.output(tick_list[k])
+            state = self._output(tick_list[k], False)
             if state is None:
                 raise RuntimeError(
                     f"the estimator has no state at t = {tick_list[k] * 1e-9:.3f} s (too few samples)"
