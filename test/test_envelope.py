@@ -12,7 +12,7 @@ import pytest
 
 from uvm_correction import envelope as envelope_cli
 from uvm_correction.core import simulator
-from uvm_correction.core.envelope import CellRunner, jonswap_motion, scaled_motion, sweep
+from uvm_correction.core.envelope import CellRunner, chunks, grid, jonswap_motion, scaled_motion, sweep
 from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
@@ -41,6 +41,36 @@ def test_paper_cell_at_scale_one_is_offline_sims_run(paper: Scenario) -> None:
     assert abs(cell.eps_max_m - reference.maximum) <= 1e-9
     assert abs(cell.eps_rms_m - reference.rms) <= 1e-9
     assert cell.holds and cell.binding_limit == "none" and cell.limits == {}
+
+
+# eps_max, eps_rms [m] of paper cells as the sweep computed them before its speed-ups (commit 4d21a20,
+# CellRunner(load_scenario(None), 1e-3).run(a, f), printed with repr): the speed-ups (BLAS on one
+# thread, chunks on the pool) must leave every bit. Measured after them: identical (difference 0.0).
+PINNED_CELLS = [
+    (0.5, 2.0, 4.6750758260633276e-05, 2.78414418103996e-05, "none"),
+    (1.25, 0.75, 8.852569107703835e-06, 3.318595324466004e-06, "none"),
+    (2.0, 1.0, 0.06486364786721989, 0.004170499205926033, "acceleration:joint_1"),
+]
+
+
+def test_cells_keep_the_values_computed_before_the_speed_ups(paper: Scenario) -> None:
+    cells = sweep(paper, [0.5], [2.0], TOLERANCE, workers=1) + sweep(
+        paper, [1.25, 2.0], [0.75, 1.0], TOLERANCE, workers=2
+    )
+    found = {(c.amplitude_scale, c.frequency_scale): c for c in cells}
+    for a, f, eps_max, eps_rms, binding in PINNED_CELLS:
+        cell = found[(a, f)]
+        assert abs(cell.eps_max_m - eps_max) <= 1e-12 and abs(cell.eps_rms_m - eps_rms) <= 1e-12, (a, f)
+        assert cell.binding_limit == binding, (a, f)
+
+
+def test_chunks_keep_the_order_and_every_cell() -> None:
+    cells = grid([0.5, 1.0, 2.0, 4.0, 8.0], [0.5, 1.0, 2.0])
+    for workers in (1, 2, 3, 16):
+        parts = chunks(cells, workers)
+        assert [cell for part in parts for cell in part] == cells
+        assert all(parts) and len(parts) <= max(len(cells), 8 * workers)
+    assert [len(p) for p in chunks(grid([1.0] * 6, [1.0] * 6), 2)] == [3] * 12  # 36 cells, 2 workers
 
 
 @pytest.mark.parametrize("preset", ["paper", "dvl_ins"])
