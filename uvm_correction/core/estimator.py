@@ -859,6 +859,54 @@ class VehicleEstimator:
         self._out_ns = stamp_ns
         return self._blended(raw, stamp_ns)
 
+    def _pose_output(self, stamp_ns: int) -> tuple[Vector3, Quaternion4] | None:
+        """:meth:`output`'s position and quaternion for :meth:`pose_series`: the same operations in
+        the same order (:meth:`_predict`, :meth:`_blended`, :meth:`_jump` written out) on the
+        fields these need, without building the states (half of the cost of a whole run)."""
+        w = self._blend_w
+        s = self._state_for(stamp_ns)
+        if w == 0.0 or self._out_ns is None or stamp_ns < self._out_ns or s is None:
+            state = self._output(stamp_ns, False)
+            return None if state is None else (state.position, state.quaternion)
+        if not (s[_POS_ON] and s[_ATT_ON]):
+            return None
+        p, v, q, r = _predicted_pose(s, stamp_ns)
+        if self.version != self._out_version:
+            op, ov, oq, orate = _predicted_pose(self._out_state, stamp_ns)
+            tau = (stamp_ns - self._anchor_ns) * 1e-9
+            decay = math.exp(-w * tau)
+            o = self._offset
+            blended = []
+            for i in (0, 1, 2, 6, 7, 8):  # (e0, d0) pairs as _blended's: p with v, theta with theta'
+                e0, d0 = o[i], o[i + 3]
+                c1 = d0 + w * e0
+                blended.append(((e0 + c1 * tau) * decay, (d0 - w * c1 * tau) * decay))
+            (e0, d0), (e1, d1), (e2, d2), (t0, u0), (t1, u1), (t2, u2) = blended
+            old_p = (op[0] + e0, op[1] + e1, op[2] + e2)
+            old_v = (ov[0] + d0, ov[1] + d1, ov[2] + d2)
+            old_q = quaternion_normalised(quaternion_product(oq, quaternion_exp(t0, t1, t2)))
+            old_w = (orate[0] + u0, orate[1] + u1, orate[2] + u2)
+            c = self.config
+            dp = [old_p[i] - p[i] for i in range(3)]
+            dv = [old_v[i] - v[i] for i in range(3)]
+            dth = quaternion_log(quaternion_product((-q[0], -q[1], -q[2], q[3]), old_q))
+            dw = [old_w[i] - r[i] for i in range(3)]
+            if math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > c.blend_limit_position:
+                dp, dv = [0.0] * 3, [0.0] * 3
+            if math.sqrt(dth[0] ** 2 + dth[1] ** 2 + dth[2] ** 2) > c.blend_limit_attitude:
+                dth, dw = (0.0, 0.0, 0.0), [0.0] * 3
+            self._restart_blend(stamp_ns, s, (*dp, *dv, *dth, *dw))
+        self._out_ns = stamp_ns
+        tau = (stamp_ns - self._anchor_ns) * 1e-9
+        decay = math.exp(-w * tau)
+        o = self._offset
+        e = [(o[i] + (o[3 + i] + w * o[i]) * tau) * decay for i in range(3)]
+        t = [(o[6 + i] + (o[9 + i] + w * o[6 + i]) * tau) * decay for i in range(3)]
+        return (
+            (p[0] + e[0], p[1] + e[1], p[2] + e[2]),
+            quaternion_normalised(quaternion_product(q, quaternion_exp(t[0], t[1], t[2]))),
+        )
+
     def _restart_blend(self, stamp_ns: int, s: list[float], offset: tuple[float, ...]) -> None:
         self._anchor_ns = stamp_ns
         self._out_state = list(s)
@@ -949,12 +997,12 @@ class VehicleEstimator:
             while j < total and due[j] <= k:
                 self.add(deliveries[j])
                 j += 1
-            state = self._output(tick_list[k], False)
-            if state is None:
+            pose = self._pose_output(tick_list[k])
+            if pose is None:
                 raise RuntimeError(
                     f"the estimator has no state at t = {tick_list[k] * 1e-9:.3f} s (too few samples)"
                 )
-            position[k], quaternion[k] = state.position, state.quaternion
+            position[k], quaternion[k] = pose
             end = count if j >= total else max(due[j], k + 1)
             if end > k + 1 and (not self._keys or tick_list[k + 1] >= self._keys[-1][0]):
                 s = self._s
@@ -1015,6 +1063,31 @@ class VehicleEstimator:
         """[m/s^2] the estimated accelerometer bias as seen in the world frame."""
         s = self._s
         return (s[_BA], s[_BA + 1], s[_BA + 2])
+
+
+def _predicted_pose(s: list[float], stamp_ns: int) -> tuple[Vector3, Vector3, Quaternion4, Vector3]:
+    """(position, velocity, quaternion, body rate) of ``VehicleEstimator._predict(s, stamp_ns)``,
+    the same operations in the same order."""
+    tau = (stamp_ns - s[_TT]) * 1e-9
+    since = (stamp_ns - s[_TIMU]) * 1e-9
+    h = 0.5 * tau * tau
+    a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
+    v0, v1, v2 = s[3], s[4], s[5]
+    wd0, wd1, wd2 = s[19], s[20], s[21]
+    r0, r1, r2 = s[16] - s[13], s[17] - s[14], s[18] - s[15]
+    hs = 0.5 * since * since
+    q = quaternion_normalised(
+        quaternion_product(
+            (s[9], s[10], s[11], s[12]),
+            quaternion_exp(r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs),
+        )
+    )
+    return (
+        (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
+        (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
+        q,
+        (r0 + wd0 * since, r1 + wd1 * since, r2 + wd2 * since),
+    )
 
 
 # ----------------------------------------------------------------------------------------------
