@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import math
 import multiprocessing
 import os
@@ -584,8 +585,14 @@ class CellPool:
             initializer=_initialise,
             initargs=(scenario, self.tolerance),
         )
-        # every worker started and its runner built before the first sweep is timed
-        wait([self._executor.submit(_worker_ready) for _ in range(self.workers)])
+        # every worker started and its runner built before the first sweep is timed; this
+        # process's objects frozen meanwhile, so that no collection in a worker writes to (and
+        # copies) the pages it shares with this process
+        gc.freeze()
+        try:
+            wait([self._executor.submit(_worker_ready) for _ in range(self.workers)])
+        finally:
+            gc.unfreeze()
 
     def run(self, cells: Sequence[tuple[float, float]], progress: Progress | None = None) -> list[CellResult]:
         """The cells, in their order."""
