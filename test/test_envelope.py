@@ -12,7 +12,15 @@ import pytest
 
 from uvm_correction import envelope as envelope_cli
 from uvm_correction.core import simulator
-from uvm_correction.core.envelope import CellRunner, chunks, grid, jonswap_motion, scaled_motion, sweep
+from uvm_correction.core.envelope import (
+    CellRunner,
+    chunks,
+    costly_first,
+    grid,
+    jonswap_motion,
+    scaled_motion,
+    sweep,
+)
 from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
@@ -177,3 +185,10 @@ def test_jonswap_motion_has_the_stated_significant_motion() -> None:
     peak = max(motion.x.terms, key=lambda t: t.amplitude).angular_frequency
     assert peak == pytest.approx(2.0 * math.pi / 3.0, rel=0.1)
     assert jonswap_motion(0.2, 0.1, 3.0, seed=4) == motion != jonswap_motion(0.2, 0.1, 3.0, seed=5)
+
+
+def test_the_likely_costliest_cells_go_first() -> None:
+    cells = grid([0.5, 1.0, 4.0], [0.5, 2.0])
+    order = costly_first(cells)
+    assert sorted(order) == list(range(len(cells)))
+    assert cells[order[0]] == (4.0, 2.0) and cells[order[-1]] == (0.5, 0.5)

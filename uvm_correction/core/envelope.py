@@ -537,6 +537,28 @@ def chunks(cells: Sequence[tuple[float, float]], workers: int) -> list[list[tupl
     return [list(cells[i : i + size]) for i in range(0, len(cells), size)]
 
 
+def costly_first(cells: Sequence[tuple[float, float]]) -> list[int]:
+    """The cells' indices, the likely costliest first (largest amplitude x frequency: the drift
+    that outruns the arm, whose cells the IK loses and runs sample by sample), so that the
+    cheap cells fill the workers' last gaps. The results go back in grid order."""
+    return sorted(range(len(cells)), key=lambda i: -cells[i][0] * cells[i][1])
+
+
+def _scheduled(
+    cells: Sequence[tuple[float, float]], workers: int
+) -> tuple[list[list[tuple[float, float]]], list[int]]:
+    """(chunks in the order submitted, the grid index of each of their cells in turn)."""
+    order = costly_first(cells)
+    return chunks([cells[i] for i in order], workers), order
+
+
+def _in_grid_order(results: list[CellResult], order: list[int]) -> list[CellResult]:
+    out: list[CellResult | None] = [None] * len(order)
+    for index, result in zip(order, results, strict=True):
+        out[index] = result
+    return [r for r in out if r is not None]
+
+
 def default_workers() -> int:
     """Every core this process may run on."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
@@ -595,8 +617,8 @@ class CellPool:
             gc.unfreeze()
 
     def run(self, cells: Sequence[tuple[float, float]], progress: Progress | None = None) -> list[CellResult]:
-        """The cells, in their order."""
-        parts = chunks(cells, self.workers)
+        """The cells, in their order (run the likely costliest first: :func:`costly_first`)."""
+        parts, order = _scheduled(cells, self.workers)
         futures: dict[Future[list[CellResult]], int] = {
             self._executor.submit(run_chunk, self.scenario, self.tolerance, part): i
             for i, part in enumerate(parts)
@@ -606,7 +628,7 @@ class CellPool:
             done, rest = wait(pending, return_when=FIRST_COMPLETED)
             return set(done), set(rest)
 
-        return _collect(futures, [len(p) for p in parts], wait_any, progress)
+        return _in_grid_order(_collect(futures, [len(p) for p in parts], wait_any, progress), order)
 
     def close(self) -> None:
         self._executor.shutdown(wait=True, cancel_futures=True)
@@ -647,10 +669,10 @@ class DaskCells:
             raise
 
     def run(self, cells: Sequence[tuple[float, float]], progress: Progress | None = None) -> list[CellResult]:
-        """The cells, in their order."""
+        """The cells, in their order (run the likely costliest first: :func:`costly_first`)."""
         from distributed import wait as dask_wait
 
-        parts = chunks(cells, self.workers)
+        parts, order = _scheduled(cells, self.workers)
         futures = self._client.map(
             run_chunk, [self._scenario] * len(parts), [self.tolerance] * len(parts), parts, pure=False
         )
@@ -660,7 +682,7 @@ class DaskCells:
             done, rest = dask_wait(list(pending), return_when="FIRST_COMPLETED")
             return set(done), set(rest)
 
-        return _collect(index, [len(p) for p in parts], wait_any, progress)
+        return _in_grid_order(_collect(index, [len(p) for p in parts], wait_any, progress), order)
 
     def close(self) -> None:
         client = getattr(self, "_client", None)
