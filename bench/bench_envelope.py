@@ -95,6 +95,7 @@ def main() -> None:
         starts: dict[str, list[float]] = {label: [] for label, _ in engines}
         sweeps: dict[str, list[float]] = {label: [] for label, _ in engines}
         ratios: dict[str, list[float]] = {label: [] for label, _ in engines}
+        bare: dict[str, list[float]] = {label: [] for label, _ in engines}  # start excluded
         identical = True
         for _ in range(args.repeat):  # serial and the engines alternate: the machine's load drifts
             serial, serial_wall, serial_cpu = _serial(runner, cells)
@@ -105,6 +106,7 @@ def main() -> None:
                 starts[label].append(start_s)
                 sweeps[label].append(sweep_s)
                 ratios[label].append(serial_wall / (start_s + sweep_s))
+                bare[label].append(serial_wall / sweep_s)
                 identical = identical and [c.record() for c in results] == [c.record() for c in serial]
         serial_wall = _median(serial_walls)
         print(
@@ -121,7 +123,7 @@ def main() -> None:
                 f"{name}, {label}: start {start_s:.2f} s, sweep {sweep_s:.2f} s; "
                 f"with the start {count / total:.1f} cells/s, speed-up {ratio:.2f}x "
                 f"({min(ratios[label]):.2f} to {max(ratios[label]):.2f}; target {SPEED_UP_TARGET}x: {met}); "
-                f"without it {count / sweep_s:.1f} cells/s, {serial_wall / sweep_s:.2f}x"
+                f"without it {count / sweep_s:.1f} cells/s, {_median(bare[label]):.2f}x"
             )
         print(f"{name}: cells identical to serial in every round: {identical}")
     print(f"load average after {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
