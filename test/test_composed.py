@@ -55,8 +55,9 @@ IN_PROCESS_ROUTES = {
     "/truth/imu from nav_gyro_sim to arm_plant",
 }
 """Topics the pipeline's nodes serve each other in one process (namespace left out)."""
-EPS_LIMIT = 5e-3
-"""[m] limit on the median eps of the last 50 deviations (shipped runs 0.2 mm; uncorrected 115 mm max)."""
+EPS_LIMIT = 0.1e-3
+"""[m] limit on the median eps of the last 50 deviations: measured 0.030 and 0.034 mm (load average 2.3);
+uncorrected 115 mm at worst."""
 
 
 class Composed:
