@@ -1,22 +1,12 @@
 # The 5-joint ARM 5E class arm (config/arms/eca_arm5e.urdf) in position mode for the node graph:
 # `ros2 run uvm_correction <node> --ros-args --params-file <this>`. The same path, mount and limits as
 # config/eca5e_scenario.yaml (offline simulator); everything else as config/paper_graph.yaml.
-# Units SI, angles in radians.
-
-/**:   # read by every node: the frames and the arm, once (a node that does not declare a key ignores it)
-  ros__parameters:
-    world_frame: world
-    body_frame: body
-    urdf: arms/eca_arm5e.urdf   # relative: in the package's config/
-    base_link: eca_base
-    tip_link: eca_tool
-    mount_position: [0.2, 0.45, -0.3]   # [m] the vehicle's front right, below the centre
-    mount_rpy: [0.0, 0.0, 0.0]   # [rad]
-    velocity_limits: [1.5]   # [rad/s] the file's are 0 (unusable): needed to load at all (docs/arms.md)
-    target_mode: position
+# Units SI, angles in radians. Frame ids are given per node (not under /**).
 
 nav_gyro_sim:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     nav_rate: 50.0        # [Hz] navigation fixes (position of C)
     gyro_rate: 100.0      # [Hz] attitude and rates
     truth_rate: 100.0     # [Hz] ground truth for the plant
@@ -28,6 +18,7 @@ nav_gyro_sim:
 
 fps:
   ros__parameters:
+    world_frame: world
     rate: 100.0           # [Hz] program points (each one is corrected, solved and tracked)
     gx: "0.2 + 0.05*sin(7*y)"
     gz: "-0.25"
@@ -39,6 +30,8 @@ fps:
 
 cmt:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     # correction_enabled (default true) is left out on purpose: a node-specific value in a
     # params file outranks `-p correction_enabled:=false` on the command line.
     sensor_timeout: 0.5   # [s] the estimator predicts across a stalled process (0.3 s: ~5 mm) rather than
@@ -47,10 +40,21 @@ cmt:
 
 ipk:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     solver: numeric
+    urdf: arms/eca_arm5e.urdf   # relative: in the package's config/
+    base_link: eca_base
+    tip_link: eca_tool
+    mount_position: [0.2, 0.45, -0.3]   # [m] the vehicle's front right, below the centre
+    mount_rpy: [0.0, 0.0, 0.0]   # [rad]
+    target_mode: position
+    velocity_limits: [1.5]   # [rad/s] the file's are 0 (unusable): needed to load at all (docs/arms.md)
 
 arm_plant:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     period: 0.001         # [s] CS and actuator period
     publish_rate: 100.0   # [Hz]
     command_timeout: 0.25 # [s] hold only after this long without a command
@@ -61,6 +65,13 @@ arm_plant:
     control_law: feedforward
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]
+    urdf: arms/eca_arm5e.urdf   # relative: in the package's config/
+    base_link: eca_base
+    tip_link: eca_tool
+    mount_position: [0.2, 0.45, -0.3]   # [m] the vehicle's front right, below the centre
+    mount_rpy: [0.0, 0.0, 0.0]   # [rad]
+    target_mode: position
+    velocity_limits: [1.5]   # [rad/s] the file's are 0 (unusable): needed to load at all (docs/arms.md)
     markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
     markers:              # the drawing, as the viz node's parameters of the same names
       trace_duration: 5.0     # [s] the effector's trace

@@ -2,14 +2,10 @@
 # Units SI, angles in radians. The same values as config/paper_scenario.yaml (offline simulator).
 # Frame ids are given per node (not under /**), so that a node never sees a key it does not have.
 
-/**:   # read by every node: the frames and the arm, once (a node that does not declare a key ignores it)
+nav_gyro_sim:
   ros__parameters:
     world_frame: world
     body_frame: body
-    mount_position: [0.1, -0.2, 0.6]   # [m] point O, body frame
-
-nav_gyro_sim:
-  ros__parameters:
     nav_rate: 50.0        # [Hz] navigation fixes (position of C)
     gyro_rate: 100.0      # [Hz] attitude and rates
     truth_rate: 100.0     # [Hz] ground truth for the plant
@@ -21,6 +17,7 @@ nav_gyro_sim:
 
 fps:
   ros__parameters:
+    world_frame: world
     rate: 100.0           # [Hz] program points (each one is corrected, solved and tracked)
     gx: "0.3*sin(7*y) + 0.1"
     gz: "1.0"
@@ -32,6 +29,8 @@ fps:
 
 cmt:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     # correction_enabled (default true) is left out on purpose: a node-specific value in a
     # params file outranks `-p correction_enabled:=false` on the command line.
     sensor_timeout: 0.5   # [s] the estimator predicts across a stalled process (0.3 s: ~5 mm) rather than
@@ -40,10 +39,15 @@ cmt:
 
 ipk:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     solver: closed_form
+    mount_position: [0.1, -0.2, 0.6]   # [m] point O, body frame
 
 arm_plant:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     period: 0.001         # [s] CS and actuator period
     publish_rate: 100.0   # [Hz]
     command_timeout: 0.25 # [s] hold only after this long without a command
@@ -56,6 +60,7 @@ arm_plant:
     control_law: feedforward
     proportional_gain: 10.0   # [V/rad]
     voltage_limit: 48.0   # [V]
+    mount_position: [0.1, -0.2, 0.6]   # [m]
     markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
     markers:              # the drawing, as the viz node's parameters of the same names
       trace_duration: 5.0     # [s] the effector's trace
@@ -67,6 +72,8 @@ arm_plant:
 
 viz:
   ros__parameters:
+    world_frame: world
+    body_frame: body
     rate: 10.0            # [Hz] viz/markers (Foxglove, RViz); bench/bench_viz.py measures its cost
     trace_duration: 5.0   # [s] the effector's trace
     deviation_scale: 100.0   # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
@@ -74,3 +81,4 @@ viz:
     gz: "1.0"
     y0: 0.0
     path_length: 1.0      # [m] of y: the 10 s program at 0.1 m/s
+    mount_position: [0.1, -0.2, 0.6]   # [m] as arm_plant's
