@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from uvm_correction.accuracy_table import AccuracyRow
 from uvm_correction.ros.local_dds import default_domain, use_local_dds
 
 # Set before any test imports rclpy: Fast DDS reads these at rclpy.init().
@@ -88,6 +89,45 @@ def run_graph(
         text=True,
         timeout=timeout,
     )
+
+
+def run_corrected(
+    install_prefix: Path,
+    tmp_path: Path,
+    params: Path,
+    duration: float,
+    *,
+    plan_source: str | None = None,
+    timeout: float = 240.0,
+    **arguments: object,
+) -> subprocess.CompletedProcess[str]:
+    """The corrected graph with the params file ``params`` for ``duration`` s (:func:`run_graph`), its bag
+    recorded to ``tmp_path / "run"`` and the nodes' logs written to ``tmp_path / "logs"``."""
+    return run_graph(
+        install_prefix,
+        tmp_path,
+        plan_source=plan_source,
+        timeout=timeout,
+        corrected=True,
+        params_file=params,
+        bag_path=tmp_path / "run",
+        duration=duration,
+        log_dir=tmp_path / "logs",
+        **arguments,
+    )
+
+
+def eps_row(
+    tmp_path: Path, label: str, params: Path, duration: float, scenario: Path | None = None
+) -> AccuracyRow:
+    """The accuracy row (``report.load_run``) of the bag :func:`run_corrected` recorded, printed."""
+    from uvm_correction.nodes.report import arm_of_params_file, load_run
+
+    scenario_path = None if scenario is None else str(scenario)
+    run = load_run(tmp_path / "run", label, scenario_path=scenario_path, run_arm=arm_of_params_file(params))
+    row = run.row(duration)
+    print(f"{label}: eps_max {row.point.maximum * 1e3:.3f} mm, eps_rms {row.point.rms * 1e3:.3f} mm")
+    return row
 
 
 def wait_until_spinning(node_name: str, process: subprocess.Popen[bytes], timeout: float = 60.0) -> None:

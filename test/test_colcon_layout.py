@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import installed_env, run_graph, wait_until_spinning
+from conftest import installed_env, run_corrected, wait_until_spinning
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "recorder", "viz")
@@ -116,16 +116,7 @@ EXPECTED_TYPES = {
 def test_whole_graph_as_processes_records_a_readable_bag(install_prefix: Path, tmp_path: Path) -> None:
     """Every node its own installed process; SIGINT; exit 0; the bag read by two independent readers."""
     bag = tmp_path / "run"
-    result = run_graph(
-        install_prefix,
-        tmp_path,
-        corrected=True,
-        params_file=PARAMS,
-        bag_path=bag,
-        duration=3.0,
-        log_dir=tmp_path / "logs",
-        timeout=120,
-    )
+    result = run_corrected(install_prefix, tmp_path, PARAMS, 3.0, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     assert (bag / "metadata.yaml").is_file()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_graph
+from conftest import eps_row, run_corrected
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "config" / "paper_graph.yaml"
@@ -41,23 +41,9 @@ def test_realistic_navigation_through_the_graph(install_prefix: Path, tmp_path: 
     data["nav_gyro_sim"]["ros__parameters"].update(nav)
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump(data))
-    bag = tmp_path / "run"
-    result = run_graph(
-        install_prefix,
-        tmp_path,
-        corrected=True,
-        params_file=params,
-        bag_path=bag,
-        duration=DURATION,
-        log_dir=tmp_path / "logs",
-        sensors=preset,
-        seed=1,
-    )
+    result = run_corrected(install_prefix, tmp_path, params, DURATION, sensors=preset, seed=1)
     assert result.returncode == 0, result.stdout + result.stderr
 
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
-
-    row = load_run(bag, case, scenario_path=None, run_arm=arm_of_params_file(params)).row(DURATION)
-    print(f"{case}: eps_max {row.point.maximum * 1e3:.3f} mm, eps_rms {row.point.rms * 1e3:.3f} mm")
+    row = eps_row(tmp_path, case, params, DURATION)
     assert row.point.maximum <= max_bound, row
     assert row.point.rms <= rms_bound, row

@@ -4,10 +4,12 @@ process, the user's controller played by a double (test/doubles), nothing of the
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from conftest import run_graph
+import pytest
+from conftest import eps_row, run_corrected
 
 ROOT = Path(__file__).resolve().parents[1]
 DOUBLES = ROOT / "test" / "doubles"
@@ -24,109 +26,101 @@ TOPICS = [
 ]
 
 
-def test_odometry_in_forward_position_controller_out(install_prefix: Path, tmp_path: Path) -> None:
-    """robot_localization-style Odometry (REP 103 frames, 30 Hz, exact) in, the Alpha 5 arm's
-    forward_position_controller out, read back by a double that moves the joints as commanded;
-    eps over the program from the double's joint_states and the truth. The issue's target, 2 mm;
-    measured 0.61 mm at worst, 0.33 mm RMS (load average 1.4); 2.5 / 0.42 mm at load 4."""
-    params = ROOT / "config" / "integration_forward.yaml"
+@dataclass(frozen=True)
+class ControllerCase:
+    """A user's stack: the params and scenario files, the controller double and what it is told."""
+
+    params: str
+    scenario: str
+    double: str
+    name: str
+    joints: tuple[str, ...]
+    jaw: str
+    initial: tuple[str, ...]
+    """The arm deployed to its working pose before the correction is engaged [rad]."""
+    command_topic: str
+    max_bound: float
+    """[m] bound on eps_max."""
+    rms_bound: float | None = None
+    """[m] bound on eps_rms, if any."""
+    remaps: dict[str, str] = field(default_factory=dict)
+    """Topic remaps of nav_gyro_sim and cmt."""
+
+
+CASES = {
+    # robot_localization-style Odometry (REP 103 frames, 30 Hz, exact) in, the Alpha 5 arm's
+    # forward_position_controller out, read back by a double that moves the joints as commanded;
+    # eps over the program from the double's joint_states and the truth. The issue's target, 2 mm;
+    # measured 0.61 mm at worst, 0.33 mm RMS (load average 1.4); 2.5 / 0.42 mm at load 4.
+    "odometry_in_forward_position_controller_out": ControllerCase(
+        params="integration_forward.yaml",
+        scenario="alpha5_scenario.yaml",
+        double="forward_controller.py",
+        name="forward_position_controller",
+        joints=("alpha_axis_b", "alpha_axis_c", "alpha_axis_d", "alpha_axis_e"),
+        jaw="alpha_axis_a",
+        initial=("1.80", "-1.57", "1.60", "3.53"),
+        command_topic="forward_position_controller/commands",
+        max_bound=2e-3,
+    ),
+    # mavros-style topics (remapped, best effort) in, the Bravo 7 arm in pose mode, a
+    # JointTrajectoryController double moving the joints linearly to each point at time_from_start.
+    # The double restarts its segment from where the joints are at every command (100 Hz), a lag of
+    # ~50 ms that command_lead compensates on average; on the 1 m Bravo 7 the rest is ~8 mm at worst.
+    "mavros_odometry_and_imu_in_joint_trajectory_out": ControllerCase(
+        params="integration_trajectory.yaml",
+        scenario="bravo7_scenario.yaml",
+        double="trajectory_controller.py",
+        name="joint_trajectory_controller",
+        joints=(
+            "bravo_axis_g",
+            "bravo_axis_f",
+            "bravo_axis_e",
+            "bravo_axis_d",
+            "bravo_axis_c",
+            "bravo_axis_b",
+        ),
+        jaw="bravo_axis_a",
+        initial=("-0.08", "0.29", "-0.31", "-0.09", "-0.66", "-3.03"),
+        command_topic="joint_trajectory_controller/joint_trajectory",
+        max_bound=12e-3,  # measured 7.9-8.0 mm in four runs
+        rms_bound=8e-3,  # measured 2.1-5.4 mm
+        remaps={"odom": "/mavros/local_position/odom", "gyro/imu": "/mavros/imu/data"},
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_user_stack_through_the_graph(install_prefix: Path, tmp_path: Path, case: str) -> None:
+    """The user's navigation in, the user's controller (a double) out; eps over the program."""
+    stack = CASES[case]
+    params = ROOT / "config" / stack.params
     controller = [
         sys.executable,
-        str(DOUBLES / "forward_controller.py"),
-        "--name",
-        "forward_position_controller",
-        "--joints",
-        "alpha_axis_b",
-        "alpha_axis_c",
-        "alpha_axis_d",
-        "alpha_axis_e",
-        "--jaw",
-        "alpha_axis_a",
-        "--initial",  # the arm deployed to its working pose before the correction is engaged
-        *("1.80", "-1.57", "1.60", "3.53"),
+        str(DOUBLES / stack.double),
+        *("--name", stack.name, "--joints", *stack.joints, "--jaw", stack.jaw, "--initial", *stack.initial),
     ]
-    bag = tmp_path / "run"
-    result = run_graph(
+    result = run_corrected(
         install_prefix,
         tmp_path,
-        corrected=True,
-        params_file=params,
-        bag_path=bag,
-        duration=DURATION,
-        log_dir=tmp_path / "logs",
+        params,
+        DURATION,
         waited_for=("recorder", "nav_gyro_sim", "cmt", "ipk"),
-        foreign=[("forward_controller", controller)],
-        topics=TOPICS + ["forward_position_controller/commands"],
-        plan_source="[LaunchStep(e) for e in ('recorder', 'nav_gyro_sim', 'fps', 'cmt', 'ipk')]",
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
-
-    run = load_run(
-        bag,
-        "integration, forward_command",
-        scenario_path=str(ROOT / "config" / "alpha5_scenario.yaml"),
-        run_arm=arm_of_params_file(params),
-    )
-    row = run.row(DURATION)
-    print(f"odometry + forward: eps_max {row.point.maximum * 1e3:.3f} mm, rms {row.point.rms * 1e3:.3f} mm")
-    assert row.point.maximum <= 2e-3, row
-
-
-def test_mavros_odometry_and_imu_in_joint_trajectory_out(install_prefix: Path, tmp_path: Path) -> None:
-    """mavros-style topics (remapped, best effort) in, the Bravo 7 arm in pose mode, a
-    JointTrajectoryController double moving the joints linearly to each point at time_from_start.
-    The double restarts its segment from where the joints are at every command (100 Hz), a lag of
-    ~50 ms that command_lead compensates on average; on the 1 m Bravo 7 the rest is ~8 mm at worst."""
-    params = ROOT / "config" / "integration_trajectory.yaml"
-    mavros = {"odom": "/mavros/local_position/odom", "gyro/imu": "/mavros/imu/data"}
-    joints = ["bravo_axis_g", "bravo_axis_f", "bravo_axis_e", "bravo_axis_d", "bravo_axis_c", "bravo_axis_b"]
-    controller = [
-        sys.executable,
-        str(DOUBLES / "trajectory_controller.py"),
-        "--name",
-        "joint_trajectory_controller",
-        "--joints",
-        *joints,
-        "--jaw",
-        "bravo_axis_a",
-        "--initial",  # the arm deployed to its working pose
-        *("-0.08", "0.29", "-0.31", "-0.09", "-0.66", "-3.03"),
-    ]
-    bag = tmp_path / "run"
-    result = run_graph(
-        install_prefix,
-        tmp_path,
-        corrected=True,
-        params_file=params,
-        bag_path=bag,
-        duration=DURATION,
-        log_dir=tmp_path / "logs",
-        waited_for=("recorder", "nav_gyro_sim", "cmt", "ipk"),
-        foreign=[("trajectory_controller", controller)],
+        foreign=[(Path(stack.double).stem, controller)],
         topics=[
-            *(topic for topic in TOPICS if topic != "odom"),
-            *mavros.values(),
-            "joint_trajectory_controller/joint_trajectory",
+            *(topic for topic in TOPICS if topic not in stack.remaps),
+            *stack.remaps.values(),
+            stack.command_topic,
         ],
-        remaps={"nav_gyro_sim": mavros, "cmt": mavros},
+        remaps={"nav_gyro_sim": stack.remaps, "cmt": stack.remaps},
         plan_source="[LaunchStep(e) for e in ('recorder', 'nav_gyro_sim', 'fps', 'cmt', 'ipk')]",
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
-
-    run = load_run(
-        bag,
-        "integration, joint_trajectory",
-        scenario_path=str(ROOT / "config" / "bravo7_scenario.yaml"),
-        run_arm=arm_of_params_file(params),
-    )
-    row = run.row(DURATION)
-    print(f"mavros + trajectory: eps_max {row.point.maximum * 1e3:.3f} mm, rms {row.point.rms * 1e3:.3f} mm")
-    assert row.point.maximum <= 12e-3, row  # measured 7.9-8.0 mm in four runs
-    assert row.point.rms <= 8e-3, row  # measured 2.1-5.4 mm
+    row = eps_row(tmp_path, case, params, DURATION, ROOT / "config" / stack.scenario)
+    assert row.point.maximum <= stack.max_bound, row
+    if stack.rms_bound is not None:
+        assert row.point.rms <= stack.rms_bound, row
 
 
 def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
@@ -140,16 +134,7 @@ def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
     params = ROOT / "config" / "paper_graph.yaml"
     pilot = [sys.executable, str(DOUBLES / "pilot.py"), "--hold-at", "-1.0", "--release-at", "3.0"]
     bag = tmp_path / "run"
-    result = run_graph(
-        install_prefix,
-        tmp_path,
-        corrected=True,
-        params_file=params,
-        bag_path=bag,
-        duration=DURATION,
-        log_dir=tmp_path / "logs",
-        foreign=[("pilot", pilot)],
-    )
+    result = run_corrected(install_prefix, tmp_path, params, DURATION, foreign=[("pilot", pilot)])
     assert result.returncode == 0, result.stdout + result.stderr
     answers = {}
     for line in (tmp_path / "logs" / "pilot.log").read_text().splitlines():

@@ -9,7 +9,7 @@ import random
 from pathlib import Path
 from subprocess import CompletedProcess
 
-from conftest import run_graph
+from conftest import run_corrected
 
 from uvm_correction.graph_run import PIPELINE
 
@@ -22,16 +22,13 @@ def start_graph(
     install_prefix: Path, tmp_path: Path, plan: str, ready_timeout: float
 ) -> CompletedProcess[str]:
     """The corrected run with the launch ``plan`` (Python source of a list of LaunchStep)."""
-    return run_graph(
+    return run_corrected(
         install_prefix,
         tmp_path,
+        PARAMS,
+        DURATION,
         plan_source=plan,
         timeout=ready_timeout + 120,
-        corrected=True,
-        params_file=PARAMS,
-        bag_path=tmp_path / "run",
-        duration=DURATION,
-        log_dir=tmp_path / "logs",
         ready_timeout=ready_timeout,
     )
 
