@@ -5,13 +5,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_helpers import (
@@ -64,9 +65,14 @@ def raw_pose(stamp_ns: int, frame: str, position: tuple[float, float, float]) ->
 
 
 class Harness:
+    """cmt beside a probe node that publishes its inputs (those its ``vehicle_input`` takes) and keeps
+    its outputs."""
+
     def __init__(self, cmt: Cmt, probe: Node) -> None:
         self.cmt, self.probe = cmt, probe
+        self.world_frame = str(cmt.get_parameter("world_frame").value)
         self.nav = probe.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
+        self.odom = probe.create_publisher(Odometry, "odom", SENSOR_QOS)
         self.gyro = probe.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
         self.fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
         self.out: list[PoseStamped] = []
@@ -74,7 +80,12 @@ class Harness:
         out_sub = probe.create_subscription(PoseStamped, "cmt/target", self.out.append, COMMAND_QOS)
         probe.create_subscription(DiagnosticArray, "status", self._on_status, STATE_QOS)
         self.executor = make_executor(probe.context, cmt, probe)
-        assert wait_for_subscribers(self.executor, [self.nav, self.gyro, self.fps])
+        vehicle = {
+            "pose_imu": [self.nav, self.gyro],
+            "odometry": [self.odom],
+            "odometry_imu": [self.odom, self.gyro],
+        }[cmt.vehicle_input]
+        assert wait_for_subscribers(self.executor, [*vehicle, self.fps])
         assert wait_for_publishers(self.executor, [out_sub])
 
     def _on_status(self, msg: DiagnosticArray) -> None:
@@ -102,9 +113,13 @@ class Harness:
         msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = (float(v) for v in q)
         self.send(self.gyro, msg)
 
-    def send_target(self, stamp_ns: int, position: Any = TARGET, frame: str = "world") -> PoseStamped | None:
-        """Send a target; return the cmt/target it produced, or None if none came within 0.3 s."""
+    def send_target(
+        self, stamp_ns: int, position: Any = TARGET, frame: str | None = None
+    ) -> PoseStamped | None:
+        """Send a target (in ``world_frame`` unless ``frame`` says otherwise); return the cmt/target it
+        produced, or None if none came within 0.3 s."""
         count = len(self.out)
+        frame = self.world_frame if frame is None else frame
         self.send(self.fps, raw_pose(stamp_ns, frame, tuple(float(v) for v in position)))
         if spin_until(self.executor, lambda: len(self.out) > count, timeout=0.3):
             return self.out[-1]
@@ -118,10 +133,8 @@ class Harness:
 
 
 @contextmanager
-def harness(**parameters: Any) -> Iterator[Harness]:
-    """cmt with ``parameters``; the raw pairing (``vehicle_state: interpolate``) unless they say otherwise,
-    because these tests check exact pairing on exact data (test_node_cmt_estimator.py: the estimator)."""
-    parameters = {"vehicle_state": "interpolate", **parameters}
+def cmt_harness(parameters: dict[str, Any]) -> Iterator[Harness]:
+    """cmt with ``parameters`` in a context of its own, and the probe beside it."""
     with ros_context() as ctx:
         cmt = Cmt(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
         probe = Node("probe", context=ctx)
@@ -134,11 +147,17 @@ def harness(**parameters: Any) -> Iterator[Harness]:
             probe.destroy_node()
 
 
-def _position(msg: PoseStamped) -> np.ndarray:
+def harness(**parameters: Any) -> AbstractContextManager[Harness]:
+    """cmt with ``parameters``; the raw pairing (``vehicle_state: interpolate``) unless they say otherwise,
+    because these tests check exact pairing on exact data (test_node_cmt_estimator.py: the estimator)."""
+    return cmt_harness({"vehicle_state": "interpolate", **parameters})
+
+
+def target_position(msg: PoseStamped) -> np.ndarray:
     return np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
 
 
-def _expected(stamp_ns: int) -> np.ndarray:
+def corrected_target(stamp_ns: int) -> np.ndarray:
     return correct(TARGET, vehicle_position(stamp_ns), matrix_from_quaternion(vehicle_quaternion(stamp_ns)))
 
 
@@ -158,9 +177,9 @@ def test_target_is_corrected_with_the_measurements_at_its_stamp() -> None:
             assert out is not None, f"no output for {stamp}"
             assert stamp_to_ns(out.header.stamp) == stamp
             assert out.header.frame_id == "body"
-            np.testing.assert_allclose(_position(out), _expected(stamp), rtol=0, atol=1e-9)
+            np.testing.assert_allclose(target_position(out), corrected_target(stamp), rtol=0, atol=1e-9)
             # Not the uncorrected point: the correction matters at this scale.
-            assert np.linalg.norm(_position(out) - TARGET) > 0.05
+            assert np.linalg.norm(target_position(out) - TARGET) > 0.05
         # The periodic (1 Hz) status catches up with the count.
         status = h.wait_status(lambda s: {kv.key: kv.value for kv in s.values}["published"] == "4")
         assert status.level == DiagnosticStatus.OK
@@ -170,7 +189,7 @@ def test_correction_disabled_publishes_the_program_point() -> None:
     with harness(correction_enabled=False) as h:
         out = h.send_target(T0, position=TARGET)  # no vehicle data at all
         assert out is not None and out.header.frame_id == "body"
-        np.testing.assert_array_equal(_position(out), TARGET)
+        np.testing.assert_array_equal(target_position(out), TARGET)
 
 
 def test_correction_can_be_switched_off_at_run_time() -> None:
@@ -180,7 +199,7 @@ def test_correction_can_be_switched_off_at_run_time() -> None:
         assert result.successful
         out = h.send_target(T0 + MS)
         assert out is not None
-        np.testing.assert_array_equal(_position(out), TARGET)
+        np.testing.assert_array_equal(target_position(out), TARGET)
         refused = h.cmt.set_parameters([Parameter("max_extrapolation", value=-1.0)])[0]
         assert not refused.successful
 
@@ -223,7 +242,7 @@ def test_bad_target_is_dropped(position: tuple[float, float, float], frame: str)
         assert h.send_target(T0 + 10 * MS, position=position, frame=frame) is None
         assert h.cmt.counts["rejected input"] == 1
         good = h.send_target(T0 + 30 * MS)  # the node keeps working
-        assert good is not None and np.all(np.isfinite(_position(good)))
+        assert good is not None and np.all(np.isfinite(target_position(good)))
         assert len(h.out) == 1
         # Correcting again, but degraded while the refusal is recent.
         status = h.wait_status(lambda s: s.level == DiagnosticStatus.WARN)
@@ -260,7 +279,7 @@ def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
         probe.create_subscription(
             PoseStamped,
             "fps/target",
-            lambda m: targets.update({stamp_to_ns(m.header.stamp): _position(m)}),
+            lambda m: targets.update({stamp_to_ns(m.header.stamp): target_position(m)}),
             SENSOR_QOS,
         )
         executor = make_executor(ctx, sim, fps, cmt, probe)
@@ -279,7 +298,7 @@ def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
             continue
         s = motion.sample([sim.scenario_time(stamp)])
         expected = correct(targets[stamp], s.position[0], s.rotation()[0])
-        errors.append(float(np.linalg.norm(_position(msg) - expected)))
+        errors.append(float(np.linalg.norm(target_position(msg) - expected)))
         since_first.append((stamp - stamp_to_ns(out[0].header.stamp)) / 1e9)
     late = np.array([e for e, t in zip(errors, since_first, strict=True) if t >= 1.0])
     # The estimator starts from a velocity it does not know, and the correction weight rises from its
@@ -305,11 +324,11 @@ def test_disengaged_holds_the_last_target_and_engaging_resumes_the_correction() 
         held = [h.send_target(T0 + (200 + 100 * k) * MS) for k in range(3)]
         for out in held:  # the vehicle moved, the arm's target did not
             assert out is not None
-            np.testing.assert_array_equal(_position(out), _position(first))
+            np.testing.assert_array_equal(target_position(out), target_position(first))
         status = h.wait_status(lambda s: "disengaged" in s.message)
         assert {kv.key: kv.value for kv in status.values}["ready"] == "no: disengaged"
         assert h.cmt.set_parameters([Parameter("engaged", value=True)])[0].successful
         stamp = T0 + 550 * MS
         resumed = h.send_target(stamp)
         assert resumed is not None
-        np.testing.assert_allclose(_position(resumed), _expected(stamp), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(target_position(resumed), corrected_target(stamp), rtol=0, atol=1e-9)

@@ -3,26 +3,34 @@ z-up frames and from NED/FRD inputs, raw pairing and estimator; the frames check
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from ros_helpers import make_executor, ros_context, spin_until, wait_for_publishers, wait_for_subscribers
-from sensor_msgs.msg import Imu
-from test_node_cmt import BODY_RATE, PC_VELOCITY, T0, TARGET, raw_pose, vehicle_position, vehicle_quaternion
+from ros_helpers import spin_until, wait_for_subscribers
+from test_node_cmt import (
+    BODY_RATE,
+    PC_VELOCITY,
+    T0,
+    TARGET,
+    Harness,
+    cmt_harness,
+    corrected_target,
+    raw_pose,
+    target_position,
+    vehicle_position,
+    vehicle_quaternion,
+)
 
 from uvm_correction.core.correction import correct
 from uvm_correction.core.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_product, quaternion_rotate_inverse
-from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.ros.conversions import imu_to_msg, odometry_to_msg, stamp_to_ns
-from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+from uvm_correction.ros.qos import COMMAND_QOS
 
 MS = 1_000_000
 ODOM_PERIOD = 33 * MS  # ~30 Hz, robot_localization's default
@@ -49,78 +57,18 @@ def odometry(
     return odometry_to_msg(stamp_ns, world, body, position, q, velocity_body, rates, [1e-12] * 6, [1e-12] * 6)
 
 
-class OdomHarness:
-    def __init__(self, cmt: Cmt, probe: Node) -> None:
-        self.cmt = cmt
-        self.odom = probe.create_publisher(Odometry, "odom", SENSOR_QOS)
-        self.gyro = probe.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
-        self.fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
-        self.out: list[PoseStamped] = []
-        self.status: list[DiagnosticStatus] = []
-        out_sub = probe.create_subscription(PoseStamped, "cmt/target", self.out.append, COMMAND_QOS)
-        probe.create_subscription(DiagnosticArray, "status", self._on_status, STATE_QOS)
-        self.executor = make_executor(probe.context, cmt, probe)
-        publishers = [self.odom, self.fps] + ([self.gyro] if cmt.vehicle_input == "odometry_imu" else [])
-        assert wait_for_subscribers(self.executor, publishers)
-        assert wait_for_publishers(self.executor, [out_sub])
-
-    def _on_status(self, msg: DiagnosticArray) -> None:
-        self.status.extend(s for s in msg.status if s.name == "cmt")
-
-    def _state(self) -> tuple[Any, ...]:
-        sync = self.cmt.sync
-        return (
-            sync.newest_position_stamp_ns,
-            sync.newest_attitude_stamp_ns,
-            self.cmt.estimator.version,
-            sum(self.cmt.counts.values()),
-        )
-
-    def send(self, publisher: Any, msg: Any) -> None:
-        before = self._state()
-        publisher.publish(msg)
-        assert spin_until(self.executor, lambda: self._state() != before, timeout=3.0), "message not handled"
-
-    def send_target(self, stamp_ns: int) -> PoseStamped | None:
-        count = len(self.out)
-        self.send(
-            self.fps, raw_pose(stamp_ns, "odom", (float(TARGET[0]), float(TARGET[1]), float(TARGET[2])))
-        )
-        if spin_until(self.executor, lambda: len(self.out) > count, timeout=0.3):
-            return self.out[-1]
-        return None
+def harness(**parameters: Any) -> AbstractContextManager[Harness]:
+    """cmt with ``parameters`` in the frames robot_localization names (odom, base_link)."""
+    return cmt_harness({"world_frame": "odom", "body_frame": "base_link", **parameters})
 
 
-@contextmanager
-def harness(**parameters: Any) -> Iterator[OdomHarness]:
-    parameters = {"world_frame": "odom", "body_frame": "base_link", **parameters}
-    with ros_context() as ctx:
-        cmt = Cmt(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
-        probe = Node("probe", context=ctx)
-        h = OdomHarness(cmt, probe)
-        try:
-            yield h
-        finally:
-            h.executor.shutdown()
-            cmt.destroy_node()
-            probe.destroy_node()
-
-
-def _position(msg: PoseStamped) -> np.ndarray:
-    return np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
-
-
-def _expected(stamp_ns: int) -> np.ndarray:
-    return correct(TARGET, vehicle_position(stamp_ns), matrix_from_quaternion(vehicle_quaternion(stamp_ns)))
-
-
-def _targets_answered(h: OdomHarness, stamps: list[int], atol: float) -> float:
+def _targets_answered(h: Harness, stamps: list[int], atol: float) -> float:
     worst = 0.0
     for stamp in stamps:
         out = h.send_target(stamp)
         assert out is not None, f"no cmt/target for {stamp}"
         assert stamp_to_ns(out.header.stamp) == stamp and out.header.frame_id == "base_link"
-        error = float(np.max(np.abs(_position(out) - _expected(stamp))))
+        error = float(np.max(np.abs(target_position(out) - corrected_target(stamp))))
         assert error <= atol, (stamp, error)
         worst = max(worst, error)
     return worst
@@ -152,7 +100,9 @@ def test_ned_frd_odometry_gives_the_same_targets() -> None:
         assert spin_until(h.executor, lambda: len(h.out) > count, timeout=0.3)
         # The target is in the converted (z-up) world frame, the output in the z-up body frame:
         # the same P* as from the ENU / FLU input of the same motion.
-        np.testing.assert_allclose(_position(h.out[-1]), _expected(T0 + 50 * MS), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            target_position(h.out[-1]), corrected_target(T0 + 50 * MS), rtol=0, atol=1e-9
+        )
 
 
 def test_odometry_through_the_estimator_predicts_the_pose() -> None:
@@ -198,7 +148,7 @@ def test_an_odometry_of_the_wrong_child_frame_is_refused_by_name() -> None:
         assert "base_link_frd" in values["last rejected input"]
 
 
-def _call(h: OdomHarness, probe: Node, service: str) -> Any:
+def _call(h: Harness, probe: Node, service: str) -> Any:
     from std_srvs.srv import Trigger
 
     client = probe.create_client(Trigger, service)
@@ -235,12 +185,12 @@ def test_hold_latches_the_effectors_world_pose_and_release_keeps_the_arm_still()
             expected = correct(
                 world, vehicle_position(stamp), matrix_from_quaternion(vehicle_quaternion(stamp))
             )
-            np.testing.assert_allclose(_position(out), expected, rtol=0, atol=1e-9)
-        held = _position(out)
+            np.testing.assert_allclose(target_position(out), expected, rtol=0, atol=1e-9)
+        held = target_position(out)
         answer = _call(h, probe, "cmt/release")
         assert answer.success and "released" in answer.message
         assert h.cmt.engaged is False
         out = h.send_target(T0 + ODOM_PERIOD * 7 + MS)
         assert out is not None
-        np.testing.assert_array_equal(_position(out), held)  # the arm stays where it is on the vehicle
+        np.testing.assert_array_equal(target_position(out), held)  # the arm stays where it is on the vehicle
         probe.destroy_node()
