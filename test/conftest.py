@@ -8,11 +8,16 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from uvm_correction.accuracy_table import AccuracyRow
 from uvm_correction.ros.local_dds import default_domain, use_local_dds
+
+if TYPE_CHECKING:  # the core's imports load pinocchio: only in the tests that ask for them
+    from uvm_correction.core.scenario import Scenario
+    from uvm_correction.core.serial_arm import SerialArm
 
 # Set before any test imports rclpy: Fast DDS reads these at rclpy.init().
 TEST_ROS_LOG_DIR = Path(tempfile.gettempdir()) / "uvm_correction_test_ros_log"
@@ -20,6 +25,22 @@ use_local_dds(domain=default_domain(), log_dir=str(TEST_ROS_LOG_DIR))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def scenario() -> Scenario:
+    """The default scenario (``config/scenario.yaml``), once per module."""
+    from uvm_correction.core.scenario import load_scenario
+
+    return load_scenario()
+
+
+@pytest.fixture(scope="module")
+def arm(scenario: Scenario) -> SerialArm:
+    """The default scenario's arm; a module that tests another arm defines its own ``arm``."""
+    from uvm_correction.core.simulator import load_arm
+
+    return load_arm(scenario)
 
 
 def colcon() -> str:

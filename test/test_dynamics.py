@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_arm import L2, L3, MOUNT
 
 from uvm_correction.core.arm import ArmModel, default_urdf_path
 from uvm_correction.core.dynamics import (
@@ -19,8 +20,6 @@ from uvm_correction.core.dynamics import (
 )
 from uvm_correction.core.rotation import rotation_matrix
 
-MOUNT = np.array([0.0, 0.2, 0.5])
-L1, L2, L3 = 0.05, 0.5, 0.5
 M1, M2, M3 = 0.4, 3.9, 3.9
 RADIUS = 0.05
 WATER = WaterProperties()
@@ -31,6 +30,7 @@ ZERO = np.zeros(3)
 
 @pytest.fixture(scope="module")
 def arm() -> ArmModel:
+    """The paper's arm as test_arm.py tests it: link lengths L1, L2, L3 on the body at MOUNT."""
     return ArmModel.from_urdf(default_urdf_path(), MOUNT)
 
 

@@ -16,21 +16,11 @@ from uvm_correction.core.arm import ArmModel
 from uvm_correction.core.metrics import ErrorSummary
 from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
 from uvm_correction.core.sensor_model import SensorParameters, load_sensor_preset
-from uvm_correction.core.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.simulator import RunResult, simulate
 from uvm_correction.offline_sim import estimate_lines, scenario_for
 from uvm_correction.paths import config_file
 
 MM = 1e-3
-
-
-@pytest.fixture(scope="module")
-def scenario() -> Scenario:
-    return load_scenario()
-
-
-@pytest.fixture(scope="module")
-def arm(scenario: Scenario) -> ArmModel:
-    return load_arm(scenario)
 
 
 @pytest.fixture(scope="module")

@@ -10,10 +10,9 @@ from uvm_correction.core.arm import ArmModel, UnreachableTargetError
 from uvm_correction.core.control import FeedforwardControl, ProportionalControl, ReferenceEstimator
 from uvm_correction.core.expression import compile_expression
 from uvm_correction.core.metrics import accuracy_ratio
-from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
+from uvm_correction.core.scenario import MeasurementModel, Scenario
 from uvm_correction.core.simulator import (
     RunResult,
-    load_arm,
     simulate,
     simulate_reference,
     track,
@@ -22,16 +21,6 @@ from uvm_correction.core.simulator import (
 from uvm_correction.core.trajectory import ProgramTrajectory, SpeedProfile, TrajectoryIntegrator
 
 PERIOD = 1e-3
-
-
-@pytest.fixture(scope="module")
-def scenario() -> Scenario:
-    return load_scenario()
-
-
-@pytest.fixture(scope="module")
-def arm(scenario: Scenario) -> ArmModel:
-    return load_arm(scenario)
 
 
 @pytest.fixture(scope="module")

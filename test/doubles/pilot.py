@@ -12,12 +12,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from doubles.common import spin
 
 LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -68,14 +73,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--release-at", type=float, required=True, help="[s] program time of cmt/release")
     options, rest = parser.parse_known_args(argv)
     rclpy.init(args=[sys.argv[0], *rest])
-    node = Pilot(options.hold_at, options.release_at)
-    try:
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(Pilot(options.hold_at, options.release_at))
 
 
 if __name__ == "__main__":
