@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import statistics
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,25 @@ class Probe:
     def count(self, topic: str) -> int:
         return len(self.received[topic])
 
+    def counts(self) -> dict[str, int]:
+        return {topic: self.count(topic) for topic in TOPICS} | {"status": len(self.status)}
+
+
+def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[NavGyroSim, Probe]:
+    """nav_gyro_sim with ``parameters`` spun beside a :class:`Probe` until ``until(probe)`` (8 s at most);
+    both nodes destroyed, what the probe received kept."""
+    with ros_context() as ctx:
+        sim = NavGyroSim(context=ctx, parameter_overrides=_params(**parameters))
+        probe = Probe(Node("probe", context=ctx))
+        executor = make_executor(ctx, sim, probe.node)
+        try:
+            assert spin_until(executor, lambda: until(probe), timeout=8.0), f"received only {probe.counts()}"
+        finally:
+            executor.shutdown()
+            sim.destroy_node()
+            probe.node.destroy_node()
+    return sim, probe
+
 
 def _stamp_spacing(messages: list[tuple[Any, int]]) -> float:
     stamps = [stamp_to_ns(m.header.stamp) for m, _ in messages]
@@ -68,33 +88,16 @@ def _expected(motion: VehicleMotion, t: float) -> dict[str, np.ndarray]:
 
 
 def test_publishes_the_motion_law_at_its_rates_in_the_configured_frames() -> None:
-    with ros_context() as ctx:
-        start_time = time.time() - 5.0  # the scenario is 5 s old: t ~ 5 s
-        sim = NavGyroSim(
-            context=ctx,
-            parameter_overrides=_params(
-                nav_rate=20.0,
-                gyro_rate=100.0,
-                truth_rate=50.0,
-                start_time=start_time,
-                world_frame="test_world",
-                body_frame="test_body",
-            ),
-        )
-        probe = Probe(Node("probe", context=ctx))
-        executor = make_executor(ctx, sim, probe.node)
-        try:
-            assert spin_until(
-                executor,
-                lambda: (
-                    probe.count("nav/pose") >= 8 and probe.count("truth/imu") >= 10 and bool(probe.status)
-                ),
-                timeout=8.0,
-            )
-        finally:
-            executor.shutdown()
-            sim.destroy_node()
-            probe.node.destroy_node()
+    start_time = time.time() - 5.0  # the scenario is 5 s old: t ~ 5 s
+    sim, probe = run_with_probe(
+        lambda probe: probe.count("nav/pose") >= 8 and probe.count("truth/imu") >= 10 and bool(probe.status),
+        nav_rate=20.0,
+        gyro_rate=100.0,
+        truth_rate=50.0,
+        start_time=start_time,
+        world_frame="test_world",
+        body_frame="test_body",
+    )
 
     assert sim.time_origin_ns == round(start_time * NS_PER_S)
     assert _stamp_spacing(probe.received["nav/pose"]) == pytest.approx(1 / 20.0, rel=0.1)
@@ -133,35 +136,23 @@ def test_publishes_the_motion_law_at_its_rates_in_the_configured_frames() -> Non
 
 
 def test_custom_motion_noise_and_latency() -> None:
-    with ros_context() as ctx:
-        start_time = time.time() - 2.0
-        sim = NavGyroSim(
-            context=ctx,
-            parameter_overrides=_params(
-                nav_rate=100.0,
-                gyro_rate=100.0,
-                truth_rate=20.0,
-                start_time=start_time,
-                position_noise=0.01,
-                rate_noise=0.001,
-                latency=0.1,
-                seed=7,
-                **{
-                    "motion.x.amplitudes": [0.1, 0.02],
-                    "motion.x.angular_frequencies": [1.0, 3.0],
-                    "motion.x.phases": [],
-                    "motion.z.offset": -0.5,
-                },
-            ),
-        )
-        probe = Probe(Node("probe", context=ctx))
-        executor = make_executor(ctx, sim, probe.node)
-        try:
-            assert spin_until(executor, lambda: probe.count("nav/pose") >= 30, timeout=8.0)
-        finally:
-            executor.shutdown()
-            sim.destroy_node()
-            probe.node.destroy_node()
+    sim, probe = run_with_probe(
+        lambda probe: probe.count("nav/pose") >= 30,
+        nav_rate=100.0,
+        gyro_rate=100.0,
+        truth_rate=20.0,
+        start_time=time.time() - 2.0,
+        position_noise=0.01,
+        rate_noise=0.001,
+        latency=0.1,
+        seed=7,
+        **{
+            "motion.x.amplitudes": [0.1, 0.02],
+            "motion.x.angular_frequencies": [1.0, 3.0],
+            "motion.x.phases": [],
+            "motion.z.offset": -0.5,
+        },
+    )
 
     paper = VehicleMotion.paper()
     motion = VehicleMotion(

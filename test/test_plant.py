@@ -29,6 +29,17 @@ def feedforward_plant(**kwargs: object) -> ArmPlant:
     return ArmPlant(FeedforwardControl(PARAMS, H), period=H, **kwargs)  # type: ignore[arg-type]
 
 
+def proportional_plant(gain: float, **kwargs: object) -> ArmPlant:
+    """A P-controlled plant at rest at q = 0 from t = 0."""
+    return ArmPlant(
+        ProportionalControl(gain, PARAMS),
+        period=H,
+        initial_position=np.zeros(3),
+        start_time=0.0,
+        **kwargs,  # type: ignore[arg-type]
+    )
+
+
 def run_stream(plant: ArmPlant, q_of_t: object, duration: float, command_period: float = H) -> list[float]:
     """Feed q*(t) every command_period, advance to each command time; return max |q - q*(t)| per step."""
     errors = []
@@ -75,9 +86,7 @@ def test_ramp_is_tracked_far_better_with_feedforward_than_proportional() -> None
         return max(errors[1000:])  # after the start-up transient
 
     ff = steady_error(feedforward_plant(initial_position=np.zeros(3), start_time=0.0))
-    p = steady_error(
-        ArmPlant(ProportionalControl(10.0, PARAMS), period=H, initial_position=np.zeros(3), start_time=0.0)
-    )
+    p = steady_error(proportional_plant(10.0))
     # P control lags a ramp by rate / (k kp) = 0.5 / 5 = 0.1 rad on the fastest joint.
     assert 0.09 < p < 0.11
     assert ff < 1e-6
@@ -228,13 +237,7 @@ def test_position_and_velocity_limits_are_enforced() -> None:
 def test_hard_stop_zeroes_the_velocity_into_it() -> None:
     limits = PlantLimits(np.full(3, -0.1), np.full(3, 0.1), np.full(3, 10.0), np.full(3, 100.0))
     # A proportional loop with a huge gain overshoots; the stop catches it.
-    plant = ArmPlant(
-        ProportionalControl(200.0, PARAMS),
-        period=H,
-        limits=limits,
-        initial_position=np.zeros(3),
-        start_time=0.0,
-    )
+    plant = proportional_plant(200.0, limits=limits)
     for k in range(1, 301):
         plant.command(k * H, [0.1, -0.1, 0.0])
         plant.advance_to(k * H)
@@ -368,13 +371,7 @@ def test_urdf_limits_hold_for_a_command_beyond_them_and_a_step() -> None:
 
 
 def test_drive_limits_the_acceleration_even_of_a_violent_control_law() -> None:
-    plant = ArmPlant(
-        ProportionalControl(1000.0, PARAMS),
-        period=H,
-        limits=URDF_LIMITS,
-        initial_position=np.zeros(3),
-        start_time=0.0,
-    )
+    plant = proportional_plant(1000.0, limits=URDF_LIMITS)
     states = step_plant(plant, 0.0, 1.0, lambda t: np.full(3, 0.5 * math.sin(6.0 * t)))
     check_state_within(states, URDF_LIMITS)
     assert plant.drive_limit_events > 0

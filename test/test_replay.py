@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
@@ -28,6 +30,18 @@ T0_NS = 1_000_000_000_000
 POSE_TOPIC = "/rp_test/nav/pose"
 JOINT_TOPIC = "/rp_test/joint_states"
 RATE = 2.0
+
+
+def replay_node(ctx: Context, bag: Path, finished: list[bool], **parameters: Any) -> Replay:
+    """A Replay of ``bag`` with ``parameters`` that appends True to ``finished`` when it is done."""
+    return Replay(
+        on_finished=lambda: finished.append(True),
+        context=ctx,
+        parameter_overrides=[
+            Parameter("bag", value=str(bag)),
+            *(Parameter(name, value=value) for name, value in parameters.items()),
+        ],
+    )
 
 
 @pytest.fixture
@@ -91,16 +105,7 @@ def test_replay_in_process(bag: Path) -> None:
     with ros_context() as ctx:
         probe_node = Node("rp_probe", context=ctx)
         probe = Probe(probe_node)
-        replay = Replay(
-            on_finished=lambda: finished.append(True),
-            context=ctx,
-            parameter_overrides=[
-                Parameter("bag", value=str(bag)),
-                Parameter("rate", value=RATE),
-                Parameter("wait_for_subscribers", value=True),
-                Parameter("start_delay", value=0.2),
-            ],
-        )
+        replay = replay_node(ctx, bag, finished, rate=RATE, wait_for_subscribers=True, start_delay=0.2)
         executor = make_executor(ctx, probe_node, replay)
         try:
             assert spin_until(executor, lambda: bool(finished), 10.0)
@@ -122,16 +127,14 @@ def test_replay_in_process(bag: Path) -> None:
 def test_replay_topic_filter_and_start_offset(bag: Path) -> None:
     finished: list[bool] = []
     with ros_context() as ctx:
-        replay = Replay(
-            on_finished=lambda: finished.append(True),
-            context=ctx,
-            parameter_overrides=[
-                Parameter("bag", value=str(bag)),
-                Parameter("topics", value=[JOINT_TOPIC.lstrip("/")]),
-                Parameter("start_offset", value=0.5),
-                Parameter("rate", value=10.0),
-                Parameter("publish_clock", value=False),
-            ],
+        replay = replay_node(
+            ctx,
+            bag,
+            finished,
+            topics=[JOINT_TOPIC.lstrip("/")],
+            start_offset=0.5,
+            rate=10.0,
+            publish_clock=False,
         )
         executor = make_executor(ctx, replay)
         try:
@@ -215,14 +218,7 @@ def test_record_then_replay_bytes_unchanged(tmp_path: Path) -> None:
         received: list[bytes] = []
         node.create_subscription(JointState, topic, received.append, STATE_QOS, raw=True)
         finished: list[bool] = []
-        replay = Replay(
-            on_finished=lambda: finished.append(True),
-            context=ctx,
-            parameter_overrides=[
-                Parameter("bag", value=str(bag_dir)),
-                Parameter("wait_for_subscribers", value=True),
-            ],
-        )
+        replay = replay_node(ctx, bag_dir, finished, wait_for_subscribers=True)
         executor.add_node(replay)
         try:
             assert spin_until(executor, lambda: bool(finished) and len(received) >= len(sent), 10.0)
