@@ -112,25 +112,6 @@ class ExpressionError(ValueError):
 # --------------------------------------------------------------------------------------------
 
 
-class _ArrayOps:
-    sin = staticmethod(np.sin)
-    cos = staticmethod(np.cos)
-    tan = staticmethod(np.tan)
-    asin = staticmethod(np.arcsin)
-    acos = staticmethod(np.arccos)
-    atan = staticmethod(np.arctan)
-    sinh = staticmethod(np.sinh)
-    cosh = staticmethod(np.cosh)
-    tanh = staticmethod(np.tanh)
-    exp = staticmethod(np.exp)
-    log = staticmethod(np.log)
-    sqrt = staticmethod(np.sqrt)
-    abs = staticmethod(np.abs)
-    sign = staticmethod(np.sign)
-    div = staticmethod(np.divide)
-    pow = staticmethod(np.power)
-
-
 def _scalar_function(fast: Callable[[float], float], ieee: Callable[[Any], Any]) -> Callable[[Any], Any]:
     def function(u: Any) -> Any:
         try:
@@ -169,26 +150,44 @@ def _scalar_sign(u: Any) -> Any:
     return u * 0.0  # 0.0 (or -0.0) for zero, nan for nan
 
 
-class _ScalarOps:
-    sin = staticmethod(_scalar_function(math.sin, np.sin))
-    cos = staticmethod(_scalar_function(math.cos, np.cos))
-    tan = staticmethod(_scalar_function(math.tan, np.tan))
-    asin = staticmethod(_scalar_function(math.asin, np.arcsin))
-    acos = staticmethod(_scalar_function(math.acos, np.arccos))
-    atan = staticmethod(_scalar_function(math.atan, np.arctan))
-    sinh = staticmethod(_scalar_function(math.sinh, np.sinh))
-    cosh = staticmethod(_scalar_function(math.cosh, np.cosh))
-    tanh = staticmethod(_scalar_function(math.tanh, np.tanh))
-    exp = staticmethod(_scalar_function(math.exp, np.exp))
-    log = staticmethod(_scalar_function(math.log, np.log))
-    sqrt = staticmethod(_scalar_function(math.sqrt, np.sqrt))
-    abs = staticmethod(abs)
-    sign = staticmethod(_scalar_sign)
-    div = staticmethod(_scalar_div)
-    pow = staticmethod(_scalar_pow)
+_NUMPY_NAMES = {"asin": "arcsin", "acos": "arccos", "atan": "arctan"}
+"""numpy's names of the elementary functions whose names differ from the expression's (and math's)."""
 
 
-_Ops = type[_ArrayOps] | type[_ScalarOps]
+def _ieee(name: str) -> Callable[[Any], Any]:
+    """numpy's elementary function ``name``: IEEE results, no exceptions."""
+    function: Callable[[Any], Any] = getattr(np, _NUMPY_NAMES.get(name, name))
+    return function
+
+
+def _scalar_elementary(name: str) -> Callable[[Any], Any]:
+    """math's elementary function ``name`` for Python floats, numpy's where math raises."""
+    return _scalar_function(getattr(math, name), _ieee(name))
+
+
+class _Ops:
+    """One arithmetic backend: the elementary functions, ``abs``, ``sign``, IEEE ``div`` and ``pow``."""
+
+    def __init__(
+        self,
+        elementary: Callable[[str], Callable[[Any], Any]],
+        absolute: Callable[[Any], Any],
+        sign: Callable[[Any], Any],
+        div: Callable[[Any, Any], Any],
+        power: Callable[[Any, Any], Any],
+    ) -> None:
+        self.sin, self.cos, self.tan = elementary("sin"), elementary("cos"), elementary("tan")
+        self.asin, self.acos, self.atan = elementary("asin"), elementary("acos"), elementary("atan")
+        self.sinh, self.cosh, self.tanh = elementary("sinh"), elementary("cosh"), elementary("tanh")
+        self.exp, self.log, self.sqrt = elementary("exp"), elementary("log"), elementary("sqrt")
+        self.abs, self.sign, self.div, self.pow = absolute, sign, div, power
+
+
+_ARRAY_OPS = _Ops(_ieee, np.abs, np.sign, np.divide, np.power)
+"""numpy arrays (vectorised)."""
+_SCALAR_OPS = _Ops(_scalar_elementary, abs, _scalar_sign, _scalar_div, _scalar_pow)
+"""Python floats (the scalar fast path)."""
+
 _Jet = tuple[Any, Any, Any]
 
 
@@ -563,7 +562,7 @@ def _fold(node: _Node) -> _Node:
     names = ("operand", "left", "right")
     operands = [getattr(node, name) for name in names if hasattr(node, name)]
     if all(not operand.has_variable for operand in operands):
-        return _Constant(float(node.value(_ScalarOps, 0.0)))
+        return _Constant(float(node.value(_SCALAR_OPS, 0.0)))
     return node
 
 
@@ -620,23 +619,23 @@ class Expression:
         """Values at ``x`` (any shape); an array of ``x``'s shape."""
         xa = np.asarray(x, dtype=float)
         with np.errstate(all="ignore"):
-            value = self._root.value(_ArrayOps, xa)
+            value = self._root.value(_ARRAY_OPS, xa)
         return _shaped(value, xa.shape)
 
     def derivatives(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(f, df/dx, d2f/dx2)`` at ``x``, exact (forward-mode Taylor jets)."""
         xa = np.asarray(x, dtype=float)
         with np.errstate(all="ignore"):
-            f, f1, f2 = self._root.jet(_ArrayOps, xa)
+            f, f1, f2 = self._root.jet(_ARRAY_OPS, xa)
         return _shaped(f, xa.shape), _shaped(f1, xa.shape), _shaped(f2, xa.shape)
 
     def value_at(self, x: float) -> float:
         """Scalar fast path of :meth:`__call__` on a Python float."""
-        return float(self._root.value(_ScalarOps, float(x)))
+        return float(self._root.value(_SCALAR_OPS, float(x)))
 
     def derivatives_at(self, x: float) -> tuple[float, float, float]:
         """Scalar fast path of :meth:`derivatives` on a Python float."""
-        f, f1, f2 = self._root.jet(_ScalarOps, float(x))
+        f, f1, f2 = self._root.jet(_SCALAR_OPS, float(x))
         return float(f), float(f1), float(f2)
 
     def check_finite(self, x_samples: ArrayLike) -> None:

@@ -56,37 +56,34 @@ def _is_scalar(value: object) -> TypeGuard[float]:
     return isinstance(value, float | int)
 
 
-def rotation_x(angle: ArrayLike) -> FloatArray:
-    """Elementary rotation about X by ``angle`` [rad] (paper eq. 3, R_X*,alpha)."""
+def _elementary_rotation(angle: ArrayLike, axis: int) -> FloatArray:
+    """Rotation about coordinate axis ``axis`` (0, 1, 2: X, Y, Z) by ``angle`` [rad], any shape of angles
+    (the matrices in the last two dimensions): [[c, -s], [s, c]] in the plane of the two other axes,
+    taken in cyclic order."""
     a = np.asarray(angle, dtype=float)
     c, s = np.cos(a), np.sin(a)
     one, zero = np.ones_like(a), np.zeros_like(a)
-    return np.stack(
-        [np.stack([one, zero, zero], -1), np.stack([zero, c, -s], -1), np.stack([zero, s, c], -1)],
-        -2,
-    )
+    j, k = (axis + 1) % 3, (axis + 2) % 3
+    rows = [[zero, zero, zero] for _ in range(3)]
+    rows[axis][axis] = one
+    rows[j][j], rows[j][k] = c, -s
+    rows[k][j], rows[k][k] = s, c
+    return np.stack([np.stack(row, -1) for row in rows], -2)
+
+
+def rotation_x(angle: ArrayLike) -> FloatArray:
+    """Elementary rotation about X by ``angle`` [rad] (paper eq. 3, R_X*,alpha)."""
+    return _elementary_rotation(angle, 0)
 
 
 def rotation_y(angle: ArrayLike) -> FloatArray:
     """Elementary rotation about Y by ``angle`` [rad] (paper eq. 3, R_Y*,gamma)."""
-    a = np.asarray(angle, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    one, zero = np.ones_like(a), np.zeros_like(a)
-    return np.stack(
-        [np.stack([c, zero, s], -1), np.stack([zero, one, zero], -1), np.stack([-s, zero, c], -1)],
-        -2,
-    )
+    return _elementary_rotation(angle, 1)
 
 
 def rotation_z(angle: ArrayLike) -> FloatArray:
     """Elementary rotation about Z by ``angle`` [rad] (paper eq. 3, R_Z,beta)."""
-    a = np.asarray(angle, dtype=float)
-    c, s = np.cos(a), np.sin(a)
-    one, zero = np.ones_like(a), np.zeros_like(a)
-    return np.stack(
-        [np.stack([c, -s, zero], -1), np.stack([s, c, zero], -1), np.stack([zero, zero, one], -1)],
-        -2,
-    )
+    return _elementary_rotation(angle, 2)
 
 
 def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> FloatArray:

@@ -28,7 +28,7 @@ are int or float (not bool) and finite.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple, TypeGuard
@@ -87,26 +87,30 @@ class SineSeries:
         object.__setattr__(self, "terms", terms)
 
     def value(self, t: ArrayLike) -> FloatArray:
-        ta = np.asarray(t, dtype=float)
-        out = np.full(ta.shape, self.offset)
-        for term in self.terms:
-            out += term.amplitude * np.sin(term.angular_frequency * ta + term.phase)
-        return out
+        return self._sum(t, self.offset, np.sin, lambda amplitude, w: amplitude)
 
     def rate(self, t: ArrayLike) -> FloatArray:
-        ta = np.asarray(t, dtype=float)
-        out = np.zeros(ta.shape)
-        for term in self.terms:
-            w = term.angular_frequency
-            out += term.amplitude * w * np.cos(w * ta + term.phase)
-        return out
+        return self._sum(t, 0.0, np.cos, lambda amplitude, w: amplitude * w)
 
     def acceleration(self, t: ArrayLike) -> FloatArray:
+        return self._sum(t, 0.0, np.sin, lambda amplitude, w: amplitude * w * w, np.subtract)
+
+    def _sum(
+        self,
+        t: ArrayLike,
+        start: float,
+        wave: np.ufunc,
+        gain: Callable[[float, float], float],
+        accumulate: np.ufunc = np.add,
+    ) -> FloatArray:
+        """``start``, then each term's ``gain(amplitude, angular_frequency) * wave(w t + phase)``
+        accumulated (added, or subtracted): a derivative as sin or cos, not by a phase shift that
+        would round differently."""
         ta = np.asarray(t, dtype=float)
-        out = np.zeros(ta.shape)
+        out = np.full(ta.shape, start)
         for term in self.terms:
             w = term.angular_frequency
-            out -= term.amplitude * w * w * np.sin(w * ta + term.phase)
+            accumulate(out, gain(term.amplitude, w) * wave(w * ta + term.phase), out=out)
         return out
 
 

@@ -126,32 +126,28 @@ def _motion_specs() -> list[ParameterSpec]:
         unit = _AXIS_UNITS[axis]
         prefix = f"motion.{axis}"
         what = f"{axis} = offset + sum(amplitude sin(angular_frequency t + phase))"
-        specs += [
-            ParameterSpec(
-                f"{prefix}.amplitudes",
-                [t.amplitude for t in series.terms],
-                f"[{unit}] amplitudes of {what}",
-                read_only=True,
-                list_type="float",
-            ),
-            ParameterSpec(
-                f"{prefix}.angular_frequencies",
+        lists = (
+            ("amplitudes", [t.amplitude for t in series.terms], f"[{unit}] amplitudes of {what}"),
+            (
+                "angular_frequencies",
                 [t.angular_frequency for t in series.terms],
                 f"[rad/s] angular frequencies of {what}; one per amplitude",
-                read_only=True,
-                list_type="float",
             ),
-            ParameterSpec(
-                f"{prefix}.phases",
+            (
+                "phases",
                 [t.phase for t in series.terms],
                 f"[rad] phases of {what}; one per amplitude, or empty for all 0",
-                read_only=True,
-                list_type="float",
             ),
+        )
+        specs += [
+            ParameterSpec(f"{prefix}.{name}", default, text, read_only=True, list_type="float")
+            for name, default, text in lists
+        ]
+        specs.append(
             ParameterSpec(
                 f"{prefix}.offset", series.offset, f"[{unit}] constant offset of {what}", read_only=True
-            ),
-        ]
+            )
+        )
     return specs
 
 
