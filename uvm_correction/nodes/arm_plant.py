@@ -190,7 +190,7 @@ from uvm_correction.ros.markers import MarkerOutput, scene_from_parameters, scen
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.runtime import node_main
 from uvm_correction.ros.status import StatusReporter
 
 FloatArray = NDArray[np.float64]
@@ -392,9 +392,7 @@ class InputStream:
 def joint_actuators(values: ParameterValues, joints: int) -> tuple[ActuatorParameters, ...]:
     """Each joint's motor from the ``actuator.*`` parameters (one value or one per joint, empty = the
     paper's motor; ``actuator.voltage_limit`` empty = ``voltage_limit``); ParameterError names the one."""
-    given: dict[str, list[float]] = {
-        name: values.floats(f"actuator.{name}") for name in ACTUATOR_FIELDS
-    }
+    given: dict[str, list[float]] = {name: values.floats(f"actuator.{name}") for name in ACTUATOR_FIELDS}
     try:
         return actuators_per_joint(given, joints, {"voltage_limit": values.float("voltage_limit")})
     except ActuatorValueError as exc:
@@ -964,9 +962,7 @@ class ArmPlantNode(Node):
         return None
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``arm_plant``."""
-    main_entry(ArmPlantNode, args)
+main = node_main(ArmPlantNode, "arm_plant")
 
 
 if __name__ == "__main__":

@@ -148,13 +148,12 @@ from uvm_correction.ros.conversions import (
     pose_from_msg,
     pose_to_msg,
     stamp_to_ns,
-    worse_level,
 )
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry
-from uvm_correction.ros.status import StatusReporter
+from uvm_correction.ros.runtime import node_main
+from uvm_correction.ros.status import REJECTED, InputState, StatusReporter
 
 THROTTLE_S = 1.0
 """Least interval [s] between two warnings of the same kind."""
@@ -309,7 +308,6 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
 )
 
 _STALE_FAILURES = (Failure.NO_DATA, Failure.STALE)
-_REJECT = "rejected|"
 _REPAIR = "repaired|"
 
 
@@ -393,9 +391,9 @@ class Cmt(Node):
         }
         self.status = StatusReporter(self, self._status_values)
         waiting = f"waiting for {self._target_topic}"
-        self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, waiting)
-        self._refresh_status()
-        self.create_timer(STATUS_CHECK_PERIOD, self._refresh_status)
+        self.state = InputState(self.status, self.faults, FAULT_WINDOW, DiagnosticStatus.STALE, waiting)
+        self.state.refresh()
+        self.create_timer(STATUS_CHECK_PERIOD, self.state.refresh)
         self.get_logger().info(
             f"correcting {self._target_topic} -> {self._publisher.topic_name} "
             f"(correction {'enabled' if self.correction_enabled else 'disabled'})"
@@ -416,28 +414,11 @@ class Cmt(Node):
             for check in self.stamp_checks.values():
                 check.max_future = changed.float("max_stamp_future")
 
-    # -- status -------------------------------------------------------------------------------
-
-    def _set_state(self, level: bytes, message: str) -> None:
-        self._state = (level, message)
-        self._refresh_status()
-
-    def _refresh_status(self) -> None:
-        """The pipeline state, made at least WARN while inputs were refused within FAULT_WINDOW."""
-        level, message = self._state
-        recent = self.faults.active(FAULT_WINDOW, _REJECT)
-        if recent:
-            topics = sorted({key.split("|")[1] for key in recent})
-            level = worse_level(level, DiagnosticStatus.WARN)
-            message = f"{message}; rejected input on {', '.join(topics)} in the last {FAULT_WINDOW:g} s"
-        self.status.update(level, message)
-
     # -- input --------------------------------------------------------------------------------
 
     def _reject(self, topic: str, kind: str, text: str) -> None:
         self.counts["rejected input"] += 1
-        self.faults.warn(f"{_REJECT}{topic}|{kind}", f"{text}: message dropped")
-        self._refresh_status()
+        self.state.reject(topic, kind, text)
 
     def _admit(
         self,
@@ -607,7 +588,7 @@ class Cmt(Node):
             if self._held is not None:
                 self._publish(target.stamp_ns, self._held, "disengaged: holding the last target", held=True)
             else:
-                self._set_state(DiagnosticStatus.WARN, "disengaged before any target: nothing to hold")
+                self.state.set(DiagnosticStatus.WARN, "disengaged before any target: nothing to hold")
             return
         if not self.correction_enabled:
             self._publish(target.stamp_ns, position, "correction disabled: P* = P", vehicle=None)
@@ -631,7 +612,7 @@ class Cmt(Node):
     def _on_effector(self, msg: PoseStamped) -> None:
         if msg.header.frame_id != self.body_frame or non_finite_problem(msg) is not None:
             self.faults.warn(
-                f"{_REJECT}{self._effector_topic}|frame",
+                f"{REJECTED}{self._effector_topic}|frame",
                 f"{self._effector_topic}: frame {msg.header.frame_id!r} (expected {self.body_frame!r}) "
                 "or a non-finite field: not used for hold",
             )
@@ -751,7 +732,7 @@ class Cmt(Node):
                 f"no cmt/target for the target stamped {stamp_ns / NS_PER_S:.3f} s: {self._nav_topic}, "
                 f"{self._gyro_topic}: {why}",
             )
-            self._set_state(DiagnosticStatus.STALE, f"vehicle state unknown ({why}): not correcting")
+            self.state.set(DiagnosticStatus.STALE, f"vehicle state unknown ({why}): not correcting")
             return
         position = np.asarray(state.position)
         full = correct(target, position, matrix_from_quaternion(state.quaternion))
@@ -798,13 +779,13 @@ class Cmt(Node):
         )
         stale = any(c.failure in _STALE_FAILURES for _, c in failing)
         if stale:
-            self._set_state(
+            self.state.set(
                 DiagnosticStatus.STALE,
                 f"{topics} stale or missing (sensor_timeout {self.sync.timeout:g} s): not correcting, "
                 "no cmt/target published",
             )
         else:
-            self._set_state(DiagnosticStatus.WARN, f"{topics} not usable at the target stamp: not correcting")
+            self.state.set(DiagnosticStatus.WARN, f"{topics} not usable at the target stamp: not correcting")
 
     def _publish(
         self,
@@ -829,14 +810,14 @@ class Cmt(Node):
             out = pose_to_msg(stamp_ns, self.body_frame, position, orientation)
         except ValueError as exc:
             self.faults.warn("not finite|cmt/target", f"cmt/target not published: {exc}")
-            self._set_state(DiagnosticStatus.ERROR, "corrected target not finite")
+            self.state.set(DiagnosticStatus.ERROR, "corrected target not finite")
             return
         self._publisher.publish(out)
         self.counts["published"] += 1
         self._held = position
         self._held_orientation = orientation
         self._last_output_ns = self._now_ns()
-        self._set_state(level, message)
+        self.state.set(level, message)
 
     def _status_values(self) -> dict[str, str]:
         values = {k: str(v) for k, v in self.counts.items()}
@@ -859,16 +840,16 @@ class Cmt(Node):
             self._horizon_max = 0.0
         else:
             values["pairing"] = self._last_modes or "none yet"
-        recent = self.faults.active(FAULT_WINDOW, _REJECT)
-        if recent:
-            values["last rejected input"] = self.faults.last_text(recent[0])
+        rejection = self.state.last_rejection()
+        if rejection is not None:
+            values["last rejected input"] = rejection
         return values
 
     def _not_ready(self) -> str | None:
         """Why the chain should not start yet (None: ready)."""
         last = self._last_output_ns
         if last is None or (self._now_ns() - last) / NS_PER_S > READY_AGE:
-            return f"no cmt/target published in the last {READY_AGE:g} s ({self._state[1]})"
+            return f"no cmt/target published in the last {READY_AGE:g} s ({self.state.message})"
         if not self.engaged:
             return "disengaged"
         if self.use_estimator and self.correction_enabled:
@@ -912,9 +893,7 @@ def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator
     return VehicleEstimator(EstimatorConfig.for_sensors(sensors, **changes)), variance
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``cmt``."""
-    main_entry(Cmt, args)
+main = node_main(Cmt, "cmt")
 
 
 if __name__ == "__main__":

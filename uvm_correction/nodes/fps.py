@@ -62,8 +62,8 @@ from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg, time_origin_ns
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_HOLD, ReadinessWatcher
-from uvm_correction.ros.runtime import main_entry
-from uvm_correction.ros.status import StatusReporter
+from uvm_correction.ros.runtime import node_main
+from uvm_correction.ros.status import StatusReporter, log_published_at_shutdown
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
@@ -296,13 +296,11 @@ class Fps(Node):
 
     def destroy_node(self) -> None:
         """Log the published total (the last status may be up to a period old), then destroy the node."""
-        self.get_logger().info(f"published at shutdown: {self._publisher.topic_name} {self.published}")
+        log_published_at_shutdown(self, [(self._publisher, self.published)])
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``fps``."""
-    main_entry(Fps, args)
+main = node_main(Fps, "fps")
 
 
 if __name__ == "__main__":

@@ -111,13 +111,12 @@ from uvm_correction.ros.conversions import (
     pose_from_msg,
     pose_to_msg,
     stamp_to_ns,
-    worse_level,
 )
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import COMMAND_QOS, CONTROLLER_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry
-from uvm_correction.ros.status import StatusReporter
+from uvm_correction.ros.runtime import node_main
+from uvm_correction.ros.status import InputState, StatusReporter
 
 PARAMETERS = (
     *ARM_PARAMETERS,
@@ -268,8 +267,6 @@ READY_AGE = 0.5
 WATCH_PERIOD = 0.05
 """[s] how often the node checks for holding and lets a fault's WARN expire."""
 
-_REJECT = "rejected|"
-
 
 class Ipk(Node):
     """Solves each cmt/target and publishes the joint command with the same stamp."""
@@ -359,8 +356,9 @@ class Ipk(Node):
         self.joint_topic = self._joint_subscription.topic_name
         self.stamp_check = StampCheck(self.topic, p.float("max_stamp_future"))
         self.status = StatusReporter(self, self._status_values)
-        self._state: tuple[bytes, str] = (DiagnosticStatus.STALE, f"waiting for {self.topic}")
-        self._refresh_status()
+        waiting = f"waiting for {self.topic}"
+        self.state = InputState(self.status, self.faults, FAULT_WINDOW, DiagnosticStatus.STALE, waiting)
+        self.state.refresh()
         self.create_timer(WATCH_PERIOD, self._watch)
         self.get_logger().info(
             f"{self.stage.solver} IK of {self.arm.urdf_path} mounted at "
@@ -383,20 +381,6 @@ class Ipk(Node):
     def _now_ns(self) -> int:
         return int(self.get_clock().now().nanoseconds)
 
-    def _set_state(self, level: bytes, message: str) -> None:
-        self._state = (level, message)
-        self._refresh_status()
-
-    def _refresh_status(self) -> None:
-        """The solving state, made at least WARN while inputs were refused within FAULT_WINDOW."""
-        level, message = self._state
-        recent = self.faults.active(FAULT_WINDOW, _REJECT)
-        if recent:
-            topics = sorted({key[len(_REJECT) :].split("|")[0] for key in recent})
-            level = worse_level(level, DiagnosticStatus.WARN)
-            message = f"{message}; rejected input on {', '.join(topics)} in the last {FAULT_WINDOW:g} s"
-        self.status.update(level, message)
-
     def _watch(self) -> None:
         """Turn to holding once no target has been accepted for ``target_timeout``."""
         last = self._last_accepted_ns
@@ -410,13 +394,13 @@ class Ipk(Node):
                     f"{self.topic}: no target for {silent:.3f} s (target_timeout {self.target_timeout:g} s): "
                     "holding; the last command stands and is not repeated",
                 )
-                self._set_state(
+                self.state.set(
                     DiagnosticStatus.STALE,
                     f"holding: no {self.topic} for more than target_timeout {self.target_timeout:g} s; "
                     + self._hold(),
                 )
                 return
-        self._refresh_status()
+        self.state.refresh()
 
     def _hold(self) -> str:
         """Rest the stage at the hold position; send the one forward hold command. Says what was done."""
@@ -452,8 +436,7 @@ class Ipk(Node):
 
     def _drop_joints(self, kind: str, text: str) -> None:
         self.counts["joint_states dropped"] += 1
-        self.faults.warn(f"{_REJECT}{self.joint_topic}|{kind}", f"{text}: message dropped")
-        self._refresh_status()
+        self.state.reject(self.joint_topic, kind, text)
 
     def _on_joint_states(self, msg: JointState) -> None:
         """Keep the arm's joints of a measured sample (by name; other joints, velocity, effort ignored).
@@ -499,8 +482,7 @@ class Ipk(Node):
 
     def _drop(self, kind: str, text: str) -> None:
         self.counts["dropped"] += 1
-        self.faults.warn(f"{_REJECT}{self.topic}|{kind}", f"{text}: message dropped")
-        self._refresh_status()
+        self.state.reject(self.topic, kind, text)
 
     def _on_target(self, msg: PoseStamped) -> None:
         self.counts["targets"] += 1
@@ -535,7 +517,7 @@ class Ipk(Node):
             return
         if not (finite(outcome.q.tolist()) and finite(outcome.velocity.tolist())):  # the stage guarantees it
             self.faults.warn("not finite|command", f"command not published: not finite: {outcome.q.tolist()}")
-            self._set_state(DiagnosticStatus.ERROR, "joint command not finite")
+            self.state.set(DiagnosticStatus.ERROR, "joint command not finite")
             return
         self._publish_command(pose.stamp_ns, outcome)
         self.counts["published"] += 1
@@ -625,11 +607,11 @@ class Ipk(Node):
                 f"{self.topic}: field pose.position = {np.round(target, 6).tolist()} m (body) unreachable: "
                 f"nearest reachable configuration commanded, miss distance {outcome.miss_distance:.4g} m",
             )
-            self._set_state(DiagnosticStatus.WARN, "target unreachable: nearest reachable configuration")
+            self.state.set(DiagnosticStatus.WARN, "target unreachable: nearest reachable configuration")
         elif lagging:
-            self._set_state(DiagnosticStatus.WARN, "joint rates limited: catching up with the target")
+            self.state.set(DiagnosticStatus.WARN, "joint rates limited: catching up with the target")
         else:
-            self._set_state(DiagnosticStatus.OK, "solving")
+            self.state.set(DiagnosticStatus.OK, "solving")
 
     def _status_values(self) -> dict[str, str]:
         values = {k: str(v) for k, v in self.counts.items()}
@@ -643,9 +625,9 @@ class Ipk(Node):
             values["joint_states age [s]"] = f"{(self._now_ns() - self._measured[2]) / NS_PER_S:.3f}"
         if self._last_accepted_ns is not None:
             values["since last target [s]"] = f"{(self._now_ns() - self._last_accepted_ns) / NS_PER_S:.3f}"
-        recent = self.faults.active(FAULT_WINDOW, _REJECT)
-        if recent:
-            values["last rejected input"] = self.faults.last_text(recent[0])
+        rejection = self.state.last_rejection()
+        if rejection is not None:
+            values["last rejected input"] = rejection
         values[READY_KEY] = ready_text(self._not_ready())
         return values
 
@@ -662,9 +644,7 @@ class Ipk(Node):
         return None
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``ipk``."""
-    main_entry(Ipk, args)
+main = node_main(Ipk, "ipk")
 
 
 if __name__ == "__main__":

@@ -105,8 +105,8 @@ from uvm_correction.ros.conversions import (
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry
-from uvm_correction.ros.status import StatusReporter
+from uvm_correction.ros.runtime import node_main
+from uvm_correction.ros.status import StatusReporter, log_published_at_shutdown
 
 FloatArray = NDArray[np.float64]
 
@@ -679,14 +679,11 @@ class NavGyroSim(Node):
         }
         if self._odom_pub is not None:
             publishers["odom"] = self._odom_pub
-        totals = ", ".join(f"{publishers[k].topic_name} {v}" for k, v in self.counts.items())
-        self.get_logger().info(f"published at shutdown: {totals}")
+        log_published_at_shutdown(self, [(publishers[k], v) for k, v in self.counts.items()])
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``nav_gyro_sim``."""
-    main_entry(NavGyroSim, args)
+main = node_main(NavGyroSim, "nav_gyro_sim")
 
 
 if __name__ == "__main__":

@@ -65,7 +65,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from uvm_correction.ros.conversions import message_class
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.readiness import READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry, request_shutdown
+from uvm_correction.ros.runtime import node_main, request_shutdown
 from uvm_correction.ros.status import StatusReporter
 
 PIPELINE_TOPICS = [
@@ -454,9 +454,7 @@ class Recorder(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``recorder``."""
-    main_entry(Recorder, args)
+main = node_main(Recorder, "recorder")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from uvm_correction.ros.conversions import message_class, ns_to_stamp
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import CLOCK_QOS, qos_for
-from uvm_correction.ros.runtime import main_entry, request_shutdown
+from uvm_correction.ros.runtime import node_main, request_shutdown
 
 PARAMETERS = (
     ParameterSpec("bag", "", "rosbag2 directory to play [path]"),
@@ -251,9 +251,7 @@ class Replay(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``replay``."""
-    main_entry(Replay, args)
+main = node_main(Replay, "replay")
 
 
 if __name__ == "__main__":

@@ -64,7 +64,7 @@ from uvm_correction.ros.markers import (
 from uvm_correction.ros.params import ParameterSpec, declare_parameters
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
-from uvm_correction.ros.runtime import main_entry
+from uvm_correction.ros.runtime import node_main
 from uvm_correction.ros.status import StatusReporter
 
 __all__ = ["EPS_TOPIC", "MARKERS_TOPIC", "VizNode", "marker_from_shape", "pose_from_cdr", "tf_message_class"]
@@ -297,9 +297,7 @@ class VizNode(Node):
         return values
 
 
-def main(args: list[str] | None = None) -> None:
-    """Console entry point ``viz``."""
-    main_entry(VizNode, args)
+main = node_main(VizNode, "viz")
 
 
 if __name__ == "__main__":

@@ -192,3 +192,19 @@ def request_shutdown(node: EndingNode, exit_code: int = EXIT_OK) -> None:
 def main_entry(node_factory: Callable[[], Node], args: list[str] | None = None) -> NoReturn:
     """``console_scripts`` helper: ``sys.exit(run_node(node_factory, args))``."""
     sys.exit(run_node(node_factory, args if args is not None else sys.argv))
+
+
+class NodeMain(Protocol):
+    """A node module's ``main``: its console entry point."""
+
+    def __call__(self, args: list[str] | None = None) -> None: ...
+
+
+def node_main(node_factory: Callable[[], Node], executable: str) -> NodeMain:
+    """The ``main`` of the node module whose console script is ``executable``: :func:`main_entry`."""
+
+    def main(args: list[str] | None = None) -> None:
+        main_entry(node_factory, args)
+
+    main.__doc__ = f"Console entry point ``{executable}``."
+    return main

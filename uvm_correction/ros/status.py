@@ -9,12 +9,15 @@ callbacks (a node whose subscriptions exist may still be starting up).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 
+from uvm_correction.core.stamp_check import FaultLog
+from uvm_correction.ros.conversions import worse_level
 from uvm_correction.ros.qos import STATE_QOS
 
 SPINNING_KEY = "spinning"
@@ -54,3 +57,51 @@ class StatusReporter:
         array.status = [status]
         self._publisher.publish(array)
         self._last = (self.level, self.message)
+
+
+def log_published_at_shutdown(node: Node, totals: Iterable[tuple[Publisher, int]]) -> None:
+    """Log ``published at shutdown: <topic> <count>, ...`` (the last status may be a period old), so
+    that a recording can be checked for losses."""
+    text = ", ".join(f"{publisher.topic_name} {count}" for publisher, count in totals)
+    node.get_logger().info(f"published at shutdown: {text}")
+
+
+REJECTED = "rejected|"
+"""FaultLog key prefix of a refused input message: ``rejected|<topic>|<what was wrong>``."""
+
+
+class InputState:
+    """A node's own state (level, message) on its status, made at least WARN while input messages
+    were refused within ``window`` [s]; the refusals warned through ``faults`` (rate-limited).
+    Nothing is published before the first :meth:`refresh` (the status values may need this object)."""
+
+    def __init__(
+        self, status: StatusReporter, faults: FaultLog, window: float, level: bytes, message: str
+    ) -> None:
+        self._status, self._faults, self._window = status, faults, window
+        self.level, self.message = level, message
+
+    def set(self, level: bytes, message: str) -> None:
+        """The node's own state, published at once if that changes the status."""
+        self.level, self.message = level, message
+        self.refresh()
+
+    def reject(self, topic: str, what: str, text: str) -> None:
+        """Warn that a message on ``topic`` was dropped (``text`` says why), and refresh the status."""
+        self._faults.warn(f"{REJECTED}{topic}|{what}", f"{text}: message dropped")
+        self.refresh()
+
+    def last_rejection(self) -> str | None:
+        """The warning of the newest refusal within the window, None if there is none."""
+        recent = self._faults.active(self._window, REJECTED)
+        return self._faults.last_text(recent[0]) if recent else None
+
+    def refresh(self) -> None:
+        """Publish the state, at least WARN naming the topics refused within the window."""
+        level, message = self.level, self.message
+        recent = self._faults.active(self._window, REJECTED)
+        if recent:
+            topics = sorted({key[len(REJECTED) :].split("|")[0] for key in recent})
+            level = worse_level(level, DiagnosticStatus.WARN)
+            message = f"{message}; rejected input on {', '.join(topics)} in the last {self._window:g} s"
+        self._status.update(level, message)
