@@ -4,12 +4,8 @@
 # records a run with and one without correction to MCAP bags, prints the
 # accuracy table and writes the plots. Extra arguments go to graph_run.
 set -euo pipefail
-root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-cd "$root"
-bash scripts/setup_venv.sh
-source scripts/ros_local_env.sh
+source "$(dirname "${BASH_SOURCE[0]}")/prelude.sh"
 install="$(bash scripts/build_ws.sh)"
-venv="${UVM_VENV:-$root/.venv}"
 # colcon's setup script puts the package's prefix on AMENT_PREFIX_PATH and PYTHONPATH.
 set +u
 source "$install/setup.sh"

@@ -55,7 +55,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime as RosbagsQosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -64,6 +64,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from uvm_correction.ros.conversions import message_class
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
+from uvm_correction.ros.qos import keep_last
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import node_main, request_shutdown
 from uvm_correction.ros.status import StatusReporter
@@ -220,12 +221,7 @@ def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
     """QoS that matches every offered profile and loses as little as they allow."""
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
     transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
-    )
+    return keep_last(depth, best_effort=best_effort, transient_local=transient)
 
 
 class Recorder(Node):

@@ -28,14 +28,14 @@ from typing import Any
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, QosDurability, QosReliability
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from uvm_correction.ros.conversions import message_class, ns_to_stamp
 from uvm_correction.ros.params import ParameterError, ParameterSpec, declare_parameters
-from uvm_correction.ros.qos import CLOCK_QOS, qos_for
+from uvm_correction.ros.qos import CLOCK_QOS, keep_last, qos_for
 from uvm_correction.ros.runtime import node_main, request_shutdown
 
 PARAMETERS = (
@@ -83,12 +83,7 @@ def replay_qos(connection: Connection) -> QoSProfile:
     best_effort = all(q.reliability == QosReliability.BEST_EFFORT for q in offered)
     transient = all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
     depth = max([10, *(int(q.depth) for q in offered)])
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
-    )
+    return keep_last(depth, best_effort=best_effort, transient_local=transient)
 
 
 class Replay(Node):

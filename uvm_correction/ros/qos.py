@@ -53,6 +53,16 @@ def _keep_last(
     )
 
 
+def keep_last(depth: int, *, best_effort: bool, transient_local: bool) -> QoSProfile:
+    """A keep-last profile ``depth`` deep: best effort or reliable, transient local or volatile (the
+    recorder's and replay's profiles, made from what the publishers offered)."""
+    return _keep_last(
+        depth,
+        ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
+    )
+
+
 SENSOR_QOS = _keep_last(5, ReliabilityPolicy.BEST_EFFORT)
 
 COMMAND_QOS = _keep_last(100, ReliabilityPolicy.RELIABLE)
