@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -190,17 +190,7 @@ _SCHEMA: dict[str, set[str]] = {
     "": {"name", "simulation", "trajectory", "vehicle_motion", "arm", "actuator", "control", "measurement"},
     "simulation": {"duration", "control_period", "torque_period"},
     "trajectory": {"gx", "gz", "y0", "speed", "ramp_time", "orientation_rpy"},
-    "arm": {
-        "urdf",
-        "base_link",
-        "tip_link",
-        "joints",
-        "mount_position",
-        "mount_rpy",
-        "velocity_limits",
-        "acceleration_limits",
-        "target_mode",
-    },
+    "arm": {f.name for f in fields(ArmDescription)},
     "actuator": set(ACTUATOR_FIELDS),
     "control": {"law", "proportional_gain"},
     "measurement": {*SensorParameters.names(), "preset", "estimator", "blend_time"},

@@ -59,7 +59,13 @@ from uvm_correction.core.trajectory import (
     TrajectoryIntegrator,
 )
 from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg, time_origin_ns
-from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, declare_parameters
+from uvm_correction.ros.params import (
+    ParameterError,
+    ParameterSpec,
+    ParameterValues,
+    declare_parameters,
+    rpy_spec,
+)
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_HOLD, ReadinessWatcher
 from uvm_correction.ros.runtime import node_main
@@ -120,13 +126,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         read_only=True,
     ),
     ParameterSpec("world_frame", "world", "frame id of fps/target", read_only=True),
-    ParameterSpec(
+    rpy_spec(
         "orientation_rpy",
-        [0.0, 0.0, 0.0],
         "[rad] the tool's fixed world orientation (pose mode), roll-pitch-yaw about fixed axes",
-        minimum=-7.0,
-        maximum=7.0,
-        read_only=True,
     ),
 )
 

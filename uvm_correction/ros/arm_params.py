@@ -14,7 +14,7 @@ from uvm_correction.core.arm import arm_from_description, default_urdf_path
 from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, ArmDescriptionError
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.paths import config_file
-from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, rpy_spec
 
 DEFAULT_MOUNT_POSITION = [0.1, -0.2, 0.6]
 
@@ -45,13 +45,8 @@ ARM_PARAMETERS = (
         maximum=10.0,
         read_only=True,
     ),
-    ParameterSpec(
-        "mount_rpy",
-        [0.0, 0.0, 0.0],
-        "orientation of base_link in the body frame, roll-pitch-yaw about fixed axes [rad]",
-        minimum=-7.0,
-        maximum=7.0,
-        read_only=True,
+    rpy_spec(
+        "mount_rpy", "orientation of base_link in the body frame, roll-pitch-yaw about fixed axes [rad]"
     ),
     ParameterSpec(
         "velocity_limits",

@@ -55,6 +55,11 @@ class ParameterSpec:
         return _kind_of(self)
 
 
+def rpy_spec(name: str, description: str) -> ParameterSpec:
+    """A read-only roll-pitch-yaw parameter [rad], default (0, 0, 0), each angle within +-7 rad."""
+    return ParameterSpec(name, [0.0, 0.0, 0.0], description, minimum=-7.0, maximum=7.0, read_only=True)
+
+
 class ParameterError(ValueError):
     """A parameter value is of the wrong type, out of range or not an allowed choice."""
 
