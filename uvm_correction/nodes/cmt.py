@@ -495,10 +495,7 @@ class Cmt(Node):
         known = vx > 0.0 and vy > 0.0 and vz > 0.0
         variance = c.world_variances((vx, vy, vz)) if known else None
         if self.vehicle_input == "odometry":
-            qx, qy, qz, qw = quaternion.tolist()
-            q = c.orientation((qx, qy, qz, qw))
-            wx, wy, wz = odom.angular_velocity.tolist()
-            rates = c.body_vector((wx, wy, wz))
+            q, rates = self._attitude(quaternion, odom.angular_velocity)
             if self.use_estimator:
                 lx, ly, lz = odom.linear_velocity.tolist()
                 velocity = quaternion_rotate(q, c.body_vector((lx, ly, lz)))
@@ -512,11 +509,7 @@ class Cmt(Node):
                 )
                 self._estimated(topic, added)
             else:
-                admission = self.sync.add_attitude(stamp, np.array(q), np.array(rates))
-                if not admission.accepted:
-                    self._reject(
-                        topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}"
-                    )
+                self._add_attitude(topic, stamp, q, rates)
         self._add_position(topic, stamp, c.world_vector((px, py, pz)), variance)
 
     def _odometry_force(
@@ -552,10 +545,7 @@ class Cmt(Node):
         if quaternion is None:
             return
         c = self.convention
-        qx, qy, qz, qw = quaternion.tolist()
-        q = c.orientation((qx, qy, qz, qw))
-        wx, wy, wz = imu.angular_velocity.tolist()
-        rates = c.body_vector((wx, wy, wz))
+        q, rates = self._attitude(quaternion, imu.angular_velocity)
         if self.use_estimator:
             fx, fy, fz = imu.linear_acceleration.tolist()
             estimated = self.estimator.add_imu(
@@ -569,7 +559,18 @@ class Cmt(Node):
             )
             self._estimated(topic, estimated)
             return
-        admission = self.sync.add_attitude(imu.stamp_ns, np.array(q), np.array(rates))
+        self._add_attitude(topic, imu.stamp_ns, q, rates)
+
+    def _attitude(self, quaternion: np.ndarray, angular_velocity: np.ndarray) -> tuple[Quaternion4, Vector3]:
+        """An input's orientation and body rates in this node's frames (``convention``)."""
+        c = self.convention
+        qx, qy, qz, qw = quaternion.tolist()
+        wx, wy, wz = angular_velocity.tolist()
+        return c.orientation((qx, qy, qz, qw)), c.body_vector((wx, wy, wz))
+
+    def _add_attitude(self, topic: str, stamp_ns: int, q: Quaternion4, rates: Vector3) -> None:
+        """An attitude sample for the raw pairing; one the buffer refuses is warned about."""
+        admission = self.sync.add_attitude(stamp_ns, np.array(q), np.array(rates))
         if not admission.accepted:
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
