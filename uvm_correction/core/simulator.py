@@ -47,6 +47,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -398,11 +399,16 @@ def simulate(
     corrected: bool = True,
     arm: SerialArm | None = None,
     progress: ProgressCallback | None = None,
+    stepwise: bool = False,
 ) -> RunResult:
-    """Run one scenario offline, with or without the correction (the fast path, see the module text)."""
+    """Run one scenario offline, with or without the correction: the fast path (see the module text),
+    or with ``stepwise`` the library objects stepped tick by tick (slow; the check of the fast path)."""
     started = time.perf_counter()
     arm = arm if arm is not None else load_arm(scenario)
-    inputs = _inputs(scenario, corrected, arm, fast=True)
+    inputs = _inputs(scenario, corrected, arm, fast=not stepwise)
+    if stepwise:
+        loop, torques = _step_by_tick(scenario, arm, inputs, progress)
+        return _result(scenario, corrected, arm, inputs, loop, torques, started)
     if progress is not None:
         progress(0, len(inputs.times))
     actuators = scenario.joint_actuators(arm.dof)
@@ -642,17 +648,15 @@ def _repeated_links(links: _Links, count: int) -> _Links:
 # --------------------------------------------------------------------------------------------
 
 
-def simulate_reference(
-    scenario: Scenario,
-    *,
-    corrected: bool = True,
-    arm: SerialArm | None = None,
-    progress: ProgressCallback | None = None,
-) -> RunResult:
-    """:func:`simulate` by stepping the library objects tick by tick (slow; the check of the fast path)."""
-    started = time.perf_counter()
-    arm = arm if arm is not None else load_arm(scenario)
-    inputs = _inputs(scenario, corrected, arm, fast=False)
+simulate_reference = partial(simulate, stepwise=True)
+""":func:`simulate` by stepping the library objects tick by tick (``stepwise=True``)."""
+
+
+def _step_by_tick(
+    scenario: Scenario, arm: SerialArm, inputs: _Inputs, progress: ProgressCallback | None
+) -> tuple[LoopRecord, FloatArray]:
+    """The loop and the torques of :func:`simulate` with ``stepwise``: ``controller.voltage`` and
+    ``plant.step`` called tick by tick, the reference estimated sample by sample."""
     times, joint_targets = inputs.times, inputs.joint_targets
     period = scenario.control_period
     n = arm.dof
@@ -687,5 +691,4 @@ def simulate_reference(
         if progress is not None and (k % report_every == 0 or k == count - 1):
             progress(k + 1, count)
     loop = LoopRecord(positions, velocities, voltages, saturated)
-    torque_array = np.asarray(torques) if torques else np.zeros((0, n))
-    return _result(scenario, corrected, arm, inputs, loop, torque_array, started)
+    return loop, np.asarray(torques) if torques else np.zeros((0, n))
