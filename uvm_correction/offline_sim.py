@@ -31,7 +31,7 @@ from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioErr
 from uvm_correction.core.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import RunResult, load_arm, simulate
-from uvm_correction.plots import plot_deviation_comparison, plot_effector, plot_joints, plot_vehicle_estimate
+from uvm_correction.plots import plot_deviation_comparison, plot_joints, plot_run, plot_vehicle_estimate
 
 RUNS = (
     ("corrected, feedforward CS", True, "feedforward"),
@@ -185,19 +185,13 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_plots:
         best, uncorrected = results[labels[0]], results[labels[1]]
         written = [
-            plot_effector(
-                best.times,
-                best.effector,
-                best.desired,
-                best.point_error,
+            plot_run(
+                best,
                 args.output / "fig5_corrected.png",
                 title="With correction (feedforward CS): effector and eps(t)",
             ),
-            plot_effector(
-                uncorrected.times,
-                uncorrected.effector,
-                uncorrected.desired,
-                uncorrected.point_error,
+            plot_run(
+                uncorrected,
                 args.output / "fig6_uncorrected.png",
                 title="Without correction: effector and eps(t)",
             ),

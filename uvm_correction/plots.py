@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 import matplotlib
 
@@ -33,6 +34,24 @@ def plot_effector(
     axes[3].grid(alpha=0.3)
     figure.suptitle(title)
     return _save(figure, path)
+
+
+class EffectorRun(Protocol):
+    """A run with its effector track: a bag's run (report) or an offline result."""
+
+    @property
+    def times(self) -> ArrayLike: ...
+    @property
+    def effector(self) -> ArrayLike: ...
+    @property
+    def desired(self) -> ArrayLike: ...
+    @property
+    def point_error(self) -> ArrayLike: ...
+
+
+def plot_run(run: EffectorRun, path: Path, *, title: str) -> Path:
+    """:func:`plot_effector` of a run's times, effector, desired point and eps."""
+    return plot_effector(run.times, run.effector, run.desired, run.point_error, path, title=title)
 
 
 def plot_deviation_comparison(

@@ -45,7 +45,7 @@ from uvm_correction.core.scenario import ScenarioError, load_scenario
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import load_arm
 from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
-from uvm_correction.plots import plot_deviation_comparison, plot_effector
+from uvm_correction.plots import plot_deviation_comparison, plot_run
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import ParameterError
 
@@ -289,22 +289,16 @@ def main(argv: list[str] | None = None) -> int:
         )
     if not args.no_plots:
         written = [
-            plot_effector(
-                runs[0].times,
-                runs[0].effector,
-                runs[0].desired,
-                runs[0].point_error,
+            plot_run(
+                runs[0],
                 args.output / "fig5_graph_corrected.png",
                 title="Graph, with correction: effector and eps(t)",
             )
         ]
         if len(runs) == 2:
             written.append(
-                plot_effector(
-                    runs[1].times,
-                    runs[1].effector,
-                    runs[1].desired,
-                    runs[1].point_error,
+                plot_run(
+                    runs[1],
                     args.output / "fig6_graph_uncorrected.png",
                     title="Graph, without correction: eps(t)",
                 )
