@@ -460,6 +460,8 @@ def track(
     reference: tuple[FloatArray, FloatArray, FloatArray],
     position: FloatArray,
     velocity: FloatArray,
+    *,
+    stepwise: bool = False,
 ) -> LoopRecord:
     """Close the loop over a whole reference series ``(q*, q*', q*'')`` (each (N, joints)).
 
@@ -468,13 +470,24 @@ def track(
     time (the joints are decoupled and the laws are per joint), without the
     per-call checks. The feedforward part does not depend on the state and is
     computed for all ticks at once. For proportional control Kd and the
-    feedforward are 0 and add exact zeros.
+    feedforward are 0 and add exact zeros. With ``stepwise`` (and for a law of
+    unknown gains): ``controller.voltage`` and ``plant.step`` at every tick (the reference).
     """
-    gains = _loop_gains(controller)
-    if gains is None:
-        return track_stepwise(controller, plant, reference, position, velocity)
-    kp, kd, acceleration_gain = gains
+    gains = None if stepwise else _loop_gains(controller)
     ref_q, ref_w, ref_a = reference
+    if gains is None:
+        count = ref_q.shape[0]
+        positions, velocities, voltages = (np.empty_like(ref_q) for _ in range(3))
+        saturated = np.zeros(count, dtype=bool)
+        q, qd = np.array(position, dtype=float), np.array(velocity, dtype=float)
+        for k in range(count):
+            positions[k], velocities[k] = q, qd
+            u = controller.voltage(Reference(ref_q[k], ref_w[k], ref_a[k]), q, qd)
+            saturated[k] = bool(np.any(controller.saturated))
+            voltages[k] = u
+            q, qd = plant.step(q, qd, u)
+        return LoopRecord(positions, velocities, voltages, saturated)
+    kp, kd, acceleration_gain = gains
     if isinstance(controller, ProportionalControl):
         feedforward = np.zeros_like(ref_q)
         law_limit: float | FloatArray = controller.limit
@@ -527,26 +540,8 @@ def _track_joint(
     return qs, ws, us, clipped
 
 
-def track_stepwise(
-    controller: ProportionalControl | FeedforwardControl,
-    plant: DiscreteActuator,
-    reference: tuple[FloatArray, FloatArray, FloatArray],
-    position: FloatArray,
-    velocity: FloatArray,
-) -> LoopRecord:
-    """:func:`track` by ``controller.voltage`` and ``plant.step`` at every tick (the reference)."""
-    ref_q, ref_w, ref_a = reference
-    count = ref_q.shape[0]
-    positions, velocities, voltages = (np.empty_like(ref_q) for _ in range(3))
-    saturated = np.zeros(count, dtype=bool)
-    q, qd = np.array(position, dtype=float), np.array(velocity, dtype=float)
-    for k in range(count):
-        positions[k], velocities[k] = q, qd
-        u = controller.voltage(Reference(ref_q[k], ref_w[k], ref_a[k]), q, qd)
-        saturated[k] = bool(np.any(controller.saturated))
-        voltages[k] = u
-        q, qd = plant.step(q, qd, u)
-    return LoopRecord(positions, velocities, voltages, saturated)
+track_stepwise = partial(track, stepwise=True)
+""":func:`track` by ``controller.voltage`` and ``plant.step`` at every tick (the reference)."""
 
 
 def inverse_dynamics_series(
