@@ -10,8 +10,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from cmt_harness import MS, Harness, harness
 from diagnostic_msgs.msg import DiagnosticStatus
-from test_node_cmt import MS, Harness, harness
 
 from uvm_correction.core.correction import correct
 from uvm_correction.core.sensor_model import (

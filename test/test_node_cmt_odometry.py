@@ -7,12 +7,7 @@ from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
-from ros_helpers import spin_until, wait_for_subscribers
-from test_node_cmt import (
+from cmt_harness import (
     BODY_RATE,
     PC_VELOCITY,
     T0,
@@ -25,6 +20,11 @@ from test_node_cmt import (
     vehicle_position,
     vehicle_quaternion,
 )
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from ros_helpers import spin_until, wait_for_subscribers
 
 from uvm_correction.core.correction import correct
 from uvm_correction.core.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
