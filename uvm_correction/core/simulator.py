@@ -47,6 +47,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -398,11 +399,16 @@ def simulate(
     corrected: bool = True,
     arm: SerialArm | None = None,
     progress: ProgressCallback | None = None,
+    stepwise: bool = False,
 ) -> RunResult:
-    """Run one scenario offline, with or without the correction (the fast path, see the module text)."""
+    """Run one scenario offline, with or without the correction: the fast path (see the module text),
+    or with ``stepwise`` the library objects stepped tick by tick (slow; the check of the fast path)."""
     started = time.perf_counter()
     arm = arm if arm is not None else load_arm(scenario)
-    inputs = _inputs(scenario, corrected, arm, fast=True)
+    inputs = _inputs(scenario, corrected, arm, fast=not stepwise)
+    if stepwise:
+        loop, torques = _step_by_tick(scenario, arm, inputs, progress)
+        return _result(scenario, corrected, arm, inputs, loop, torques, started)
     if progress is not None:
         progress(0, len(inputs.times))
     actuators = scenario.joint_actuators(arm.dof)
@@ -454,6 +460,8 @@ def track(
     reference: tuple[FloatArray, FloatArray, FloatArray],
     position: FloatArray,
     velocity: FloatArray,
+    *,
+    stepwise: bool = False,
 ) -> LoopRecord:
     """Close the loop over a whole reference series ``(q*, q*', q*'')`` (each (N, joints)).
 
@@ -462,13 +470,24 @@ def track(
     time (the joints are decoupled and the laws are per joint), without the
     per-call checks. The feedforward part does not depend on the state and is
     computed for all ticks at once. For proportional control Kd and the
-    feedforward are 0 and add exact zeros.
+    feedforward are 0 and add exact zeros. With ``stepwise`` (and for a law of
+    unknown gains): ``controller.voltage`` and ``plant.step`` at every tick (the reference).
     """
-    gains = _loop_gains(controller)
-    if gains is None:
-        return track_stepwise(controller, plant, reference, position, velocity)
-    kp, kd, acceleration_gain = gains
+    gains = None if stepwise else _loop_gains(controller)
     ref_q, ref_w, ref_a = reference
+    if gains is None:
+        count = ref_q.shape[0]
+        positions, velocities, voltages = (np.empty_like(ref_q) for _ in range(3))
+        saturated = np.zeros(count, dtype=bool)
+        q, qd = np.array(position, dtype=float), np.array(velocity, dtype=float)
+        for k in range(count):
+            positions[k], velocities[k] = q, qd
+            u = controller.voltage(Reference(ref_q[k], ref_w[k], ref_a[k]), q, qd)
+            saturated[k] = bool(np.any(controller.saturated))
+            voltages[k] = u
+            q, qd = plant.step(q, qd, u)
+        return LoopRecord(positions, velocities, voltages, saturated)
+    kp, kd, acceleration_gain = gains
     if isinstance(controller, ProportionalControl):
         feedforward = np.zeros_like(ref_q)
         law_limit: float | FloatArray = controller.limit
@@ -521,26 +540,8 @@ def _track_joint(
     return qs, ws, us, clipped
 
 
-def track_stepwise(
-    controller: ProportionalControl | FeedforwardControl,
-    plant: DiscreteActuator,
-    reference: tuple[FloatArray, FloatArray, FloatArray],
-    position: FloatArray,
-    velocity: FloatArray,
-) -> LoopRecord:
-    """:func:`track` by ``controller.voltage`` and ``plant.step`` at every tick (the reference)."""
-    ref_q, ref_w, ref_a = reference
-    count = ref_q.shape[0]
-    positions, velocities, voltages = (np.empty_like(ref_q) for _ in range(3))
-    saturated = np.zeros(count, dtype=bool)
-    q, qd = np.array(position, dtype=float), np.array(velocity, dtype=float)
-    for k in range(count):
-        positions[k], velocities[k] = q, qd
-        u = controller.voltage(Reference(ref_q[k], ref_w[k], ref_a[k]), q, qd)
-        saturated[k] = bool(np.any(controller.saturated))
-        voltages[k] = u
-        q, qd = plant.step(q, qd, u)
-    return LoopRecord(positions, velocities, voltages, saturated)
+track_stepwise = partial(track, stepwise=True)
+""":func:`track` by ``controller.voltage`` and ``plant.step`` at every tick (the reference)."""
 
 
 def inverse_dynamics_series(
@@ -642,17 +643,15 @@ def _repeated_links(links: _Links, count: int) -> _Links:
 # --------------------------------------------------------------------------------------------
 
 
-def simulate_reference(
-    scenario: Scenario,
-    *,
-    corrected: bool = True,
-    arm: SerialArm | None = None,
-    progress: ProgressCallback | None = None,
-) -> RunResult:
-    """:func:`simulate` by stepping the library objects tick by tick (slow; the check of the fast path)."""
-    started = time.perf_counter()
-    arm = arm if arm is not None else load_arm(scenario)
-    inputs = _inputs(scenario, corrected, arm, fast=False)
+simulate_reference = partial(simulate, stepwise=True)
+""":func:`simulate` by stepping the library objects tick by tick (``stepwise=True``)."""
+
+
+def _step_by_tick(
+    scenario: Scenario, arm: SerialArm, inputs: _Inputs, progress: ProgressCallback | None
+) -> tuple[LoopRecord, FloatArray]:
+    """The loop and the torques of :func:`simulate` with ``stepwise``: ``controller.voltage`` and
+    ``plant.step`` called tick by tick, the reference estimated sample by sample."""
     times, joint_targets = inputs.times, inputs.joint_targets
     period = scenario.control_period
     n = arm.dof
@@ -687,5 +686,4 @@ def simulate_reference(
         if progress is not None and (k % report_every == 0 or k == count - 1):
             progress(k + 1, count)
     loop = LoopRecord(positions, velocities, voltages, saturated)
-    torque_array = np.asarray(torques) if torques else np.zeros((0, n))
-    return _result(scenario, corrected, arm, inputs, loop, torque_array, started)
+    return loop, np.asarray(torques) if torques else np.zeros((0, n))
