@@ -171,7 +171,7 @@ from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dy
 from uvm_correction.core.plant import ArmPlant, HoldReason, PlantLimits, PlantState, PointHistory, PoseHistory
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
 from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
-from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, node_arm
 from uvm_correction.ros.conversions import (
     NS_PER_S,
     FieldProblem,
@@ -407,9 +407,7 @@ class ArmPlantNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("arm_plant", **node_kwargs)
         p = declare_parameters(self, PARAMETERS, on_change=self._on_parameters)
-        self.arm = arm_from_parameters(p)
-        for warning in self.arm.warnings:
-            self.get_logger().warning(warning)
+        self.arm = node_arm(self, p)
         self.joint_names = list(self.arm.joint_names)
         self.world_frame = p.str("world_frame")
         self.body_frame = p.str("body_frame")

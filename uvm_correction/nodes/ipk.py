@@ -101,7 +101,7 @@ from uvm_correction.ros.arm_outputs import (
     joint_trajectory_msg,
     quaternion_of,
 )
-from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, node_arm
 from uvm_correction.ros.conversions import (
     NS_PER_S,
     frame_problem,
@@ -274,9 +274,7 @@ class Ipk(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("ipk", **node_kwargs)
         p = declare_parameters(self, PARAMETERS, on_change=self._on_parameters)
-        self.arm = arm_from_parameters(p)
-        for warning in self.arm.warnings:
-            self.get_logger().warning(warning)
+        self.arm = node_arm(self, p)
         acceleration = p.floats("max_joint_acceleration")
         if len(acceleration) not in (1, len(self.arm.joint_names)):
             raise ParameterError(

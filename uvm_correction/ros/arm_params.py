@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+from rclpy.node import Node
+
 from uvm_correction.core.arm import arm_from_description, default_urdf_path
 from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, ArmDescriptionError
 from uvm_correction.core.serial_arm import SerialArm
@@ -98,3 +100,12 @@ def load_arm(urdf: str, mount_position: list[float]) -> SerialArm:
     values: dict[str, object] = {spec.name: spec.default for spec in ARM_PARAMETERS}
     values.update(urdf=urdf, mount_position=list(mount_position))
     return arm_from_parameters(values)
+
+
+def node_arm(node: Node, parameters: Mapping[str, object]) -> SerialArm:
+    """:func:`arm_from_parameters` for a node: the description's warnings (limits the URDF lacks,
+    say) go to the node's log."""
+    arm = arm_from_parameters(parameters)
+    for warning in arm.warnings:
+        node.get_logger().warning(warning)
+    return arm
