@@ -14,15 +14,15 @@ NODES = {
     "arm_plant": "uvm_correction.nodes.arm_plant:main",
     "recorder": "uvm_correction.nodes.recorder:main",
     "replay": "uvm_correction.nodes.replay:main",
-    "report": "uvm_correction.nodes.report:main",
+    "report": "uvm_correction.reporting.report:main",
     "viz": "uvm_correction.nodes.viz:main",
-    "composed": "uvm_correction.composed:main",
+    "composed": "uvm_correction.nodes.composed:main",
 }
 TOOLS = {
-    "offline_sim": "uvm_correction.offline_sim:main",
-    "envelope": "uvm_correction.envelope:main",
-    "bag_recover": "uvm_correction.bag_recover:main",
-    "bag_viz": "uvm_correction.bag_viz:main",
+    "offline_sim": "uvm_correction.tools.offline_sim:main",
+    "envelope": "uvm_correction.tools.envelope:main",
+    "bag_recover": "uvm_correction.bags.bag_recover:main",
+    "bag_viz": "uvm_correction.bags.bag_viz:main",
 }
 
 setup(

@@ -49,8 +49,8 @@ import yaml
 from common import cpu_seconds
 from graph import LAYOUTS  # the latency benchmarks' layouts: one process per node, or composed groups
 
-from uvm_correction import graph_run
 from uvm_correction.ros.local_dds import default_domain, local_dds_env
+from uvm_correction.tools import graph_run
 
 REPO = Path(__file__).resolve().parents[1]
 PIPELINE = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant")
@@ -136,7 +136,7 @@ def start_node(
 ) -> NodeProcess:
     """One node's process, or with ``group`` a ``composed`` process of those nodes named ``name``."""
     if group:
-        command = [sys.executable, "-m", "uvm_correction.composed", *group]
+        command = [sys.executable, "-m", "uvm_correction.nodes.composed", *group]
     else:
         command = [sys.executable, "-m", f"uvm_correction.nodes.{name}"]
     command += ["--ros-args", "--params-file", str(params)]
@@ -357,7 +357,7 @@ def report(
     results["memory"] = memory
     results["memory_bound_met"] = all_met
 
-    from uvm_correction.bag_io import BagNotClosedError
+    from uvm_correction.bags.bag_io import BagNotClosedError
 
     bag = out / "bag"
     try:

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from uvm_correction.graph_run import NodeProcess, start_process, stop_nodes
 from uvm_correction.ros.local_dds import local_dds_env, use_local_dds
+from uvm_correction.tools.graph_run import NodeProcess, start_process, stop_nodes
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "bench"
@@ -112,7 +112,7 @@ Proc = NodeProcess
 def start(
     name: str, command: list[str], env: dict[str, str], log_dir: Path, *, stdout_pipe: bool = False
 ) -> Proc:
-    """:func:`~uvm_correction.graph_run.start_process` in the repository's folder."""
+    """:func:`~uvm_correction.tools.graph_run.start_process` in the repository's folder."""
     return start_process(name, command, log_dir, env=env, cwd=REPO, stdout_pipe=stdout_pipe)
 
 
@@ -126,7 +126,7 @@ def start_probe(
 
 
 def stop(procs: list[Proc], timeout: float = 15.0) -> dict[str, int]:
-    """:func:`~uvm_correction.graph_run.stop_nodes` with the benchmarks' longer grace time."""
+    """:func:`~uvm_correction.tools.graph_run.stop_nodes` with the benchmarks' longer grace time."""
     return stop_nodes(procs, timeout)
 
 

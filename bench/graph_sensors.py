@@ -21,10 +21,10 @@ import numpy as np
 import yaml
 from common import PYTHON, REPO, build, domain_id, ros_env
 
-from uvm_correction.bag_io import pose_series, read_bag
+from uvm_correction.bags.bag_io import pose_series, read_bag
 from uvm_correction.core.correction import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
-from uvm_correction.nodes.report import load_run
+from uvm_correction.reporting.report import load_run
 
 PARAMS = REPO / "config" / "paper_graph.yaml"
 CASES: dict[str, tuple[str, dict[str, float]]] = {
@@ -48,7 +48,7 @@ def params_with(nav: dict[str, float], path: Path) -> Path:
 def run(out: Path, params: Path, *, corrected: bool, sensors: str, seed: int, duration: float) -> Path:
     bag = out / "bag"
     script = (
-        "from pathlib import Path; from uvm_correction.graph_run import run_once; "
+        "from pathlib import Path; from uvm_correction.tools.graph_run import run_once; "
         f"run_once(corrected={corrected}, params_file=Path({str(params)!r}), bag_path=Path({str(bag)!r}), "
         f"duration={duration}, log_dir=Path({str(out / 'logs')!r}), sensors={sensors!r}, seed={seed})"
     )

@@ -11,4 +11,4 @@ set +u
 source "$install/setup.sh"
 set -u
 export PATH="$venv/bin:$PATH"
-exec "$venv/bin/python" -m uvm_correction.graph_run "$@"
+exec "$venv/bin/python" -m uvm_correction.tools.graph_run "$@"

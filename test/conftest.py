@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import pytest
 
-from uvm_correction.accuracy_table import AccuracyRow
+from uvm_correction.reporting.accuracy_table import AccuracyRow
 from uvm_correction.ros.local_dds import default_domain, use_local_dds
 
 if TYPE_CHECKING:  # the core's imports load pinocchio: only in the tests that ask for them
@@ -99,7 +99,8 @@ def run_graph(
     if plan_source is not None:
         call += f", plan={plan_source}"
     script = (
-        "from pathlib import Path, PosixPath; from uvm_correction.graph_run import LaunchStep, run_once; "
+        "from pathlib import Path, PosixPath; "
+        "from uvm_correction.tools.graph_run import LaunchStep, run_once; "
         f"print(run_once({call}))"
     )
     return subprocess.run(
@@ -142,7 +143,7 @@ def eps_row(
     tmp_path: Path, label: str, params: Path, duration: float, scenario: Path | None = None
 ) -> AccuracyRow:
     """The accuracy row (``report.load_run``) of the bag :func:`run_corrected` recorded, printed."""
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
+    from uvm_correction.reporting.report import arm_of_params_file, load_run
 
     scenario_path = None if scenario is None else str(scenario)
     run = load_run(tmp_path / "run", label, scenario_path=scenario_path, run_arm=arm_of_params_file(params))

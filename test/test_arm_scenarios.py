@@ -8,10 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uvm_correction.accuracy_table import AccuracyRow, format_table
 from uvm_correction.core.scenario import ScenarioError, load_scenario, scenario_from_mapping
 from uvm_correction.core.simulator import RunResult, load_arm, simulate
-from uvm_correction.offline_sim import rate_lines, run_records
+from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
+from uvm_correction.tools.offline_sim import rate_lines, run_records
 
 SHORT = 3.0
 """[s] of each scenario: keeps this file fast; the corrected eps_max over 3 s is within 25 % of the

@@ -10,7 +10,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from uvm_correction.bag_viz import BagVizError, add_visualisation, arm_frames
+from uvm_correction.bags.bag_viz import BagVizError, add_visualisation, arm_frames
 from uvm_correction.paths import config_file
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +100,7 @@ def test_bag_viz_transforms_put_the_effector_link_on_arm_effector_pose(name: str
 
 
 def test_bag_viz_names_what_it_cannot_use(tmp_path: Path) -> None:
-    from uvm_correction.bag_viz import build_messages
+    from uvm_correction.bags.bag_viz import build_messages
 
     frames = arm_frames(config_file("paper_graph.yaml"))
     with pytest.raises(BagVizError, match=str(tmp_path)):

@@ -30,7 +30,7 @@ def test_layout_has_every_executable_and_the_share_files(install_prefix: Path) -
 
 def test_ros2_run_lookup_finds_the_installed_executable(install_prefix: Path) -> None:
     probe = (
-        "import uvm_correction; from uvm_correction.graph_run import find_executable; "
+        "import uvm_correction; from uvm_correction.tools.graph_run import find_executable; "
         "print(find_executable('cmt')); print(uvm_correction.__file__)"
     )
     out = subprocess.run(
@@ -120,7 +120,7 @@ def test_whole_graph_as_processes_records_a_readable_bag(install_prefix: Path, t
     assert result.returncode == 0, result.stdout + result.stderr
     assert (bag / "metadata.yaml").is_file()
 
-    from uvm_correction.bag_io import bag_summary
+    from uvm_correction.bags.bag_io import bag_summary
 
     summary = bag_summary(bag)
     for topic, msgtype in EXPECTED_TYPES.items():
@@ -156,7 +156,7 @@ def test_replayed_inputs_drive_live_correction_ik_and_plant(install_prefix: Path
     """The shipped run's sensor, program and truth streams, replayed on sim time, drive live nodes."""
     bag = tmp_path / "replayed"
     script = (
-        "from pathlib import Path; from uvm_correction.graph_run import replay_once; "
+        "from pathlib import Path; from uvm_correction.tools.graph_run import replay_once; "
         f"print(replay_once(source_bag=Path({str(ROOT / 'bags' / 'paper_corrected')!r}), "
         f"params_file=Path({str(PARAMS)!r}), bag_path=Path({str(bag)!r}), "
         f"log_dir=Path({str(tmp_path / 'logs')!r})))"
@@ -171,8 +171,8 @@ def test_replayed_inputs_drive_live_correction_ik_and_plant(install_prefix: Path
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
-    from uvm_correction.bag_io import bag_summary
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
+    from uvm_correction.bags.bag_io import bag_summary
+    from uvm_correction.reporting.report import arm_of_params_file, load_run
 
     summary = bag_summary(bag)
     for topic in ("/cmt/target", "/ipk/joint_command", "/joint_states"):

@@ -1,6 +1,6 @@
 """``composed``: the whole pipeline in one process, with either executor, from the shipped params file.
 
-A child process runs ``python -m uvm_correction.composed all --ros-args
+A child process runs ``python -m uvm_correction.nodes.composed all --ros-args
 --params-file <file>``; a probe in the test checks that it publishes joint
 commands and the arm tracks the path (eps far below the uncorrected 115 mm),
 that SIGINT ends it with exit code 0, and that each node got its own section
@@ -34,7 +34,7 @@ from rclpy.node import Node
 from ros_helpers import REPO_ROOT, make_executor, ros_context, spin_until, subprocess_env
 from sensor_msgs.msg import JointState
 
-from uvm_correction.composed import DEFAULT_NODES, PIPELINE, node_names
+from uvm_correction.nodes.composed import DEFAULT_NODES, PIPELINE, node_names
 from uvm_correction.params_file import keyed_under
 from uvm_correction.ros.qos import qos_for
 
@@ -68,7 +68,7 @@ class Composed:
         ros_args = ["--ros-args", "--params-file", str(params), *(["-r", f"__ns:={ns}"] if ns else [])]
         with log.open("w") as out:
             self.process = subprocess.Popen(
-                [sys.executable, "-m", "uvm_correction.composed", *names, *ros_args],
+                [sys.executable, "-m", "uvm_correction.nodes.composed", *names, *ros_args],
                 env=subprocess_env(UVM_EXECUTOR=executor),
                 cwd=str(REPO_ROOT),
                 stdout=out,

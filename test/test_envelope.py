@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uvm_correction import envelope as envelope_cli
 from uvm_correction.core import simulator
 from uvm_correction.core.envelope import (
     CellRunner,
@@ -26,6 +25,7 @@ from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
 from uvm_correction.core.sensor_model import NS_PER_S, load_sensor_preset, sensor_streams
 from uvm_correction.core.vehicle_motion import VehicleMotion
+from uvm_correction.tools import envelope as envelope_cli
 
 TOLERANCE = 1e-3
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from uvm_correction.bag_io import bag_summary
+from uvm_correction.bags.bag_io import bag_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUT = ROOT / "config" / "foxglove_layout.json"

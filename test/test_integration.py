@@ -144,8 +144,8 @@ def test_hold_keeps_the_gripper_put_in_the_world_and_release_does_not_jump(
     assert set(answers) == {"cmt/hold", "cmt/release"}, answers
     assert answers["cmt/hold"][1] and answers["cmt/release"][1], answers
 
-    from uvm_correction.bag_io import joint_series, pose_series, read_bag
-    from uvm_correction.nodes.report import arm_of_params_file
+    from uvm_correction.bags.bag_io import joint_series, pose_series, read_bag
+    from uvm_correction.reporting.report import arm_of_params_file
 
     series = read_bag(bag, ["/arm/effector_pose", "/joint_states"])
     stamps, effector, _ = pose_series(series["/arm/effector_pose"])

@@ -19,10 +19,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uvm_correction.core.arm import ArmModel, default_urdf_path
 from uvm_correction.core.correction import uncorrect
-from uvm_correction.graph_run import plant_draws
 from uvm_correction.ros.conversions import stamp_to_ns
 from uvm_correction.ros.params import ParameterError
 from uvm_correction.ros.qos import STATE_QOS
+from uvm_correction.tools.graph_run import plant_draws
 
 MARKERS, EPS = f"{NAMESPACE}/viz/markers", f"{NAMESPACE}/viz/eps"
 RATE = 20.0  # [Hz] not the default, so the count shows the parameter is used

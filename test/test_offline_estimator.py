@@ -17,8 +17,8 @@ from uvm_correction.core.metrics import ErrorSummary
 from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
 from uvm_correction.core.sensor_model import SensorParameters, load_sensor_preset
 from uvm_correction.core.simulator import RunResult, simulate
-from uvm_correction.offline_sim import estimate_lines, scenario_for
 from uvm_correction.paths import config_file
+from uvm_correction.tools.offline_sim import estimate_lines, scenario_for
 
 MM = 1e-3
 

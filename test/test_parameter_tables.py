@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from uvm_correction import parameter_tables
 from uvm_correction.ros.params import ParameterSpec
+from uvm_correction.tools import parameter_tables
 
 
 def test_the_generated_page_is_current() -> None:

@@ -24,7 +24,7 @@ from ros_helpers import (
 )
 from sensor_msgs.msg import JointState
 
-from uvm_correction.bag_io import bag_summary, joint_series, pose_series, read_bag
+from uvm_correction.bags.bag_io import bag_summary, joint_series, pose_series, read_bag
 from uvm_correction.nodes.recorder import Recorder, subscription_qos
 from uvm_correction.ros.conversions import joint_state_to_msg, pose_to_msg
 from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS

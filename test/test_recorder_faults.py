@@ -51,8 +51,8 @@ from ros_helpers import (
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import Imu
 
-from uvm_correction import bag_recover
-from uvm_correction.bag_io import BagNotClosedError, bag_summary, read_bag
+from uvm_correction.bags import bag_recover
+from uvm_correction.bags.bag_io import BagNotClosedError, bag_summary, read_bag
 from uvm_correction.nodes.recorder import BagWriter, Recorder, qos_to_rosbags
 from uvm_correction.ros.conversions import imu_to_msg, ns_to_stamp, pose_to_msg
 from uvm_correction.ros.qos import STATE_QOS
@@ -252,7 +252,7 @@ def recorder_and_publisher(bag: Path, *extra: str) -> Iterator[tuple[subprocess.
 def run_bag_recover(*args: str) -> subprocess.CompletedProcess[str]:
     """The shipped command ``bag_recover`` (its module, if the venv predates the entry point)."""
     script = Path(sys.executable).with_name("bag_recover")
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "uvm_correction.bag_recover"]
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "uvm_correction.bags.bag_recover"]
     return subprocess.run(
         [*command, *args],
         env=subprocess_env(),

@@ -26,7 +26,7 @@ from std_msgs.msg import Header
 
 from uvm_correction.core.scenario import load_scenario
 from uvm_correction.core.simulator import load_arm
-from uvm_correction.nodes.report import ReportError, arm_of_params_file, load_run
+from uvm_correction.reporting.report import ReportError, arm_of_params_file, load_run
 from uvm_correction.ros.conversions import joint_state_to_msg, pose_to_msg
 
 PARAMS = REPO_ROOT / "config" / "alpha5_graph.yaml"

@@ -73,7 +73,7 @@ def test_yaml_tags_are_not_constructed(tmp_path: Path) -> None:
 def test_offline_sim_exits_2_with_the_message(tmp_path: Path) -> None:
     path = paper_with(tmp_path, {"trajectory": {"sped": 0.1}})
     result = subprocess.run(
-        [sys.executable, "-m", "uvm_correction.offline_sim", "--scenario", str(path), "--quiet"],
+        [sys.executable, "-m", "uvm_correction.tools.offline_sim", "--scenario", str(path), "--quiet"],
         capture_output=True,
         text=True,
         timeout=120,

@@ -17,8 +17,8 @@ from ros_helpers import make_executor, ros_context, spin_until, wait_for_subscri
 
 from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.nodes.ipk import Ipk
-from uvm_correction.nodes.report import arm_of_params_file
 from uvm_correction.params_file import load_params_file, node_values
+from uvm_correction.reporting.report import arm_of_params_file
 from uvm_correction.ros.conversions import odometry_to_msg, pose_to_msg
 from uvm_correction.ros.qos import SENSOR_QOS, STATE_QOS
 

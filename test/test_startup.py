@@ -11,7 +11,7 @@ from subprocess import CompletedProcess
 
 from conftest import run_corrected
 
-from uvm_correction.graph_run import PIPELINE
+from uvm_correction.tools.graph_run import PIPELINE
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "config" / "paper_graph.yaml"
@@ -42,7 +42,7 @@ def test_shuffled_start_with_random_delays_still_tracks_from_t0(install_prefix: 
     result = start_graph(install_prefix, tmp_path, plan, ready_timeout=90.0)
     assert result.returncode == 0, (steps, result.stdout + result.stderr)
 
-    from uvm_correction.nodes.report import arm_of_params_file, load_run
+    from uvm_correction.reporting.report import arm_of_params_file, load_run
 
     run = load_run(
         tmp_path / "run", "graph, corrected", scenario_path=None, run_arm=arm_of_params_file(PARAMS)

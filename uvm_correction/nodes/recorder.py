@@ -29,7 +29,7 @@ SIGKILL, a crash
     memory until the chunk holds more than ``chunk_size`` bytes or the
     ``flush_period`` timer fires, then written and flushed to the operating
     system at once. A killed process loses only its memory, so every closed
-    chunk survives and ``bag_recover BAG`` (:mod:`uvm_correction.bag_recover`)
+    chunk survives and ``bag_recover BAG`` (:mod:`uvm_correction.bags.bag_recover`)
     turns the folder back into a complete bag. Lost is at most the open chunk:
     at most ``chunk_size / (31 B + message size)`` messages (the 31 B are the
     MCAP message record's own fields), and about ``flush_period`` s of

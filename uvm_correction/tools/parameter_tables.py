@@ -6,8 +6,8 @@ default, range or choices, unit (the description's leading or trailing
 ``[unit]``), description and whether it is read-only. ``--check`` compares
 instead of writing, as ``test/test_parameter_tables.py`` does::
 
-    python -m uvm_correction.parameter_tables            # regenerate docs/parameters.md
-    python -m uvm_correction.parameter_tables --check    # exit 1 if it is stale
+    python -m uvm_correction.tools.parameter_tables            # regenerate docs/parameters.md
+    python -m uvm_correction.tools.parameter_tables --check    # exit 1 if it is stale
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from uvm_correction.ros.params import ParameterSpec
 
 NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "viz", "recorder", "replay")
 """The node modules under ``uvm_correction/nodes`` that declare parameters, in pipeline order."""
-DOC = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
-COMMAND = "python -m uvm_correction.parameter_tables"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
+COMMAND = "python -m uvm_correction.tools.parameter_tables"
 KIND_NAMES = {
     "float": "float",
     "int": "int",

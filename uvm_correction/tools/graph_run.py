@@ -329,7 +329,7 @@ def run_once(
 def add_transforms(bag_path: Path, params_file: Path) -> None:
     """``bag_viz``: /tf, /tf_static and /robot_description into the bag, for Foxglove's 3D panel
     (a bag that cannot take them is said so on stderr and left as recorded)."""
-    from uvm_correction.bag_viz import BagVizError, add_visualisation, arm_frames
+    from uvm_correction.bags.bag_viz import BagVizError, add_visualisation, arm_frames
 
     try:
         add_visualisation(bag_path, arm_frames(params_file))

@@ -43,7 +43,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from uvm_correction.bag_io import joint_series, pose_series, read_bag, vector3_messages
+from uvm_correction.bags.bag_io import joint_series, pose_series, read_bag, vector3_messages
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.core.viz_scene import arm_tree

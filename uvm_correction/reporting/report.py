@@ -35,8 +35,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from uvm_correction.accuracy_table import AccuracyRow, format_table
-from uvm_correction.bag_io import TopicSeries, header_messages, joint_series, pose_series, read_bag, stamp_ns
+from uvm_correction.bags.bag_io import (
+    TopicSeries,
+    header_messages,
+    joint_series,
+    pose_series,
+    read_bag,
+    stamp_ns,
+)
 from uvm_correction.core.correction import uncorrect
 from uvm_correction.core.metrics import point_deviation, summarize
 from uvm_correction.core.pose_at import Policy, interpolate_columns, poses_at
@@ -45,7 +51,8 @@ from uvm_correction.core.scenario import ScenarioError, load_scenario
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import load_arm
 from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
-from uvm_correction.plots import plot_deviation_comparison, plot_run
+from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
+from uvm_correction.reporting.plots import plot_deviation_comparison, plot_run
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import ParameterError
 

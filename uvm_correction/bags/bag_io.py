@@ -7,7 +7,7 @@ recorded with their definitions can be read without their packages.
 
 A bag folder with MCAP files but no ``metadata.yaml`` was not closed (its
 recorder was killed); reading it raises :class:`BagNotClosedError`, which names
-the command that recovers it (:mod:`uvm_correction.bag_recover`).
+the command that recovers it (:mod:`uvm_correction.bags.bag_recover`).
 
 Time bases: ``log_times_ns`` is the time the recorder received each message
 (see :mod:`uvm_correction.nodes.recorder`); ``pose_series`` / ``joint_series``

@@ -24,10 +24,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from uvm_correction import offline_sim
 from uvm_correction.core.arm_description import ArmDescriptionError
 from uvm_correction.core.envelope import ENGINES, CellResult, default_workers, jonswap_motion, sweep
 from uvm_correction.core.scenario import Scenario, ScenarioError
+from uvm_correction.tools import offline_sim
 
 
 def _scales(text: str) -> list[float]:

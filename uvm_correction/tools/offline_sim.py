@@ -25,13 +25,18 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from uvm_correction.accuracy_table import AccuracyRow, format_table
 from uvm_correction.core.arm_description import ArmDescriptionError
 from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
 from uvm_correction.core.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import RunResult, load_arm, simulate
-from uvm_correction.plots import plot_deviation_comparison, plot_joints, plot_run, plot_vehicle_estimate
+from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
+from uvm_correction.reporting.plots import (
+    plot_deviation_comparison,
+    plot_joints,
+    plot_run,
+    plot_vehicle_estimate,
+)
 
 RUNS = (
     ("corrected, feedforward CS", True, "feedforward"),

@@ -1,0 +1,1 @@
+"""Bags: rosbag2 / MCAP reading and writing, repair, and visualisation topics."""

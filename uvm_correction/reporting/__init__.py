@@ -1,0 +1,1 @@
+"""Reporting: the accuracy table, the plots and the report of recorded runs."""

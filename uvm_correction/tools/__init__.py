@@ -1,0 +1,1 @@
+"""Command-line tools: the graph runner, the offline simulator, the envelope sweep, the parameter tables."""
