@@ -107,6 +107,7 @@ from uvm_correction.core.sensor_model import (
 )
 
 NS_PER_S = 1_000_000_000
+_sqrt, _sin, _cos, _exp_f, _atan2 = math.sqrt, math.sin, math.cos, math.exp, math.atan2
 Vector3 = tuple[float, float, float]
 
 CHI2_3DOF_999 = 16.266
@@ -478,11 +479,16 @@ class VehicleEstimator:
         h = 0.5 * tau * tau
         t2 = tau * tau
         t3 = t2 * tau
-        for i in (0, 1, 2):
-            a = s[_A + i] - s[_BA + i]
-            v = s[_V + i]
-            s[_P + i] += v * tau + a * h
-            s[_V + i] = v + a * tau
+        a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
+        v0, v1, v2 = s[3], s[4], s[5]
+        s[0:6] = (
+            s[0] + (v0 * tau + a0 * h),
+            s[1] + (v1 * tau + a1 * h),
+            s[2] + (v2 * tau + a2 * h),
+            v0 + a0 * tau,
+            v1 + a1 * tau,
+            v2 + a2 * tau,
+        )
         qa, qb = s[_QA], self._qba
         add_pp, add_pv, add_pb = (
             qa * t3 / 3.0 + qb * t3 * t2 / 20.0,
@@ -495,9 +501,10 @@ class VehicleEstimator:
             add_pp += jerk * t3 * t2 / 20.0
             add_pv += jerk * t2 * t2 / 8.0
             add_vv += jerk * t3 / 3.0
-        for j in (_CT,) if s[_ISO_T] else (_CT, _CT + 6, _CT + 12):
+        iso = s[_ISO_T]
+        for j in (_CT,) if iso else (_CT, _CT + 6, _CT + 12):
             pp, pv, pb, vv, vb, bb = s[j : j + 6]
-            s[j : j + 6] = (
+            row = (
                 pp + 2.0 * tau * pv - 2.0 * h * pb + t2 * vv - 2.0 * tau * h * vb + h * h * bb + add_pp,
                 pv - tau * pb + tau * vv - t2 * vb - h * vb + h * tau * bb + add_pv,
                 pb + tau * vb - h * bb - add_pb,
@@ -505,8 +512,10 @@ class VehicleEstimator:
                 vb - tau * bb - add_vb,
                 bb + add_bb,
             )
-        if s[_ISO_T]:
-            s[_CT + 6 : _CT + 18] = s[_CT : _CT + 6] * 2
+            if iso:
+                s[_CT : _CT + 18] = row * 3
+            else:
+                s[j : j + 6] = row
 
     def _propagate_attitude(self, s: list[float], stamp_ns: int) -> float:
         """Advance the attitude and its covariance from the newest IMU stamp to ``stamp_ns``;
@@ -517,24 +526,27 @@ class VehicleEstimator:
         h = 0.5 * tau * tau
         t2 = tau * tau
         wd0, wd1, wd2 = s[19], s[20], s[21]
-        q = quaternion_product(
-            (s[9], s[10], s[11], s[12]),
-            quaternion_exp(
-                (s[16] - s[13]) * tau + wd0 * h,
-                (s[17] - s[14]) * tau + wd1 * h,
-                (s[18] - s[15]) * tau + wd2 * h,
-            ),
+        s[9:13] = _turned(  # normalised after the orientation update
+            s[9],
+            s[10],
+            s[11],
+            s[12],
+            (s[16] - s[13]) * tau + wd0 * h,
+            (s[17] - s[14]) * tau + wd1 * h,
+            (s[18] - s[15]) * tau + wd2 * h,
         )
-        s[9:13] = q  # normalised after the orientation update
         qbg = self._qbg
         add_tt, add_tb, add_bb = s[_QG] * tau + qbg * t2 * tau / 3.0, qbg * h, qbg * tau
         if tau > self.config.gap_after:  # the held angular acceleration's error (module text)
             add_tt += self.config.angular_jerk_psd * t2 * t2 * tau / 20.0
-        for j in (_CA,) if s[_ISO_A] else (_CA, _CA + 3, _CA + 6):
+        iso = s[_ISO_A]
+        for j in (_CA,) if iso else (_CA, _CA + 3, _CA + 6):
             tt, tb, bb = s[j], s[j + 1], s[j + 2]
-            s[j : j + 3] = (tt - 2.0 * tau * tb + t2 * bb + add_tt, tb - tau * bb - add_tb, bb + add_bb)
-        if s[_ISO_A]:
-            s[_CA + 3 : _CA + 9] = s[_CA : _CA + 3] * 2
+            row = (tt - 2.0 * tau * tb + t2 * bb + add_tt, tb - tau * bb - add_tb, bb + add_bb)
+            if iso:
+                s[_CA : _CA + 9] = row * 3
+            else:
+                s[j : j + 3] = row
         return tau
 
     def _world_acceleration(self, s: list[float], force: Vector3) -> None:
@@ -578,27 +590,39 @@ class VehicleEstimator:
             s[_NEWEST] = stamp_ns
         interval = self._propagate_attitude(s, stamp_ns)
         self._propagate_translation(s, stamp_ns)
-        period = min(max(interval, 1e-4), c.max_interval)
+        # min(max(interval, 1e-4), c.max_interval), NaN and ties as min and max
+        period = 1e-4 if interval < 1e-4 else interval
+        if c.max_interval < period:
+            period = c.max_interval
         # the rate tracker: predict over the interval, update with the gyro
-        if s[_ISO_W] and not rate_var[0] == rate_var[1] == rate_var[2]:
-            s[_ISO_W] = 0.0
+        rv0, rv1, rv2 = rate_var
+        iso = s[_ISO_W]
+        if iso and not rv0 == rv1 == rv2:
+            s[_ISO_W] = iso = 0.0
         qj = c.angular_jerk_psd
         t2 = interval * interval
         add_ww, add_wd, add_dd = qj * t2 * interval / 3.0, qj * 0.5 * t2, qj * interval
-        gains = []
-        for i, k in ((0, _CW),) if s[_ISO_W] else ((0, _CW), (1, _CW + 3), (2, _CW + 6)):
-            ww, wd, dd = s[k], s[k + 1], s[k + 2]
+        if iso:  # one axis computed, copied to the others
+            ww, wd, dd = s[52], s[53], s[54]
             ww = ww + 2.0 * interval * wd + t2 * dd + add_ww
             wd = wd + interval * dd + add_wd
             dd = dd + add_dd
-            S = ww + rate_var[i]
-            kw, kd = ww / S, wd / S
-            s[k : k + 3] = (ww - kw * ww, wd - kw * wd, dd - kd * wd)
-            gains.append((kw, kd))
-        if s[_ISO_W]:
-            s[_CW + 3 : _CW + 9] = s[_CW : _CW + 3] * 2
-            gains *= 3
-        (kw0, kd0), (kw1, kd1), (kw2, kd2) = gains
+            S = ww + rv0
+            kw0 = kw1 = kw2 = ww / S
+            kd0 = kd1 = kd2 = wd / S
+            s[52:61] = (ww - kw0 * ww, wd - kw0 * wd, dd - kd0 * wd) * 3
+        else:
+            gains = []
+            for i, k in ((0, _CW), (1, _CW + 3), (2, _CW + 6)):
+                ww, wd, dd = s[k], s[k + 1], s[k + 2]
+                ww = ww + 2.0 * interval * wd + t2 * dd + add_ww
+                wd = wd + interval * dd + add_wd
+                dd = dd + add_dd
+                S = ww + rate_var[i]
+                kw, kd = ww / S, wd / S
+                s[k : k + 3] = (ww - kw * ww, wd - kw * wd, dd - kd * wd)
+                gains.append((kw, kd))
+            (kw0, kd0), (kw1, kd1), (kw2, kd2) = gains
         g0, g1, g2 = m.angular_velocity
         w0, w1, w2 = s[16] + s[19] * interval, s[17] + s[20] * interval, s[18] + s[21] * interval
         g0, g1, g2 = g0 - w0, g1 - w1, g2 - w2
@@ -611,21 +635,25 @@ class VehicleEstimator:
             s[21] + kd2 * g2,
         )
         s[_TIMU] = stamp_ns
-        s[_QG] = (rate_var[0] + rate_var[1] + rate_var[2]) * (period / 3.0) + c.rate_psd_floor
+        s[_QG] = (rv0 + rv1 + rv2) * (period / 3.0) + c.rate_psd_floor
         fv = m.force_variance
         s[_QA] = (fv[0] + fv[1] + fv[2]) * (period / 3.0) + c.acceleration_psd_floor
         # the orientation
-        q = (s[9], s[10], s[11], s[12])
-        n0, n1, n2 = quaternion_log(quaternion_product((-q[0], -q[1], -q[2], q[3]), m.quaternion))
-        if s[_ISO_A] and not orientation_var[0] == orientation_var[1] == orientation_var[2]:
-            s[_ISO_A] = 0.0
-        d2 = _gated_nis(
-            (n0, n1, n2),
-            (s[_CA], s[_CA + 3], s[_CA + 6]),
-            orientation_var,
-            c.gate_attitude_floor,
-            bool(s[_ISO_A]),
-        )
+        qx, qy, qz, qw = s[9], s[10], s[11], s[12]
+        n0, n1, n2 = _relative_log((qx, qy, qz, qw), m.quaternion)
+        ov0, ov1, ov2 = orientation_var
+        iso = s[_ISO_A]
+        if iso and not ov0 == ov1 == ov2:
+            s[_ISO_A] = iso = 0.0
+        f2 = c.gate_attitude_floor * c.gate_attitude_floor  # _gated_nis written out
+        if iso:
+            d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CA] + ov0 + f2)
+        else:
+            d2 = (
+                n0 * n0 / (s[_CA] + ov0 + f2)
+                + n1 * n1 / (s[_CA + 3] + ov1 + f2)
+                + n2 * n2 / (s[_CA + 6] + ov2 + f2)
+            )
         if d2 > c.gate:
             s[_ATT_REJ] += 1
             if s[_ATT_REJ] < c.max_rejections:
@@ -638,22 +666,32 @@ class VehicleEstimator:
             self._world_acceleration(s, m.specific_force)
             return Admission(True, "orientation re-initialised after repeated rejections")
         s[_ATT_REJ] = 0.0
-        gains = []
-        for i, j in ((0, _CA),) if s[_ISO_A] else ((0, _CA), (1, _CA + 3), (2, _CA + 6)):
-            tt, tb, bb = s[j], s[j + 1], s[j + 2]
-            S = tt + orientation_var[i]
-            kt, kb = tt / S, tb / S
-            s[j : j + 3] = (tt - kt * tt, tb - kt * tb, bb - kb * tb)
-            gains.append((kt, kb))
-        if s[_ISO_A]:
-            s[_CA + 3 : _CA + 9] = s[_CA : _CA + 3] * 2
-            gains *= 3
-        (k0, b0), (k1, b1), (k2, b2) = gains
+        if iso:
+            tt, tb, bb = s[43], s[44], s[45]
+            S = tt + ov0
+            k0 = k1 = k2 = tt / S
+            b0 = b1 = b2 = tb / S
+            s[43:52] = (tt - k0 * tt, tb - k0 * tb, bb - b0 * tb) * 3
+        else:
+            gains = []
+            for i, j in ((0, _CA), (1, _CA + 3), (2, _CA + 6)):
+                tt, tb, bb = s[j], s[j + 1], s[j + 2]
+                S = tt + orientation_var[i]
+                kt, kb = tt / S, tb / S
+                s[j : j + 3] = (tt - kt * tt, tb - kt * tb, bb - kb * tb)
+                gains.append((kt, kb))
+            (k0, b0), (k1, b1), (k2, b2) = gains
         s[13:16] = (s[13] + b0 * n0, s[14] + b1 * n1, s[15] + b2 * n2)
-        q = quaternion_normalised(quaternion_product(q, quaternion_exp(k0 * n0, k1 * n1, k2 * n2)))
+        q = _turned_normalised(qx, qy, qz, qw, k0 * n0, k1 * n1, k2 * n2)
         s[9:13] = q
-        ax, ay, az = quaternion_rotate(q, m.specific_force)
-        s[22:25] = (ax, ay, az - c.gravity)
+        x, y, z, w = q  # quaternion_rotate(q, m.specific_force) written out
+        vx, vy, vz = m.specific_force
+        tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+        s[22:25] = (
+            vx + w * tx + (y * tz - z * ty),
+            vy + w * ty + (z * tx - x * tz),
+            vz + w * tz + (x * ty - y * tx) - c.gravity,
+        )
         return _ACCEPTED
 
     def _fix(self, s: list[float], stamp_ns: int, m: _Fix) -> Admission:
@@ -862,7 +900,7 @@ class VehicleEstimator:
     def _pose_output(self, stamp_ns: int) -> tuple[Vector3, Quaternion4] | None:
         """:meth:`output`'s position and quaternion for :meth:`pose_series`: the same operations in
         the same order (:meth:`_predict`, :meth:`_blended`, :meth:`_jump` written out) on the
-        fields these need, without building the states (half of the cost of a whole run)."""
+        fields these need, without building the states (most of the cost of a whole run)."""
         w = self._blend_w
         s = self._state_for(stamp_ns)
         if w == 0.0 or self._out_ns is None or stamp_ns < self._out_ns or s is None:
@@ -870,42 +908,100 @@ class VehicleEstimator:
             return None if state is None else (state.position, state.quaternion)
         if not (s[_POS_ON] and s[_ATT_ON]):
             return None
-        p, v, q, r = _predicted_pose(s, stamp_ns)
+        tau = (stamp_ns - s[_TT]) * 1e-9
+        since = (stamp_ns - s[_TIMU]) * 1e-9
+        h = 0.5 * tau * tau
+        hs = 0.5 * since * since
+        a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
+        r0, r1, r2 = s[16] - s[13], s[17] - s[14], s[18] - s[15]
+        wd0, wd1, wd2 = s[19], s[20], s[21]
+        p0, p1, p2 = s[0] + s[3] * tau + a0 * h, s[1] + s[4] * tau + a1 * h, s[2] + s[5] * tau + a2 * h
+        q = _turned_normalised(
+            s[9], s[10], s[11], s[12], r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs
+        )
         if self.version != self._out_version:
-            op, ov, oq, orate = _predicted_pose(self._out_state, stamp_ns)
-            tau = (stamp_ns - self._anchor_ns) * 1e-9
-            decay = math.exp(-w * tau)
-            o = self._offset
-            blended = []
-            for i in (0, 1, 2, 6, 7, 8):  # (e0, d0) pairs as _blended's: p with v, theta with theta'
-                e0, d0 = o[i], o[i + 3]
-                c1 = d0 + w * e0
-                blended.append(((e0 + c1 * tau) * decay, (d0 - w * c1 * tau) * decay))
-            (e0, d0), (e1, d1), (e2, d2), (t0, u0), (t1, u1), (t2, u2) = blended
-            old_p = (op[0] + e0, op[1] + e1, op[2] + e2)
-            old_v = (ov[0] + d0, ov[1] + d1, ov[2] + d2)
-            old_q = quaternion_normalised(quaternion_product(oq, quaternion_exp(t0, t1, t2)))
-            old_w = (orate[0] + u0, orate[1] + u1, orate[2] + u2)
-            c = self.config
-            dp = [old_p[i] - p[i] for i in range(3)]
-            dv = [old_v[i] - v[i] for i in range(3)]
-            dth = quaternion_log(quaternion_product((-q[0], -q[1], -q[2], q[3]), old_q))
-            dw = [old_w[i] - r[i] for i in range(3)]
-            if math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > c.blend_limit_position:
-                dp, dv = [0.0] * 3, [0.0] * 3
-            if math.sqrt(dth[0] ** 2 + dth[1] ** 2 + dth[2] ** 2) > c.blend_limit_attitude:
-                dth, dw = (0.0, 0.0, 0.0), [0.0] * 3
-            self._restart_blend(stamp_ns, s, (*dp, *dv, *dth, *dw))
+            self._restart_pose_blend(stamp_ns, s, (p0, p1, p2), tau, since, q)
         self._out_ns = stamp_ns
         tau = (stamp_ns - self._anchor_ns) * 1e-9
-        decay = math.exp(-w * tau)
+        decay = _exp_f(-w * tau)
         o = self._offset
-        e = [(o[i] + (o[3 + i] + w * o[i]) * tau) * decay for i in range(3)]
-        t = [(o[6 + i] + (o[9 + i] + w * o[6 + i]) * tau) * decay for i in range(3)]
         return (
-            (p[0] + e[0], p[1] + e[1], p[2] + e[2]),
-            quaternion_normalised(quaternion_product(q, quaternion_exp(t[0], t[1], t[2]))),
+            (
+                p0 + (o[0] + (o[3] + w * o[0]) * tau) * decay,
+                p1 + (o[1] + (o[4] + w * o[1]) * tau) * decay,
+                p2 + (o[2] + (o[5] + w * o[2]) * tau) * decay,
+            ),
+            _turned_normalised(
+                q[0],
+                q[1],
+                q[2],
+                q[3],
+                (o[6] + (o[9] + w * o[6]) * tau) * decay,
+                (o[7] + (o[10] + w * o[7]) * tau) * decay,
+                (o[8] + (o[11] + w * o[8]) * tau) * decay,
+            ),
         )
+
+    def _restart_pose_blend(
+        self, stamp_ns: int, s: list[float], p: Vector3, tau: float, since: float, q: Quaternion4
+    ) -> None:
+        """:meth:`_output`'s restart of the blend after a sample, for :meth:`_pose_output`: the old
+        output at ``stamp_ns`` (the previous state predicted and blended) less the new raw one
+        (``p``, ``q`` and ``s``'s velocity and rate at ``tau``, ``since``), as :meth:`_jump`."""
+        w = self._blend_w
+        v0, v1, v2 = s[3] + (s[22] - s[6]) * tau, s[4] + (s[23] - s[7]) * tau, s[5] + (s[24] - s[8]) * tau
+        r0 = s[16] - s[13] + s[19] * since
+        r1 = s[17] - s[14] + s[20] * since
+        r2 = s[18] - s[15] + s[21] * since
+        # the old output: the previous state predicted (as _predict) ...
+        z = self._out_state
+        o_tau = (stamp_ns - z[_TT]) * 1e-9
+        o_since = (stamp_ns - z[_TIMU]) * 1e-9
+        oh = 0.5 * o_tau * o_tau
+        ohs = 0.5 * o_since * o_since
+        oa0, oa1, oa2 = z[22] - z[6], z[23] - z[7], z[24] - z[8]
+        or0, or1, or2 = z[16] - z[13], z[17] - z[14], z[18] - z[15]
+        owd0, owd1, owd2 = z[19], z[20], z[21]
+        oq = _turned_normalised(
+            z[9],
+            z[10],
+            z[11],
+            z[12],
+            or0 * o_since + owd0 * ohs,
+            or1 * o_since + owd1 * ohs,
+            or2 * o_since + owd2 * ohs,
+        )
+        # ... plus the previous blend's decay (as _blended)
+        bt = (stamp_ns - self._anchor_ns) * 1e-9
+        decay = _exp_f(-w * bt)
+        o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11 = self._offset
+        c0, c1, c2 = o3 + w * o0, o4 + w * o1, o5 + w * o2
+        c6, c7, c8 = o9 + w * o6, o10 + w * o7, o11 + w * o8
+        dp = [
+            z[0] + z[3] * o_tau + oa0 * oh + (o0 + c0 * bt) * decay - p[0],
+            z[1] + z[4] * o_tau + oa1 * oh + (o1 + c1 * bt) * decay - p[1],
+            z[2] + z[5] * o_tau + oa2 * oh + (o2 + c2 * bt) * decay - p[2],
+        ]
+        dv = [
+            z[3] + oa0 * o_tau + (o3 - w * c0 * bt) * decay - v0,
+            z[4] + oa1 * o_tau + (o4 - w * c1 * bt) * decay - v1,
+            z[5] + oa2 * o_tau + (o5 - w * c2 * bt) * decay - v2,
+        ]
+        old_q = _turned_normalised(
+            oq[0], oq[1], oq[2], oq[3], (o6 + c6 * bt) * decay, (o7 + c7 * bt) * decay, (o8 + c8 * bt) * decay
+        )
+        dth = _relative_log(q, old_q)
+        dw = [
+            or0 + owd0 * o_since + (o9 - w * c6 * bt) * decay - r0,
+            or1 + owd1 * o_since + (o10 - w * c7 * bt) * decay - r1,
+            or2 + owd2 * o_since + (o11 - w * c8 * bt) * decay - r2,
+        ]
+        c = self.config
+        if math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > c.blend_limit_position:
+            dp, dv = [0.0] * 3, [0.0] * 3
+        if math.sqrt(dth[0] ** 2 + dth[1] ** 2 + dth[2] ** 2) > c.blend_limit_attitude:
+            dth, dw = (0.0, 0.0, 0.0), [0.0] * 3
+        self._restart_blend(stamp_ns, s, (*dp, *dv, *dth, *dw))
 
     def _restart_blend(self, stamp_ns: int, s: list[float], offset: tuple[float, ...]) -> None:
         self._anchor_ns = stamp_ns
@@ -990,33 +1086,48 @@ class VehicleEstimator:
         position, quaternion = np.empty((count, 3)), np.empty((count, 4))
         due = np.searchsorted(ticks, [d.delivery_ns for d in deliveries], side="left").tolist()
         tick_list = ticks.tolist()
+        add, pose_output, keys = self.add, self._pose_output, self._keys
+        firsts: list[int] = []  # the rows :meth:`_pose_output` gave, and its poses
+        first_positions: list[Vector3] = []
+        first_quaternions: list[Quaternion4] = []
         runs: list[list[float]] = []
-        run_of = np.full(count, -1, dtype=np.intp)
+        run_starts: list[int] = []  # each run's rows [start, end)
+        run_ends: list[int] = []
         j, total, k = 0, len(deliveries), 0
         while k < count:
             while j < total and due[j] <= k:
-                self.add(deliveries[j])
+                add(deliveries[j])
                 j += 1
-            pose = self._pose_output(tick_list[k])
+            pose = pose_output(tick_list[k])
             if pose is None:
                 raise RuntimeError(
                     f"the estimator has no state at t = {tick_list[k] * 1e-9:.3f} s (too few samples)"
                 )
-            position[k], quaternion[k] = pose
+            firsts.append(k)
+            first_positions.append(pose[0])
+            first_quaternions.append(pose[1])
             end = count if j >= total else max(due[j], k + 1)
-            if end > k + 1 and (not self._keys or tick_list[k + 1] >= self._keys[-1][0]):
+            if end > k + 1 and (not keys or tick_list[k + 1] >= keys[-1][0]):
                 s = self._s
                 anchor = float(self._anchor_ns) if self._blend_w != 0.0 else 0.0
                 offset = self._offset if self._blend_w != 0.0 else (0.0,) * 12
                 runs.append([*s[:25], s[_TT], s[_TIMU], anchor, *offset])
-                run_of[k + 1 : end] = len(runs) - 1
+                run_starts.append(k + 1)
+                run_ends.append(end)
                 self._out_ns = tick_list[end - 1]
                 k = end
             else:
                 k += 1
-        rows = np.flatnonzero(run_of >= 0)
-        if rows.size:
-            self._predict_runs(np.asarray(runs)[run_of[rows]], ticks[rows], position, quaternion, rows)
+        if firsts:
+            position[firsts] = first_positions
+            quaternion[firsts] = first_quaternions
+        if runs:
+            lengths = np.subtract(run_ends, run_starts)
+            run_of = np.repeat(np.arange(len(runs)), lengths)  # per row, in row order
+            rows = np.arange(len(run_of)) + np.repeat(
+                np.asarray(run_starts) - (np.cumsum(lengths) - lengths), lengths
+            )
+            self._predict_runs(np.asarray(runs)[run_of], ticks[rows], position, quaternion, rows)
         return position, quaternion
 
     def _predict_runs(
@@ -1065,29 +1176,54 @@ class VehicleEstimator:
         return (s[_BA], s[_BA + 1], s[_BA + 2])
 
 
-def _predicted_pose(s: list[float], stamp_ns: int) -> tuple[Vector3, Vector3, Quaternion4, Vector3]:
-    """(position, velocity, quaternion, body rate) of ``VehicleEstimator._predict(s, stamp_ns)``,
-    the same operations in the same order."""
-    tau = (stamp_ns - s[_TT]) * 1e-9
-    since = (stamp_ns - s[_TIMU]) * 1e-9
-    h = 0.5 * tau * tau
-    a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
-    v0, v1, v2 = s[3], s[4], s[5]
-    wd0, wd1, wd2 = s[19], s[20], s[21]
-    r0, r1, r2 = s[16] - s[13], s[17] - s[14], s[18] - s[15]
-    hs = 0.5 * since * since
-    q = quaternion_normalised(
-        quaternion_product(
-            (s[9], s[10], s[11], s[12]),
-            quaternion_exp(r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs),
-        )
-    )
+def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float) -> Quaternion4:
+    """``quaternion_product((ax, ay, az, aw), quaternion_exp(x, y, z))`` in one call: the same
+    operations in the same order (the per-sample paths call it several times a sample)."""
+    angle = _sqrt(x * x + y * y + z * z)
+    if angle < 1e-8:  # quaternion_exp's second-order branch
+        bx, by, bz, bw = 0.5 * x, 0.5 * y, 0.5 * z, 1.0 - angle * angle / 8.0
+        norm = _sqrt(bx * bx + by * by + bz * bz + bw * bw)
+        bx, by, bz, bw = bx / norm, by / norm, bz / norm, bw / norm
+    else:
+        k = _sin(0.5 * angle) / angle
+        bx, by, bz, bw = k * x, k * y, k * z, _cos(0.5 * angle)
     return (
-        (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
-        (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
-        q,
-        (r0 + wd0 * since, r1 + wd1 * since, r2 + wd2 * since),
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
+
+
+def _turned_normalised(
+    ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float
+) -> Quaternion4:
+    """``quaternion_normalised(_turned(ax, ay, az, aw, x, y, z))``, the same operations."""
+    qx, qy, qz, qw = _turned(ax, ay, az, aw, x, y, z)
+    norm = _sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if qw < 0.0:
+        norm = -norm
+    return (qx / norm, qy / norm, qz / norm, qw / norm)
+
+
+def _relative_log(a: Quaternion4, b: Quaternion4) -> Vector3:
+    """``quaternion_log(quaternion_product(conjugate(a), b))``: the rotation vector taking ``a`` to
+    ``b`` (body axes of ``a``), the same operations."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    ax, ay, az = -ax, -ay, -az
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    w = aw * bw - ax * bx - ay * by - az * bz
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = _sqrt(x * x + y * y + z * z)
+    if s < 1e-8:
+        k = 2.0 / w if w > 0.0 else 2.0
+        return (k * x, k * y, k * z)
+    k = 2.0 * _atan2(s, w) / s
+    return (k * x, k * y, k * z)
 
 
 # ----------------------------------------------------------------------------------------------
