@@ -308,6 +308,7 @@ class VehicleEstimator:
         self.rejected = 0
         """Samples gated out when they were offered (a later re-run may decide otherwise)."""
         self._qba = c.accel_bias_walk * c.accel_bias_walk
+        self._history_ns = round(c.history * NS_PER_S)
         self._qbg = c.gyro_bias_walk * c.gyro_bias_walk
         # output blending
         self._blend_w = 1.0 / c.blend_time if c.blend_time > 0.0 else 0.0
@@ -393,7 +394,8 @@ class VehicleEstimator:
             self._events.append(event)
             self._states.append(list(self._s))
             self._decisions.append(decision)
-            self._trim(stamp_ns)
+            if len(keys) > 64 and keys[32][0] < stamp_ns - self._history_ns:
+                self._trim(stamp_ns)
         else:
             index = bisect.bisect(keys, key)
             if index == 0 and self._trimmed:
@@ -449,7 +451,7 @@ class VehicleEstimator:
         return s
 
     def _trim(self, newest_ns: int) -> None:
-        horizon = newest_ns - round(self.config.history * NS_PER_S)
+        horizon = newest_ns - self._history_ns
         keys = self._keys
         if len(keys) > 64 and keys[32][0] < horizon:
             cut = bisect.bisect(keys, (horizon, -1, -1)) - 1
@@ -708,13 +710,21 @@ class VehicleEstimator:
         if not s[_POS_ON]:
             self._initialise_position(s, m)
             return Admission(True)
-        if s[_ISO_T] and not variance[0] == variance[1] == variance[2]:
-            s[_ISO_T] = 0.0
+        va0, va1, va2 = variance
+        iso = s[_ISO_T]
+        if iso and not va0 == va1 == va2:
+            s[_ISO_T] = iso = 0.0
         z = m.position
         n0, n1, n2 = z[0] - s[0], z[1] - s[1], z[2] - s[2]
-        d2 = _gated_nis(
-            (n0, n1, n2), (s[_CT], s[_CT + 6], s[_CT + 12]), variance, c.gate_position_floor, bool(s[_ISO_T])
-        )
+        f2 = c.gate_position_floor * c.gate_position_floor  # _gated_nis written out
+        if iso:
+            d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CT] + va0 + f2)
+        else:
+            d2 = (
+                n0 * n0 / (s[_CT] + va0 + f2)
+                + n1 * n1 / (s[_CT + 6] + va1 + f2)
+                + n2 * n2 / (s[_CT + 12] + va2 + f2)
+            )
         if d2 > c.gate:
             s[_POS_REJ] += 1
             if s[_POS_REJ] < c.max_rejections:
@@ -723,24 +733,36 @@ class VehicleEstimator:
             self._initialise_position(s, m, keep_velocity=True)
             return Admission(True, "position re-initialised after repeated rejections")
         s[_POS_REJ] = 0.0
-        gains = []
-        for i, j in ((0, _CT),) if s[_ISO_T] else ((0, _CT), (1, _CT + 6), (2, _CT + 12)):
-            pp, pv, pb, vv, vb, bb = s[j : j + 6]
-            S = pp + variance[i]
-            kp, kv, kb = pp / S, pv / S, pb / S
-            s[j : j + 6] = (
-                pp - kp * pp,
-                pv - kp * pv,
-                pb - kp * pb,
-                vv - kv * pv,
-                vb - kv * pb,
-                bb - kb * pb,
-            )
-            gains.append((kp, kv, kb))
-        if s[_ISO_T]:
-            s[_CT + 6 : _CT + 18] = s[_CT : _CT + 6] * 2
-            gains *= 3
-        (p0, v0, b0), (p1, v1, b1), (p2, v2, b2) = gains
+        if iso:  # one axis computed, copied to the others
+            pp, pv, pb, vv, vb, bb = s[_CT : _CT + 6]
+            S = pp + va0
+            p0 = p1 = p2 = pp / S
+            v0 = v1 = v2 = pv / S
+            b0 = b1 = b2 = pb / S
+            s[_CT : _CT + 18] = (
+                pp - p0 * pp,
+                pv - p0 * pv,
+                pb - p0 * pb,
+                vv - v0 * pv,
+                vb - v0 * pb,
+                bb - b0 * pb,
+            ) * 3
+        else:
+            gains = []
+            for i, j in ((0, _CT), (1, _CT + 6), (2, _CT + 12)):
+                pp, pv, pb, vv, vb, bb = s[j : j + 6]
+                S = pp + variance[i]
+                kp, kv, kb = pp / S, pv / S, pb / S
+                s[j : j + 6] = (
+                    pp - kp * pp,
+                    pv - kp * pv,
+                    pb - kp * pb,
+                    vv - kv * pv,
+                    vb - kv * pb,
+                    bb - kb * pb,
+                )
+                gains.append((kp, kv, kb))
+            (p0, v0, b0), (p1, v1, b1), (p2, v2, b2) = gains
         s[0:9] = (
             s[0] + p0 * n0,
             s[1] + p1 * n1,
@@ -977,31 +999,25 @@ class VehicleEstimator:
         o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11 = self._offset
         c0, c1, c2 = o3 + w * o0, o4 + w * o1, o5 + w * o2
         c6, c7, c8 = o9 + w * o6, o10 + w * o7, o11 + w * o8
-        dp = [
-            z[0] + z[3] * o_tau + oa0 * oh + (o0 + c0 * bt) * decay - p[0],
-            z[1] + z[4] * o_tau + oa1 * oh + (o1 + c1 * bt) * decay - p[1],
-            z[2] + z[5] * o_tau + oa2 * oh + (o2 + c2 * bt) * decay - p[2],
-        ]
-        dv = [
-            z[3] + oa0 * o_tau + (o3 - w * c0 * bt) * decay - v0,
-            z[4] + oa1 * o_tau + (o4 - w * c1 * bt) * decay - v1,
-            z[5] + oa2 * o_tau + (o5 - w * c2 * bt) * decay - v2,
-        ]
+        dp0 = z[0] + z[3] * o_tau + oa0 * oh + (o0 + c0 * bt) * decay - p[0]
+        dp1 = z[1] + z[4] * o_tau + oa1 * oh + (o1 + c1 * bt) * decay - p[1]
+        dp2 = z[2] + z[5] * o_tau + oa2 * oh + (o2 + c2 * bt) * decay - p[2]
+        dv0 = z[3] + oa0 * o_tau + (o3 - w * c0 * bt) * decay - v0
+        dv1 = z[4] + oa1 * o_tau + (o4 - w * c1 * bt) * decay - v1
+        dv2 = z[5] + oa2 * o_tau + (o5 - w * c2 * bt) * decay - v2
         old_q = _turned_normalised(
             oq[0], oq[1], oq[2], oq[3], (o6 + c6 * bt) * decay, (o7 + c7 * bt) * decay, (o8 + c8 * bt) * decay
         )
-        dth = _relative_log(q, old_q)
-        dw = [
-            or0 + owd0 * o_since + (o9 - w * c6 * bt) * decay - r0,
-            or1 + owd1 * o_since + (o10 - w * c7 * bt) * decay - r1,
-            or2 + owd2 * o_since + (o11 - w * c8 * bt) * decay - r2,
-        ]
+        dt0, dt1, dt2 = _relative_log(q, old_q)
+        dw0 = or0 + owd0 * o_since + (o9 - w * c6 * bt) * decay - r0
+        dw1 = or1 + owd1 * o_since + (o10 - w * c7 * bt) * decay - r1
+        dw2 = or2 + owd2 * o_since + (o11 - w * c8 * bt) * decay - r2
         c = self.config
-        if math.sqrt(dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2) > c.blend_limit_position:
-            dp, dv = [0.0] * 3, [0.0] * 3
-        if math.sqrt(dth[0] ** 2 + dth[1] ** 2 + dth[2] ** 2) > c.blend_limit_attitude:
-            dth, dw = (0.0, 0.0, 0.0), [0.0] * 3
-        self._restart_blend(stamp_ns, s, (*dp, *dv, *dth, *dw))
+        if _sqrt(dp0**2 + dp1**2 + dp2**2) > c.blend_limit_position:
+            dp0 = dp1 = dp2 = dv0 = dv1 = dv2 = 0.0
+        if _sqrt(dt0**2 + dt1**2 + dt2**2) > c.blend_limit_attitude:
+            dt0 = dt1 = dt2 = dw0 = dw1 = dw2 = 0.0
+        self._restart_blend(stamp_ns, s, (dp0, dp1, dp2, dv0, dv1, dv2, dt0, dt1, dt2, dw0, dw1, dw2))
 
     def _restart_blend(self, stamp_ns: int, s: list[float], offset: tuple[float, ...]) -> None:
         self._anchor_ns = stamp_ns
@@ -1090,7 +1106,9 @@ class VehicleEstimator:
         firsts: list[int] = []  # the rows :meth:`_pose_output` gave, and its poses
         first_positions: list[Vector3] = []
         first_quaternions: list[Quaternion4] = []
-        runs: list[list[float]] = []
+        runs: list[
+            float
+        ] = []  # per run its state's first 25 floats, its two times, the blend's anchor and offset
         run_starts: list[int] = []  # each run's rows [start, end)
         run_ends: list[int] = []
         j, total, k = 0, len(deliveries), 0
@@ -1111,7 +1129,9 @@ class VehicleEstimator:
                 s = self._s
                 anchor = float(self._anchor_ns) if self._blend_w != 0.0 else 0.0
                 offset = self._offset if self._blend_w != 0.0 else (0.0,) * 12
-                runs.append([*s[:25], s[_TT], s[_TIMU], anchor, *offset])
+                runs += s[:25]
+                runs += (s[_TT], s[_TIMU], anchor)
+                runs += offset
                 run_starts.append(k + 1)
                 run_ends.append(end)
                 self._out_ns = tick_list[end - 1]
@@ -1123,11 +1143,12 @@ class VehicleEstimator:
             quaternion[firsts] = first_quaternions
         if runs:
             lengths = np.subtract(run_ends, run_starts)
-            run_of = np.repeat(np.arange(len(runs)), lengths)  # per row, in row order
+            run_of = np.repeat(np.arange(len(run_starts)), lengths)  # per row, in row order
             rows = np.arange(len(run_of)) + np.repeat(
                 np.asarray(run_starts) - (np.cumsum(lengths) - lengths), lengths
             )
-            self._predict_runs(np.asarray(runs)[run_of], ticks[rows], position, quaternion, rows)
+            params = np.fromiter(runs, dtype=np.float64, count=len(runs)).reshape(len(run_starts), 40)
+            self._predict_runs(params[run_of], ticks[rows], position, quaternion, rows)
         return position, quaternion
 
     def _predict_runs(
@@ -1181,12 +1202,21 @@ def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: f
     operations in the same order (the per-sample paths call it several times a sample)."""
     angle = _sqrt(x * x + y * y + z * z)
     if angle < 1e-8:  # quaternion_exp's second-order branch
-        bx, by, bz, bw = 0.5 * x, 0.5 * y, 0.5 * z, 1.0 - angle * angle / 8.0
+        bx = 0.5 * x
+        by = 0.5 * y
+        bz = 0.5 * z
+        bw = 1.0 - angle * angle / 8.0
         norm = _sqrt(bx * bx + by * by + bz * bz + bw * bw)
-        bx, by, bz, bw = bx / norm, by / norm, bz / norm, bw / norm
+        bx = bx / norm
+        by = by / norm
+        bz = bz / norm
+        bw = bw / norm
     else:
         k = _sin(0.5 * angle) / angle
-        bx, by, bz, bw = k * x, k * y, k * z, _cos(0.5 * angle)
+        bx = k * x
+        by = k * y
+        bz = k * z
+        bw = _cos(0.5 * angle)
     return (
         aw * bx + ax * bw + ay * bz - az * by,
         aw * by - ax * bz + ay * bw + az * bx,
@@ -1198,8 +1228,29 @@ def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: f
 def _turned_normalised(
     ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float
 ) -> Quaternion4:
-    """``quaternion_normalised(_turned(ax, ay, az, aw, x, y, z))``, the same operations."""
-    qx, qy, qz, qw = _turned(ax, ay, az, aw, x, y, z)
+    """``quaternion_normalised(_turned(ax, ay, az, aw, x, y, z))``, the same operations (written
+    out again: the call it saves is a tenth of its cost)."""
+    angle = _sqrt(x * x + y * y + z * z)
+    if angle < 1e-8:
+        bx = 0.5 * x
+        by = 0.5 * y
+        bz = 0.5 * z
+        bw = 1.0 - angle * angle / 8.0
+        norm = _sqrt(bx * bx + by * by + bz * bz + bw * bw)
+        bx = bx / norm
+        by = by / norm
+        bz = bz / norm
+        bw = bw / norm
+    else:
+        k = _sin(0.5 * angle) / angle
+        bx = k * x
+        by = k * y
+        bz = k * z
+        bw = _cos(0.5 * angle)
+    qx = aw * bx + ax * bw + ay * bz - az * by
+    qy = aw * by - ax * bz + ay * bw + az * bx
+    qz = aw * bz + ax * by - ay * bx + az * bw
+    qw = aw * bw - ax * bx - ay * by - az * bz
     norm = _sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if qw < 0.0:
         norm = -norm
