@@ -309,6 +309,10 @@ class VehicleEstimator:
         """Samples gated out when they were offered (a later re-run may decide otherwise)."""
         self._qba = c.accel_bias_walk * c.accel_bias_walk
         self._history_ns = round(c.history * NS_PER_S)
+        # the variances last checked (orientation, rate, force, fix) as _variances3 returned them: an
+        # argument that is the same tuple (immutable, and kept alive here) is not checked again
+        unset = (math.nan, math.nan, math.nan)
+        self._checked: list[Vector3] = [unset, unset, unset, unset]
         self._qbg = c.gyro_bias_walk * c.gyro_bias_walk
         # output blending
         self._blend_w = 1.0 / c.blend_time if c.blend_time > 0.0 else 0.0
@@ -353,21 +357,31 @@ class VehicleEstimator:
         norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
         if not (math.isfinite(norm) and abs(norm - 1.0) <= 0.01):
             raise ValueError(f"quaternion is not a unit quaternion: {q}")
-        event = _Imu(
-            quaternion_normalised(q),
-            _variances3(orientation_variance, "orientation_variance"),
-            _floats3(angular_velocity, "angular_velocity"),
-            _variances3(rate_variance, "rate_variance"),
-            _floats3(specific_force, "specific_force"),
-            _variances3(force_variance, "force_variance"),
-        )
+        if q[3] < 0.0:  # quaternion_normalised(q) on the norm above (the same operations)
+            norm = -norm
+        # a source hands the same variance tuples on with every sample: checked once
+        checked = self._checked
+        ov, rv, fv = checked[0], checked[1], checked[2]
+        if orientation_variance is not ov:
+            ov = checked[0] = _variances3(orientation_variance, "orientation_variance")
+        w = _floats3(angular_velocity, "angular_velocity")
+        if rate_variance is not rv:
+            rv = checked[1] = _variances3(rate_variance, "rate_variance")
+        f = _floats3(specific_force, "specific_force")
+        if force_variance is not fv:
+            fv = checked[2] = _variances3(force_variance, "force_variance")
+        event = _Imu((q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm), ov, w, rv, f, fv)
         return self._add(int(stamp_ns), _IMU, event)
 
     def add_fix(
         self, stamp_ns: int, position: Sequence[float], variance: Sequence[float] | float
     ) -> Admission:
         """One position fix of C [m] (world) with its variance [m^2] (3 values, 3x3 row-major or one)."""
-        event = _Fix(_floats3(position, "position"), _variances3(variance, "variance"))
+        p = _floats3(position, "position")
+        checked = self._checked[3]
+        if variance is not checked:
+            checked = self._checked[3] = _variances3(variance, "variance")
+        event = _Fix(p, checked)
         return self._add(int(stamp_ns), _FIX, event)
 
     def add(self, sample: PositionFix | ImuSample) -> Admission:
