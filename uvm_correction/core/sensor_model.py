@@ -59,6 +59,7 @@ import math
 import random
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
+from itertools import repeat
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -448,22 +449,60 @@ def stream_stamps(period_ns: int, start_ns: int, end_ns: int) -> list[int]:
 def sensor_streams(
     params: SensorParameters, motion: VehicleMotion, start: float, end: float, gravity: float = GRAVITY
 ) -> SensorStreams:
-    """Every fix and IMU sample of ``motion`` measured in ``[start, end]`` [s], by :class:`SensorModel`."""
+    """Every fix and IMU sample of ``motion`` measured in ``[start, end]`` [s], by :class:`SensorModel`.
+
+    A stream that draws nothing per sample (no white noise, walk, outlier or jitter: the paper's
+    perfect sensors) is the truth plus the model's constant biases, delivered its delay later, and is
+    built on whole arrays: the same numbers (IEEE sums either way), at a third of the cost."""
     model = SensorModel(params)
+    p = params
     start_ns, end_ns = round(start * NS_PER_S), round(end * NS_PER_S)
-    nav_stamps = stream_stamps(params.nav_period_ns, start_ns, end_ns)
-    imu_stamps = stream_stamps(params.gyro_period_ns, start_ns, end_ns)
-    positions = motion.sample(np.array(nav_stamps) / NS_PER_S).position.tolist()
+    nav_stamps = stream_stamps(p.nav_period_ns, start_ns, end_ns)
+    imu_stamps = stream_stamps(p.gyro_period_ns, start_ns, end_ns)
+    positions = motion.sample(np.array(nav_stamps) / NS_PER_S).position
     truth = true_imu(motion, np.array(imu_stamps) / NS_PER_S, gravity)
-    nav = [model.nav(stamp, tuple(p)) for stamp, p in zip(nav_stamps, positions, strict=True)]
-    imu = [
-        model.imu(stamp, tuple(q), tuple(w), tuple(f))
-        for stamp, q, w, f in zip(
-            imu_stamps,
-            truth.quaternion.tolist(),
-            truth.angular_velocity.tolist(),
-            truth.specific_force.tolist(),
-            strict=True,
+    if p.position_noise == p.position_drift_walk == p.outlier_probability == p.latency_jitter == 0.0:
+        delay = round(p.nav_delay * NS_PER_S)  # stamps increase: max(stamp + delay, last) is stamp + delay
+        fixes = zip(
+            nav_stamps,
+            [stamp + delay for stamp in nav_stamps],
+            _rows(positions + np.array(model.drift)),
+            repeat(model._position_variance),
+            repeat(False),
         )
-    ]
+        nav = list(map(PositionFix._make, fixes))
+    else:
+        nav = [model.nav(stamp, x) for stamp, x in zip(nav_stamps, _rows(positions), strict=True)]
+    quaternions = _rows(truth.quaternion)
+    if p.attitude_noise == p.rate_noise == p.acceleration_noise == 0.0 and (
+        p.gyro_bias_walk == p.accel_bias_walk == p.latency_jitter == 0.0
+    ):
+        delay = round(p.gyro_delay * NS_PER_S)
+        samples = zip(
+            imu_stamps,
+            [stamp + delay for stamp in imu_stamps],
+            quaternions,
+            _rows(truth.angular_velocity + np.array(model.gyro_bias)),
+            _rows(truth.specific_force + np.array(model.accel_bias)),
+            repeat(model._orientation_variance),
+            repeat(model._rate_variance),
+            repeat(model._force_variance),
+        )
+        imu = list(map(ImuSample._make, samples))
+    else:
+        imu = [
+            model.imu(stamp, q, w, f)
+            for stamp, q, w, f in zip(
+                imu_stamps,
+                quaternions,
+                _rows(truth.angular_velocity),
+                _rows(truth.specific_force),
+                strict=True,
+            )
+        ]
     return SensorStreams(nav, imu)
+
+
+def _rows(values: np.ndarray) -> list[Any]:
+    """The rows of an (N, k) array as tuples of floats."""
+    return list(zip(*values.T.tolist(), strict=True))
