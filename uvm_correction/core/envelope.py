@@ -442,33 +442,40 @@ def _track_joint_limited(
     count = len(ref_q)
     qs = [0.0] * count
     w = 0.0
+    low_limit, low_speed, low_vmax = -limit, -speed_voltage, -vmax  # not negated per tick
     first_voltage = first_velocity = first_acceleration = -1
     lead: tuple[int, int, int] = (-1, -1, -1)
-    for k in range(count):
-        if k == start:
+    bounds = (0, start, count) if 0 < start < count else (0, count)
+    for segment in range(len(bounds) - 1):  # the lead-in, then from `start` on (no test per tick)
+        if segment:
             lead = (first_voltage, first_velocity, first_acceleration)
             first_voltage = first_velocity = first_acceleration = -1
-        qs[k] = q
-        u = feedforward[k] + kp * (ref_q[k] - q) + kd * (ref_w[k] - w)
-        if u > limit:
-            u = limit
-            first_voltage = k if first_voltage < 0 else first_voltage
-        elif u < -limit:
-            u = -limit
-            first_voltage = k if first_voltage < 0 else first_voltage
-        if u > speed_voltage or u < -speed_voltage:
-            u = speed_voltage if u > 0.0 else -speed_voltage
-            first_velocity = k if first_velocity < 0 else first_velocity
-        low, high = (w - acceleration_t1) / gain, (w + acceleration_t1) / gain
-        if u > high or u < low:
-            u = high if u > high else low
-            u = limit if u > limit else -limit if u < -limit else u
-            first_acceleration = k if first_acceleration < 0 else first_acceleration
-        q, w = a00 * q + a01 * w + b0 * u, a11 * w + b1 * u
-        if q < lower or q > upper:  # a hard stop
-            q, w = (lower if q < lower else upper), 0.0
-        if w > vmax or w < -vmax:
-            w = vmax if w > 0.0 else -vmax
+        for k in range(bounds[segment], bounds[segment + 1]):
+            qs[k] = q
+            u = feedforward[k] + kp * (ref_q[k] - q) + kd * (ref_w[k] - w)
+            if u > limit:
+                u = limit
+                if first_voltage < 0:
+                    first_voltage = k
+            elif u < low_limit:
+                u = low_limit
+                if first_voltage < 0:
+                    first_voltage = k
+            if u > speed_voltage or u < low_speed:
+                u = speed_voltage if u > 0.0 else low_speed
+                if first_velocity < 0:
+                    first_velocity = k
+            low, high = (w - acceleration_t1) / gain, (w + acceleration_t1) / gain
+            if u > high or u < low:
+                u = high if u > high else low
+                u = limit if u > limit else low_limit if u < low_limit else u
+                if first_acceleration < 0:
+                    first_acceleration = k
+            q, w = a00 * q + a01 * w + b0 * u, a11 * w + b1 * u
+            if q < lower or q > upper:  # a hard stop
+                q, w = (lower if q < lower else upper), 0.0
+            if w > vmax or w < low_vmax:
+                w = vmax if w > 0.0 else low_vmax
     return qs, (first_voltage, first_velocity, first_acceleration), lead
 
 
