@@ -1161,27 +1161,28 @@ class VehicleEstimator:
             rows = np.arange(len(run_of)) + np.repeat(
                 np.asarray(run_starts) - (np.cumsum(lengths) - lengths), lengths
             )
-            params = np.fromiter(runs, dtype=np.float64, count=len(runs)).reshape(len(run_starts), 40)
-            self._predict_runs(params[run_of], ticks[rows], position, quaternion, rows)
+            table = np.fromiter(runs, dtype=np.float64, count=len(runs)).reshape(len(run_starts), 40)
+            # per row, by columns: each column contiguous (the operations run at twice the speed)
+            columns = np.ascontiguousarray(table.T)[:, run_of]
+            self._predict_runs(columns, ticks[rows], position, quaternion, rows)
         return position, quaternion
 
     def _predict_runs(
         self,
-        params: NDArray[np.float64],
+        columns: NDArray[np.float64],
         stamps: NDArray[np.int64],
         position: NDArray[np.float64],
         quaternion: NDArray[np.float64],
         rows: NDArray[np.intp],
     ) -> None:
         """:meth:`output` at ``stamps`` (into ``rows``), each from its run's state and blend
-        (``params`` per stamp: the state's first 25 floats, its two times, the blend's anchor and
-        offset), as :meth:`_predict` followed by :meth:`_blended`."""
-        c = params.T
+        (``columns`` (40, N), per stamp: the state's first 25 floats, its two times, the blend's anchor
+        and offset), as :meth:`_predict` followed by :meth:`_blended`."""
+        c = columns
         t = stamps.astype(np.float64)
         tau, since = (t - c[25]) * 1e-9, (t - c[26]) * 1e-9
         h, hs = 0.5 * tau * tau, 0.5 * since * since
-        for i in range(3):
-            position[rows, i] = c[i] + c[3 + i] * tau + (c[22 + i] - c[6 + i]) * h
+        p = [c[i] + c[3 + i] * tau + (c[22 + i] - c[6 + i]) * h for i in range(3)]
         turn = [(c[16 + i] - c[13 + i]) * since + c[19 + i] * hs for i in range(3)]
         q = _normalised(quaternion_product((c[9], c[10], c[11], c[12]), _exp(*turn)))
         w = self._blend_w
@@ -1189,10 +1190,11 @@ class VehicleEstimator:
             bt = (t - c[27]) * 1e-9
             decay = np.exp(-w * bt)
             o = c[28:]
-            for i in range(3):
-                position[rows, i] += (o[i] + (o[3 + i] + w * o[i]) * bt) * decay
+            p = [p[i] + (o[i] + (o[3 + i] + w * o[i]) * bt) * decay for i in range(3)]
             blend = [(o[6 + i] + (o[9 + i] + w * o[6 + i]) * bt) * decay for i in range(3)]
             q = _normalised(quaternion_product(q, _exp(*blend)))
+        for i in range(3):
+            position[rows, i] = p[i]
         for i in range(4):
             quaternion[rows, i] = q[i]
 
