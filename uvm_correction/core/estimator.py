@@ -1116,13 +1116,11 @@ class VehicleEstimator:
         position, quaternion = np.empty((count, 3)), np.empty((count, 4))
         due = np.searchsorted(ticks, [d.delivery_ns for d in deliveries], side="left").tolist()
         tick_list = ticks.tolist()
-        add, pose_output, keys = self.add, self._pose_output, self._keys
-        firsts: list[int] = []  # the rows :meth:`_pose_output` gave, and its poses
-        first_positions: list[Vector3] = []
-        first_quaternions: list[Quaternion4] = []
-        runs: list[
-            float
-        ] = []  # per run its state's first 25 floats, its two times, the blend's anchor and offset
+        add, keys, w = self.add, self._keys, self._blend_w
+        firsts = _Firsts()
+        blends: list[tuple[float, tuple[float, ...]]] = []  # (anchor, offset) after each first stamp
+        runs: list[float] = []  # per run its state's first 25 floats and its two times
+        run_blends: list[int] = []  # per run its first stamp's entry in blends
         run_starts: list[int] = []  # each run's rows [start, end)
         run_ends: list[int] = []
         j, total, k = 0, len(deliveries), 0
@@ -1130,42 +1128,168 @@ class VehicleEstimator:
             while j < total and due[j] <= k:
                 add(deliveries[j])
                 j += 1
-            pose = pose_output(tick_list[k])
-            if pose is None:
-                raise RuntimeError(
-                    f"the estimator has no state at t = {tick_list[k] * 1e-9:.3f} s (too few samples)"
-                )
-            firsts.append(k)
-            first_positions.append(pose[0])
-            first_quaternions.append(pose[1])
+            stamp = tick_list[k]
+            s = self._s
+            if (
+                w != 0.0
+                and (not keys or stamp >= keys[-1][0])
+                and s[_POS_ON]
+                and s[_ATT_ON]
+                and (self._out_ns is None or stamp >= self._out_ns)
+            ):  # the usual case: the output at this stamp gathered (see _Firsts)
+                if self._out_ns is None:
+                    kind = _START
+                elif self.version != self._out_version:
+                    kind = _RESTART
+                else:
+                    kind = _KEEP
+                firsts.add(k, stamp, kind, s, len(blends))
+                if kind != _KEEP:
+                    self._out_version = self.version
+                self._out_ns = stamp
+                blends.append((0.0, ()))  # filled by _flush_firsts
+            else:
+                self._flush_firsts(firsts, position, quaternion, blends)
+                pose = self._pose_output(stamp)
+                if pose is None:
+                    raise RuntimeError(
+                        f"the estimator has no state at t = {stamp * 1e-9:.3f} s (too few samples)"
+                    )
+                position[k], quaternion[k] = pose
+                blends.append((float(self._anchor_ns), self._offset) if w != 0.0 else (0.0, (0.0,) * 12))
             end = count if j >= total else max(due[j], k + 1)
             if end > k + 1 and (not keys or tick_list[k + 1] >= keys[-1][0]):
-                s = self._s
-                anchor = float(self._anchor_ns) if self._blend_w != 0.0 else 0.0
-                offset = self._offset if self._blend_w != 0.0 else (0.0,) * 12
                 runs += s[:25]
-                runs += (s[_TT], s[_TIMU], anchor)
-                runs += offset
+                runs += (s[_TT], s[_TIMU])
+                run_blends.append(len(blends) - 1)
                 run_starts.append(k + 1)
                 run_ends.append(end)
                 self._out_ns = tick_list[end - 1]
                 k = end
             else:
                 k += 1
-        if firsts:
-            position[firsts] = first_positions
-            quaternion[firsts] = first_quaternions
+        self._flush_firsts(firsts, position, quaternion, blends)
         if runs:
             lengths = np.subtract(run_ends, run_starts)
             run_of = np.repeat(np.arange(len(run_starts)), lengths)  # per row, in row order
             rows = np.arange(len(run_of)) + np.repeat(
                 np.asarray(run_starts) - (np.cumsum(lengths) - lengths), lengths
             )
-            table = np.fromiter(runs, dtype=np.float64, count=len(runs)).reshape(len(run_starts), 40)
+            flat: list[float] = []
+            for i, b in enumerate(run_blends):
+                anchor, offset = blends[b]
+                flat += runs[27 * i : 27 * i + 27]
+                flat.append(anchor)
+                flat += offset
+            table = np.fromiter(flat, dtype=np.float64, count=len(flat)).reshape(len(run_starts), 40)
             # per row, by columns: each column contiguous (the operations run at twice the speed)
             columns = np.ascontiguousarray(table.T)[:, run_of]
             self._predict_runs(columns, ticks[rows], position, quaternion, rows)
         return position, quaternion
+
+    def _flush_firsts(
+        self,
+        firsts: _Firsts,
+        position: NDArray[np.float64],
+        quaternion: NDArray[np.float64],
+        blends: list[tuple[float, tuple[float, ...]]],
+    ) -> None:
+        """:meth:`_pose_output` at the gathered stamps, in their order: the raw predictions (and
+        the old outputs' predictions at each restart) on whole arrays, then the blend restarts one
+        after the other (the same operations; the blend's state left as :meth:`_pose_output`'s)."""
+        count = len(firsts.rows)
+        if not count:
+            return
+        w = self._blend_w
+        # the states predicted: the blend's before the gathering (its old output's) then each one's
+        prior = self._out_state if firsts.kinds[0] != _START else []
+        states = [*prior[:25], *prior[_TT : _TT + 2]] if prior else []
+        base = 1 if prior else 0
+        sources = list(range(base, base + count))  # the raw prediction of each
+        times = list(firsts.stamps)
+        restarts = []  # per restart: (its index, its old output's row in the predictions)
+        last = 0  # the state of the latest restart (its row)
+        for i, kind in enumerate(firsts.kinds):
+            if kind == _RESTART:
+                restarts.append((i, len(sources)))
+                sources.append(last)
+                times.append(firsts.stamps[i])
+            if kind != _KEEP:
+                last = base + i
+        table = np.fromiter(
+            [*states, *firsts.states], dtype=np.float64, count=len(states) + len(firsts.states)
+        ).reshape(-1, 27)
+        columns = np.ascontiguousarray(table.T)[:, sources]
+        p, v, q, r = _predicted_columns(columns, np.asarray(times, dtype=np.float64))
+        predicted = np.array([*p, *v, *q, *r]).T.tolist()  # per row (p, v, q, rate): 13 floats
+        anchor, offset = self._anchor_ns, self._offset
+        old_of = dict(restarts)
+        out_p: list[Vector3] = []
+        out_q: list[Quaternion4] = []
+        for i in range(count):
+            stamp, kind = firsts.stamps[i], firsts.kinds[i]
+            p0, p1, p2, v0, v1, v2, qx, qy, qz, qw, r0, r1, r2 = predicted[i]
+            if kind == _START:  # _output's: the raw prediction, the blend from zero
+                anchor, offset = stamp, (0.0,) * 12
+                out_p.append((p0, p1, p2))
+                out_q.append((qx, qy, qz, qw))
+                blends[firsts.slots[i]] = (float(anchor), offset)
+                continue
+            if kind == _RESTART:  # _restart_pose_blend's
+                op0, op1, op2, ov0, ov1, ov2, ox, oy, oz, ow, or0, or1, or2 = predicted[old_of[i]]
+                bt = (stamp - anchor) * 1e-9
+                decay = _exp_f(-w * bt)
+                o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11 = offset
+                c0, c1, c2 = o3 + w * o0, o4 + w * o1, o5 + w * o2
+                c6, c7, c8 = o9 + w * o6, o10 + w * o7, o11 + w * o8
+                dp0 = op0 + (o0 + c0 * bt) * decay - p0
+                dp1 = op1 + (o1 + c1 * bt) * decay - p1
+                dp2 = op2 + (o2 + c2 * bt) * decay - p2
+                dv0 = ov0 + (o3 - w * c0 * bt) * decay - v0
+                dv1 = ov1 + (o4 - w * c1 * bt) * decay - v1
+                dv2 = ov2 + (o5 - w * c2 * bt) * decay - v2
+                old_q = _turned_normalised(
+                    ox, oy, oz, ow, (o6 + c6 * bt) * decay, (o7 + c7 * bt) * decay, (o8 + c8 * bt) * decay
+                )
+                dt0, dt1, dt2 = _relative_log((qx, qy, qz, qw), old_q)
+                dw0 = or0 + (o9 - w * c6 * bt) * decay - r0
+                dw1 = or1 + (o10 - w * c7 * bt) * decay - r1
+                dw2 = or2 + (o11 - w * c8 * bt) * decay - r2
+                c = self.config
+                if _sqrt(dp0**2 + dp1**2 + dp2**2) > c.blend_limit_position:
+                    dp0 = dp1 = dp2 = dv0 = dv1 = dv2 = 0.0
+                if _sqrt(dt0**2 + dt1**2 + dt2**2) > c.blend_limit_attitude:
+                    dt0 = dt1 = dt2 = dw0 = dw1 = dw2 = 0.0
+                anchor = stamp
+                offset = (dp0, dp1, dp2, dv0, dv1, dv2, dt0, dt1, dt2, dw0, dw1, dw2)
+            tau = (stamp - anchor) * 1e-9  # _pose_output's blended output
+            decay = _exp_f(-w * tau)
+            o = offset
+            out_p.append(
+                (
+                    p0 + (o[0] + (o[3] + w * o[0]) * tau) * decay,
+                    p1 + (o[1] + (o[4] + w * o[1]) * tau) * decay,
+                    p2 + (o[2] + (o[5] + w * o[2]) * tau) * decay,
+                )
+            )
+            out_q.append(
+                _turned_normalised(
+                    qx,
+                    qy,
+                    qz,
+                    qw,
+                    (o[6] + (o[9] + w * o[6]) * tau) * decay,
+                    (o[7] + (o[10] + w * o[7]) * tau) * decay,
+                    (o[8] + (o[11] + w * o[8]) * tau) * decay,
+                )
+            )
+            blends[firsts.slots[i]] = (float(anchor), offset)
+        position[firsts.rows] = out_p
+        quaternion[firsts.rows] = out_q
+        self._anchor_ns, self._offset = anchor, offset
+        if firsts.restarted is not None:
+            self._out_state = firsts.restarted
+        firsts.clear()
 
     def _predict_runs(
         self,
@@ -1211,6 +1335,57 @@ class VehicleEstimator:
         """[m/s^2] the estimated accelerometer bias as seen in the world frame."""
         s = self._s
         return (s[_BA], s[_BA + 1], s[_BA + 2])
+
+
+_START, _RESTART, _KEEP = 0, 1, 2  # a gathered output: the blend's first, after a sample, neither
+
+
+class _Firsts:
+    """The first stamps after samples that :meth:`VehicleEstimator.pose_series` gathers for
+    ``_flush_firsts``: their rows, stamps, kinds, states (the first 25 floats and the two times)
+    and entries in the blends list; ``restarted`` the whole state of the latest restart."""
+
+    def __init__(self) -> None:
+        self.rows: list[int] = []
+        self.stamps: list[int] = []
+        self.kinds: list[int] = []
+        self.states: list[float] = []
+        self.slots: list[int] = []
+        self.restarted: list[float] | None = None
+
+    def add(self, row: int, stamp_ns: int, kind: int, s: list[float], slot: int) -> None:
+        self.rows.append(row)
+        self.stamps.append(stamp_ns)
+        self.kinds.append(kind)
+        self.states += s[:25]
+        self.states += (s[_TT], s[_TIMU])
+        self.slots.append(slot)
+        if kind != _KEEP:
+            self.restarted = list(s)
+
+    def clear(self) -> None:
+        self.__init__()  # type: ignore[misc]
+
+
+def _predicted_columns(c: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[list[Any], ...]:
+    """(position, velocity, quaternion, body rate) columns of ``VehicleEstimator._predict`` from
+    states ``c`` (27, N: the first 25 floats and the two times) at stamps ``t`` [ns], the same
+    operations in the same order."""
+    tau, since = (t - c[25]) * 1e-9, (t - c[26]) * 1e-9
+    h, hs = 0.5 * tau * tau, 0.5 * since * since
+    a = [c[22 + i] - c[6 + i] for i in range(3)]
+    r = [c[16 + i] - c[13 + i] for i in range(3)]
+    q = _normalised(
+        quaternion_product(
+            (c[9], c[10], c[11], c[12]), _exp(*(r[i] * since + c[19 + i] * hs for i in range(3)))
+        )
+    )
+    return (
+        [c[i] + c[3 + i] * tau + a[i] * h for i in range(3)],
+        [c[3 + i] + a[i] * tau for i in range(3)],
+        list(q),
+        [r[i] + c[19 + i] * since for i in range(3)],
+    )
 
 
 def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float) -> Quaternion4:
