@@ -222,22 +222,6 @@ class _Fix(NamedTuple):
     variance: Vector3
 
 
-def _gated_nis(
-    innovation: Vector3, state_variance: Vector3, sample_variance: Vector3, floor: float, iso: bool
-) -> float:
-    """The normalised innovation squared the gate compares, ``sum(nu_i^2 / (P_i + R_i + floor^2))``;
-    with ``iso`` (equal axes) the first axis's variances serve all three."""
-    f2 = floor * floor
-    n0, n1, n2 = innovation
-    if iso:
-        return (n0 * n0 + n1 * n1 + n2 * n2) / (state_variance[0] + sample_variance[0] + f2)
-    return (
-        n0 * n0 / (state_variance[0] + sample_variance[0] + f2)
-        + n1 * n1 / (state_variance[1] + sample_variance[1] + f2)
-        + n2 * n2 / (state_variance[2] + sample_variance[2] + f2)
-    )
-
-
 def _floats3(values: Sequence[float], name: str) -> Vector3:
     if type(values) is tuple and len(values) == 3:  # the per-sample case: plain floats, checked at once
         x, y, z = values
@@ -661,7 +645,7 @@ class VehicleEstimator:
         iso = s[_ISO_A]
         if iso and not ov0 == ov1 == ov2:
             s[_ISO_A] = iso = 0.0
-        f2 = c.gate_attitude_floor * c.gate_attitude_floor  # _gated_nis written out
+        f2 = c.gate_attitude_floor * c.gate_attitude_floor  # the gate's NIS (module text)
         if iso:
             d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CA] + ov0 + f2)
         else:
@@ -730,7 +714,7 @@ class VehicleEstimator:
             s[_ISO_T] = iso = 0.0
         z = m.position
         n0, n1, n2 = z[0] - s[0], z[1] - s[1], z[2] - s[2]
-        f2 = c.gate_position_floor * c.gate_position_floor  # _gated_nis written out
+        f2 = c.gate_position_floor * c.gate_position_floor  # the gate's NIS (module text)
         if iso:
             d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CT] + va0 + f2)
         else:
