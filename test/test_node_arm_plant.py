@@ -227,7 +227,12 @@ def make_graph(ctx: Context, overrides: list[Parameter] | None = None, sim_time:
     }
     if sim_time:
         publishers["clock"] = probe.create_publisher(Clock, "/clock", 10)
-    graph = Graph(make_executor(ctx, node, probe), node, probe, publishers)
+    # Sim time steps the clock once per step and waits for the plant's tick at it. Under the events
+    # executor that tick once failed to come for 10 s in a CI run (its ROS-time timer rescheduled
+    # only at the next /clock, which this graph sends only after the tick); the single-threaded
+    # executor reschedules at the jump. The wall-time suites and the processes use the default.
+    executor = make_executor(ctx, node, probe, kind="single" if sim_time else None)
+    graph = Graph(executor, node, probe, publishers)
     for topic, kind in (
         ("joint_states", JointState),
         ("arm/effector_pose", PoseStamped),
