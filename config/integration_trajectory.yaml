@@ -62,4 +62,4 @@ ipk:
     outputs: [joint_trajectory]
     joint_trajectory_topic: joint_trajectory_controller/joint_trajectory
     trajectory_lead: 0.02   # [s] time_from_start of the one point
-    command_lead: 0.055     # [s] target stamp to the joints moving, trajectory_lead included (measured)
+    command_lead: 0.027     # [s] target stamp to the joints moving, trajectory_lead included (measured)

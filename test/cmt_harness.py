@@ -105,13 +105,22 @@ class Harness:
         self, stamp_ns: int, position: Any = TARGET, frame: str | None = None
     ) -> PoseStamped | None:
         """Send a target (in ``world_frame`` unless ``frame`` says otherwise); return the cmt/target it
-        produced, or None if none came within 0.3 s."""
+        produced, or None if cmt published none for it.
+
+        Whether cmt published is read from its own count, so a slow delivery (a loaded machine, the
+        multi-threaded executor) is waited for and never taken for a refused target."""
         count = len(self.out)
+        handled, published = self.cmt.counts["targets"], self.cmt.counts["published"]
         frame = self.world_frame if frame is None else frame
-        self.send(self.fps, raw_pose(stamp_ns, frame, tuple(float(v) for v in position)))
-        if spin_until(self.executor, lambda: len(self.out) > count, timeout=0.3):
-            return self.out[-1]
-        return None
+        self.fps.publish(raw_pose(stamp_ns, frame, tuple(float(v) for v in position)))
+        assert spin_until(self.executor, lambda: self.cmt.counts["targets"] > handled, timeout=5.0), (
+            "fps/target not handled"
+        )
+        if self.cmt.counts["published"] == published:
+            return None
+        delivered = spin_until(self.executor, lambda: len(self.out) > count, timeout=5.0)
+        assert delivered, "cmt/target published but not delivered"
+        return self.out[-1]
 
     def wait_status(self, predicate: Any, timeout: float = 3.0) -> DiagnosticStatus:
         assert spin_until(self.executor, lambda: bool(self.status) and predicate(self.status[-1]), timeout), (

@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 import pytest
 
 from uvm_correction.reporting.accuracy_table import AccuracyRow
@@ -143,13 +144,25 @@ def eps_row(
     tmp_path: Path, label: str, params: Path, duration: float, scenario: Path | None = None
 ) -> AccuracyRow:
     """The accuracy row (``report.load_run``) of the bag :func:`run_corrected` recorded, printed."""
+    return eps_of_run(tmp_path, label, params, duration, scenario)[0]
+
+
+def eps_of_run(
+    tmp_path: Path, label: str, params: Path, duration: float, scenario: Path | None = None
+) -> tuple[AccuracyRow, np.ndarray]:
+    """:func:`eps_row` and the point error's samples [m] over [0, ``duration``], printed with their
+    99th percentile and median."""
     from uvm_correction.reporting.report import arm_of_params_file, load_run
 
     scenario_path = None if scenario is None else str(scenario)
     run = load_run(tmp_path / "run", label, scenario_path=scenario_path, run_arm=arm_of_params_file(params))
     row = run.row(duration)
-    print(f"{label}: eps_max {row.point.maximum * 1e3:.3f} mm, eps_rms {row.point.rms * 1e3:.3f} mm")
-    return row
+    errors = run.point_error[(run.times >= 0.0) & (run.times <= duration)]
+    print(
+        f"{label}: eps_max {row.point.maximum * 1e3:.3f} mm, eps_rms {row.point.rms * 1e3:.3f} mm, "
+        f"p99 {np.percentile(errors, 99) * 1e3:.3f} mm, median {np.median(errors) * 1e3:.3f} mm"
+    )
+    return row, errors
 
 
 def wait_until_spinning(node_name: str, process: subprocess.Popen[bytes], timeout: float = 60.0) -> None:

@@ -50,30 +50,35 @@ class TrajectoryControllerDouble(ControllerDouble):
             self.reject(f"{topic}: each point needs {len(names)} positions: ignored")
             return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        start = stamp or self.get_clock().now().nanoseconds
+        now = self.get_clock().now().nanoseconds
+        start = stamp or now
         order = [names.index(j) for j in self.joints]
-        self._segments = [
+        segments = [
             (
                 start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec,
                 [float(p.positions[i]) for i in order],
             )
             for p in msg.points
         ]
-        self._start_q, self._start_ns = list(self.q), start
+        # Where the joints are at receipt: the current trajectory at that instant, not at the last
+        # update, so that the motion does not depend on when a command falls between two updates.
+        here = self._position_at(now)
+        self._segments = segments
+        self._start_q, self._start_ns = here, start
         self.trajectories.append(msg)
 
-    def step(self, dt: float, now_ns: int) -> None:
+    def _position_at(self, now_ns: int) -> list[float]:
         before_q, before_ns = self._start_q, self._start_ns
-        previous = list(self.q)
         for reach_ns, target in self._segments:
             if now_ns < reach_ns:
                 s = max(0.0, (now_ns - before_ns) / max(1, reach_ns - before_ns))
-                self.q = [a + s * (b - a) for a, b in zip(before_q, target, strict=True)]
-                break
+                return [a + s * (b - a) for a, b in zip(before_q, target, strict=True)]
             before_q, before_ns = target, reach_ns
-        else:
-            if self._segments:
-                self.q = list(self._segments[-1][1])
+        return list(self._segments[-1][1]) if self._segments else list(self.q)
+
+    def step(self, dt: float, now_ns: int) -> None:
+        previous = list(self.q)
+        self.q = self._position_at(now_ns)
         if dt > 0.0:
             self.qd = [(b - a) / dt for a, b in zip(previous, self.q, strict=True)]
 

@@ -333,6 +333,7 @@ class Cmt(Node):
             history=p.float("buffer_duration"),
         )
         self.counts = {
+            "targets": 0,
             "published": 0,
             "not corrected": 0,
             "rejected input": 0,
@@ -575,6 +576,12 @@ class Cmt(Node):
             self._reject(topic, "header.stamp buffer", f"{topic}: field header.stamp: {admission.reason}")
 
     def _on_target(self, msg: PoseStamped) -> None:
+        try:
+            self._handle_target(msg)
+        finally:  # counted once handled, whatever the outcome: the status shows targets against published
+            self.counts["targets"] += 1
+
+    def _handle_target(self, msg: PoseStamped) -> None:
         topic = self._target_topic
         target = pose_from_msg(msg)
         tool = self._admit(topic, msg, self.world_frame, target.quaternion, "pose.orientation")
