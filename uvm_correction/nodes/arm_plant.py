@@ -365,8 +365,8 @@ PARAMETERS = (
         read_only=True,
     ),
     *scene_parameters(MARKERS_PREFIX),
-    ParameterSpec("world_frame", "world", "frame id of world-frame topics [-]", read_only=True),
-    ParameterSpec("body_frame", "body", "frame id of body-frame topics [-]", read_only=True),
+    ParameterSpec.world_frame("frame id of world-frame topics [-]"),
+    ParameterSpec.body_frame("frame id of body-frame topics [-]"),
 )
 
 

@@ -289,14 +289,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=60.0,
         read_only=True,
     ),
-    ParameterSpec(
-        "world_frame", "world", "expected frame id of fps/target, nav/pose and odom", read_only=True
-    ),
-    ParameterSpec(
-        "body_frame",
-        "body",
-        "expected frame id of gyro/imu and child frame id of odom; frame id of cmt/target",
-        read_only=True,
+    ParameterSpec.world_frame("expected frame id of fps/target, nav/pose and odom"),
+    ParameterSpec.body_frame(
+        "expected frame id of gyro/imu and child frame id of odom; frame id of cmt/target"
     ),
     ParameterSpec(
         "target_mode",

@@ -125,7 +125,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=0.1,
         read_only=True,
     ),
-    ParameterSpec("world_frame", "world", "frame id of fps/target", read_only=True),
+    ParameterSpec.world_frame("frame id of fps/target"),
     rpy_spec(
         "orientation_rpy",
         "[rad] the tool's fixed world orientation (pose mode), roll-pitch-yaw about fixed axes",

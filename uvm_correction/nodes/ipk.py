@@ -236,13 +236,8 @@ PARAMETERS = (
         minimum=1e-3,
         maximum=10.0,
     ),
-    ParameterSpec("body_frame", "body", "frame id expected on cmt/target [-]", read_only=True),
-    ParameterSpec(
-        "world_frame",
-        "world",
-        "world frame id (not used by ipk; kept for one launch table) [-]",
-        read_only=True,
-    ),
+    ParameterSpec.body_frame("frame id expected on cmt/target [-]"),
+    ParameterSpec.world_frame("world frame id (not used by ipk; kept for one launch table) [-]"),
 )
 
 WARN_THROTTLE = 1.0

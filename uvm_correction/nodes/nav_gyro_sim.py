@@ -188,12 +188,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=60.0,
         read_only=True,
     ),
-    ParameterSpec(
-        "world_frame", "world", "frame id of nav/pose, odom and truth/vehicle_pose", read_only=True
-    ),
-    ParameterSpec(
-        "body_frame", "body", "frame id of gyro/imu and truth/imu; child frame id of odom", read_only=True
-    ),
+    ParameterSpec.world_frame("frame id of nav/pose, odom and truth/vehicle_pose"),
+    ParameterSpec.body_frame("frame id of gyro/imu and truth/imu; child frame id of odom"),
     ParameterSpec(
         "body_axes",
         "paper",

@@ -92,8 +92,8 @@ PARAMETERS = (
         "publish_tf", True, "also publish /tf and /tf_static where tf2_msgs imports [-]", read_only=True
     ),
     *ARM_PARAMETERS,
-    ParameterSpec("world_frame", "world", "frame id of world-frame topics [-]", read_only=True),
-    ParameterSpec("body_frame", "body", "frame id of the vehicle's body frame [-]", read_only=True),
+    ParameterSpec.world_frame("frame id of world-frame topics [-]"),
+    ParameterSpec.body_frame("frame id of the vehicle's body frame [-]"),
 )
 
 

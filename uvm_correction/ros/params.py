@@ -54,6 +54,16 @@ class ParameterSpec:
         """Parameter kind derived from the default value."""
         return _kind_of(self)
 
+    @classmethod
+    def world_frame(cls, description: str) -> ParameterSpec:
+        """The read-only ``world_frame`` (default ``world``) of a node with world-frame topics."""
+        return cls("world_frame", "world", description, read_only=True)
+
+    @classmethod
+    def body_frame(cls, description: str) -> ParameterSpec:
+        """The read-only ``body_frame`` (default ``body``): the vehicle's body frame."""
+        return cls("body_frame", "body", description, read_only=True)
+
 
 def rpy_spec(name: str, description: str) -> ParameterSpec:
     """A read-only roll-pitch-yaw parameter [rad], default (0, 0, 0), each angle within +-7 rad."""
@@ -437,4 +447,3 @@ def unknown_overrides(
             f"start-up parameter '{name}' is not a parameter of node '{node.get_name()}', ignored{hint}"
         )
     return messages
-
