@@ -4,11 +4,16 @@ Fast DDS would otherwise multicast on every interface and meet every other
 run on the machine. ``scripts/ros_local_env.sh`` sets the same for shells;
 Python (tests, benchmarks, launchers) uses :func:`local_dds_env` for a child's
 environment and :func:`use_local_dds` for its own, before rclpy is imported.
+A run's domain is one no other run of this project holds: :func:`default_domain`
+(and the shell script) take the first free id from the process id's own and hold
+it by an advisory lock on a file in :data:`DOMAIN_LOCKS` while the process lives;
+its children inherit the id.
 Importing this module imports nothing of ROS.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import tempfile
 from collections.abc import MutableMapping
@@ -25,9 +30,34 @@ DEFAULTS: dict[str, str] = {
 """Set unless the caller chose otherwise."""
 
 
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "uvm_correction_domains"
+"""One lock file per domain id held; ``scripts/ros_local_env.sh`` takes the same locks."""
+DOMAIN_COUNT = 100
+_held: dict[int, int] = {}  # domain id -> the locked file's descriptor, kept open for the process's life
+
+
 def default_domain(offset: int = 1) -> int:
-    """``offset + pid % 100``: the shell script's choice (1..100), or another range of 100 ids."""
-    return offset + os.getpid() % 100
+    """A domain id in ``offset .. offset + 99`` that no other run of this project holds, from
+    ``offset + pid % 100`` on, held for this process's life (module text); ``offset + pid % 100``
+    if every one is held or the locks cannot be taken."""
+    own = os.getpid() % DOMAIN_COUNT
+    for step in range(DOMAIN_COUNT):
+        domain = offset + (own + step) % DOMAIN_COUNT
+        if domain in _held:
+            return domain
+        try:
+            DOMAIN_LOCKS.mkdir(exist_ok=True)
+            fd = os.open(DOMAIN_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        except OSError:
+            break
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _held[domain] = fd
+        return domain
+    return offset + own
 
 
 def configure(
