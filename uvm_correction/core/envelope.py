@@ -68,7 +68,16 @@ from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import Scenario, ScenarioError
 from uvm_correction.core.sensor_model import NS_PER_S, sensor_streams
 from uvm_correction.core.serial_arm import SerialArm, UnreachableTargetError, extrapolated_guess
-from uvm_correction.core.simulator import LEAD_IN, WARM_UP, load_arm, make_controller, measured_vehicle
+from uvm_correction.core.simulator import (
+    LEAD_IN,
+    WARM_UP,
+    JointLoop,
+    joint_loop,
+    load_arm,
+    make_controller,
+    measured_vehicle,
+    per_joint,
+)
 from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion
 
 FloatArray = NDArray[np.float64]
@@ -366,7 +375,7 @@ class CellRunner:
         lead_in: dict[str, int] = {}
         for j in range(joints):
             params = plant.joint_params[j]
-            limit = min(_joint(law_limit, j), params.voltage_limit)
+            limit = min(per_joint(law_limit, j), params.voltage_limit)
             drive = (
                 float(arm.limits.velocity[j]) / params.gain,
                 float(arm.limits.acceleration[j]) * params.time_constant,
@@ -375,16 +384,8 @@ class CellRunner:
                 float(arm.limits.upper[j]),
                 float(arm.limits.velocity[j]),
             )
-            column, firsts, lead = _track_joint_limited(
-                feedforward[:, j].tolist(),
-                ref_q[:, j].tolist(),
-                ref_w[:, j].tolist(),
-                (_joint(kp, j), _joint(kd, j), limit),
-                plant.joint_zoh[j],
-                drive,
-                float(start[j]),
-                self.start_tick,
-            )
+            loop = joint_loop(j, feedforward, (ref_q, ref_w), (kp, kd), limit, plant.joint_zoh[j])
+            column, firsts, lead = _track_joint_limited(loop, drive, float(start[j]), self.start_tick)
             positions[:, j] = column
             for kind, tick, early in zip(("voltage", "velocity", "acceleration"), firsts, lead, strict=True):
                 if tick >= 0:
@@ -419,25 +420,13 @@ class CellRunner:
         return out
 
 
-def _joint(value: float | FloatArray, j: int) -> float:
-    return float(value) if isinstance(value, float | int) else float(value[j])
-
-
 def _track_joint_limited(
-    feedforward: list[float],
-    ref_q: list[float],
-    ref_w: list[float],
-    law: tuple[float, float, float],
-    zoh: tuple[float, float, float, float, float],
-    drive: tuple[float, float, float, float, float, float],
-    q: float,
-    start: int,
+    loop: JointLoop, drive: tuple[float, float, float, float, float, float], q: float, start: int
 ) -> tuple[list[float], tuple[int, int, int], tuple[int, int, int]]:
     """One joint from rest at ``q``: ``simulator._track_joint``'s law and step, the drive windows
     of ``ArmPlant._step`` between them; (positions, first tick of voltage, velocity and
     acceleration limiting from tick ``start`` on, the same before it; -1 for never)."""
-    kp, kd, limit = law
-    a00, a01, a11, b0, b1 = zoh
+    feedforward, ref_q, ref_w, (kp, kd, limit), (a00, a01, a11, b0, b1) = loop
     speed_voltage, acceleration_t1, gain, lower, upper, vmax = drive
     count = len(ref_q)
     qs = [0.0] * count

@@ -602,27 +602,14 @@ class VehicleEstimator:
         qj = c.angular_jerk_psd
         t2 = interval * interval
         add_ww, add_wd, add_dd = qj * t2 * interval / 3.0, qj * 0.5 * t2, qj * interval
-        if iso:  # one axis computed, copied to the others
-            ww, wd, dd = s[52], s[53], s[54]
-            ww = ww + 2.0 * interval * wd + t2 * dd + add_ww
-            wd = wd + interval * dd + add_wd
-            dd = dd + add_dd
-            S = ww + rv0
-            kw0 = kw1 = kw2 = ww / S
-            kd0 = kd1 = kd2 = wd / S
-            s[52:61] = (ww - kw0 * ww, wd - kw0 * wd, dd - kd0 * wd) * 3
-        else:
-            gains = []
-            for i, k in ((0, _CW), (1, _CW + 3), (2, _CW + 6)):
-                ww, wd, dd = s[k], s[k + 1], s[k + 2]
-                ww = ww + 2.0 * interval * wd + t2 * dd + add_ww
-                wd = wd + interval * dd + add_wd
-                dd = dd + add_dd
-                S = ww + rate_var[i]
-                kw, kd = ww / S, wd / S
-                s[k : k + 3] = (ww - kw * ww, wd - kw * wd, dd - kd * wd)
-                gains.append((kw, kd))
-            (kw0, kd0), (kw1, kd1), (kw2, kd2) = gains
+        for k in (_CW,) if iso else (_CW, _CW + 3, _CW + 6):  # iso: one axis, copied by the update
+            ww, wd, dd = s[k], s[k + 1], s[k + 2]
+            s[k : k + 3] = (
+                ww + 2.0 * interval * wd + t2 * dd + add_ww,
+                wd + interval * dd + add_wd,
+                dd + add_dd,
+            )
+        kw0, kw1, kw2, kd0, kd1, kd2 = _direct_update(s, _CW, rate_var, iso)
         g0, g1, g2 = m.angular_velocity
         w0, w1, w2 = s[16] + s[19] * interval, s[17] + s[20] * interval, s[18] + s[21] * interval
         g0, g1, g2 = g0 - w0, g1 - w1, g2 - w2
@@ -645,15 +632,8 @@ class VehicleEstimator:
         iso = s[_ISO_A]
         if iso and not ov0 == ov1 == ov2:
             s[_ISO_A] = iso = 0.0
-        f2 = c.gate_attitude_floor * c.gate_attitude_floor  # the gate's NIS (module text)
-        if iso:
-            d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CA] + ov0 + f2)
-        else:
-            d2 = (
-                n0 * n0 / (s[_CA] + ov0 + f2)
-                + n1 * n1 / (s[_CA + 3] + ov1 + f2)
-                + n2 * n2 / (s[_CA + 6] + ov2 + f2)
-            )
+        spread = (s[_CA] + ov0, s[_CA + 3] + ov1, s[_CA + 6] + ov2)
+        d2 = _nis(n0, n1, n2, spread, c.gate_attitude_floor, iso)
         if d2 > c.gate:
             s[_ATT_REJ] += 1
             if s[_ATT_REJ] < c.max_rejections:
@@ -666,21 +646,7 @@ class VehicleEstimator:
             self._world_acceleration(s, m.specific_force)
             return Admission(True, "orientation re-initialised after repeated rejections")
         s[_ATT_REJ] = 0.0
-        if iso:
-            tt, tb, bb = s[43], s[44], s[45]
-            S = tt + ov0
-            k0 = k1 = k2 = tt / S
-            b0 = b1 = b2 = tb / S
-            s[43:52] = (tt - k0 * tt, tb - k0 * tb, bb - b0 * tb) * 3
-        else:
-            gains = []
-            for i, j in ((0, _CA), (1, _CA + 3), (2, _CA + 6)):
-                tt, tb, bb = s[j], s[j + 1], s[j + 2]
-                S = tt + orientation_var[i]
-                kt, kb = tt / S, tb / S
-                s[j : j + 3] = (tt - kt * tt, tb - kt * tb, bb - kb * tb)
-                gains.append((kt, kb))
-            (k0, b0), (k1, b1), (k2, b2) = gains
+        k0, k1, k2, b0, b1, b2 = _direct_update(s, _CA, orientation_var, iso)
         s[13:16] = (s[13] + b0 * n0, s[14] + b1 * n1, s[15] + b2 * n2)
         q = _turned_normalised(qx, qy, qz, qw, k0 * n0, k1 * n1, k2 * n2)
         s[9:13] = q
@@ -714,15 +680,7 @@ class VehicleEstimator:
             s[_ISO_T] = iso = 0.0
         z = m.position
         n0, n1, n2 = z[0] - s[0], z[1] - s[1], z[2] - s[2]
-        f2 = c.gate_position_floor * c.gate_position_floor  # the gate's NIS (module text)
-        if iso:
-            d2 = (n0 * n0 + n1 * n1 + n2 * n2) / (s[_CT] + va0 + f2)
-        else:
-            d2 = (
-                n0 * n0 / (s[_CT] + va0 + f2)
-                + n1 * n1 / (s[_CT + 6] + va1 + f2)
-                + n2 * n2 / (s[_CT + 12] + va2 + f2)
-            )
+        d2 = _nis(n0, n1, n2, (s[_CT] + va0, s[_CT + 6] + va1, s[_CT + 12] + va2), c.gate_position_floor, iso)
         if d2 > c.gate:
             s[_POS_REJ] += 1
             if s[_POS_REJ] < c.max_rejections:
@@ -826,21 +784,25 @@ class VehicleEstimator:
                 quaternion_exp(r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs),
             )
         )
-        if not std:
-            zero = (0.0, 0.0, 0.0)
-            return VehicleState(
-                stamp_ns,
-                (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
-                (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
-                (a0, a1, a2),
-                q,
-                (r0 + wd0 * since, r1 + wd1 * since, r2 + wd2 * since),
-                (wd0, wd1, wd2),
-                zero,
-                zero,
-                zero,
-                (stamp_ns - s[_NEWEST]) * 1e-9,
-            )
+        zero = (0.0, 0.0, 0.0)
+        pstd, vstd, astd = self._predicted_std(s, tau, since) if std else (zero, zero, zero)
+        return VehicleState(
+            stamp_ns,
+            (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
+            (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
+            (a0, a1, a2),
+            q,
+            (r0 + wd0 * since, r1 + wd1 * since, r2 + wd2 * since),
+            (wd0, wd1, wd2),
+            pstd,
+            vstd,
+            astd,
+            (stamp_ns - s[_NEWEST]) * 1e-9,
+        )
+
+    def _predicted_std(self, s: list[float], tau: float, since: float) -> tuple[Vector3, Vector3, Vector3]:
+        """(position, velocity, attitude) std per axis of the state ``s`` predicted ``tau`` past its
+        translation stamp and ``since`` past its IMU stamp [s] (no growth backwards)."""
         ahead = tau if tau > 0.0 else 0.0
         t2 = ahead * ahead
         t3 = t2 * ahead
@@ -876,19 +838,7 @@ class VehicleEstimator:
             vstd *= 3
         if len(astd) == 1:
             astd *= 3
-        return VehicleState(
-            stamp_ns,
-            (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
-            (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
-            (a0, a1, a2),
-            q,
-            (r0 + wd0 * since, r1 + wd1 * since, r2 + wd2 * since),
-            (wd0, wd1, wd2),
-            (pstd[0], pstd[1], pstd[2]),
-            (vstd[0], vstd[1], vstd[2]),
-            (astd[0], astd[1], astd[2]),
-            (stamp_ns - s[_NEWEST]) * 1e-9,
-        )
+        return (pstd[0], pstd[1], pstd[2]), (vstd[0], vstd[1], vstd[2]), (astd[0], astd[1], astd[2])
 
     def output(self, stamp_ns: int) -> VehicleState | None:
         """:meth:`estimate` with the filter's jumps blended in (see the module text).
@@ -928,17 +878,7 @@ class VehicleEstimator:
             return None if state is None else (state.position, state.quaternion)
         if not (s[_POS_ON] and s[_ATT_ON]):
             return None
-        tau = (stamp_ns - s[_TT]) * 1e-9
-        since = (stamp_ns - s[_TIMU]) * 1e-9
-        h = 0.5 * tau * tau
-        hs = 0.5 * since * since
-        a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
-        r0, r1, r2 = s[16] - s[13], s[17] - s[14], s[18] - s[15]
-        wd0, wd1, wd2 = s[19], s[20], s[21]
-        p0, p1, p2 = s[0] + s[3] * tau + a0 * h, s[1] + s[4] * tau + a1 * h, s[2] + s[5] * tau + a2 * h
-        q = _turned_normalised(
-            s[9], s[10], s[11], s[12], r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs
-        )
+        (p0, p1, p2), q, tau, since = _predicted_pose(s, stamp_ns)
         if self.version != self._out_version:
             self._restart_pose_blend(stamp_ns, s, (p0, p1, p2), tau, since, q)
         self._out_ns = stamp_ns
@@ -975,31 +915,19 @@ class VehicleEstimator:
         r2 = s[18] - s[15] + s[21] * since
         # the old output: the previous state predicted (as _predict) ...
         z = self._out_state
-        o_tau = (stamp_ns - z[_TT]) * 1e-9
-        o_since = (stamp_ns - z[_TIMU]) * 1e-9
-        oh = 0.5 * o_tau * o_tau
-        ohs = 0.5 * o_since * o_since
+        (op0, op1, op2), oq, o_tau, o_since = _predicted_pose(z, stamp_ns)
         oa0, oa1, oa2 = z[22] - z[6], z[23] - z[7], z[24] - z[8]
         or0, or1, or2 = z[16] - z[13], z[17] - z[14], z[18] - z[15]
         owd0, owd1, owd2 = z[19], z[20], z[21]
-        oq = _turned_normalised(
-            z[9],
-            z[10],
-            z[11],
-            z[12],
-            or0 * o_since + owd0 * ohs,
-            or1 * o_since + owd1 * ohs,
-            or2 * o_since + owd2 * ohs,
-        )
         # ... plus the previous blend's decay (as _blended)
         bt = (stamp_ns - self._anchor_ns) * 1e-9
         decay = _exp_f(-w * bt)
         o0, o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11 = self._offset
         c0, c1, c2 = o3 + w * o0, o4 + w * o1, o5 + w * o2
         c6, c7, c8 = o9 + w * o6, o10 + w * o7, o11 + w * o8
-        dp0 = z[0] + z[3] * o_tau + oa0 * oh + (o0 + c0 * bt) * decay - p[0]
-        dp1 = z[1] + z[4] * o_tau + oa1 * oh + (o1 + c1 * bt) * decay - p[1]
-        dp2 = z[2] + z[5] * o_tau + oa2 * oh + (o2 + c2 * bt) * decay - p[2]
+        dp0 = op0 + (o0 + c0 * bt) * decay - p[0]
+        dp1 = op1 + (o1 + c1 * bt) * decay - p[1]
+        dp2 = op2 + (o2 + c2 * bt) * decay - p[2]
         dv0 = z[3] + oa0 * o_tau + (o3 - w * c0 * bt) * decay - v0
         dv1 = z[4] + oa1 * o_tau + (o4 - w * c1 * bt) * decay - v1
         dv2 = z[5] + oa2 * o_tau + (o5 - w * c2 * bt) * decay - v2
@@ -1372,6 +1300,63 @@ def _predicted_columns(c: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[
     )
 
 
+def _predicted_pose(s: list[float], stamp_ns: int) -> tuple[Vector3, Quaternion4, float, float]:
+    """(position, quaternion) of the state ``s`` predicted to ``stamp_ns`` with
+    ``VehicleEstimator._predict``'s operations in its order, and its two prediction times
+    (tau from the translation's stamp, since from the IMU's) [s]."""
+    tau = (stamp_ns - s[_TT]) * 1e-9
+    since = (stamp_ns - s[_TIMU]) * 1e-9
+    h = 0.5 * tau * tau
+    hs = 0.5 * since * since
+    position = (
+        s[0] + s[3] * tau + (s[22] - s[6]) * h,
+        s[1] + s[4] * tau + (s[23] - s[7]) * h,
+        s[2] + s[5] * tau + (s[24] - s[8]) * h,
+    )
+    q = _turned_normalised(
+        s[9],
+        s[10],
+        s[11],
+        s[12],
+        (s[16] - s[13]) * since + s[19] * hs,
+        (s[17] - s[14]) * since + s[20] * hs,
+        (s[18] - s[15]) * since + s[21] * hs,
+    )
+    return position, q, tau, since
+
+
+def _direct_update(
+    s: list[float], base: int, variance: Sequence[float], iso: float
+) -> tuple[float, float, float, float, float, float]:
+    """Kalman update of three per-axis (x, d) blocks ``s[base + 3 i : base + 3 i + 3]`` = (xx, xd, dd)
+    by a direct measurement of each x with ``variance[i]``; the gains (kx_0..2, kd_0..2). With
+    ``iso`` the axes are alike: axis 0 is computed and copied to the others."""
+    if iso:
+        xx, xd, dd = s[base], s[base + 1], s[base + 2]
+        S = xx + variance[0]
+        kx, kd = xx / S, xd / S
+        s[base : base + 9] = (xx - kx * xx, xd - kx * xd, dd - kd * xd) * 3
+        return kx, kx, kx, kd, kd, kd
+    gains = []
+    for i, j in ((0, base), (1, base + 3), (2, base + 6)):
+        xx, xd, dd = s[j], s[j + 1], s[j + 2]
+        S = xx + variance[i]
+        kx, kd = xx / S, xd / S
+        s[j : j + 3] = (xx - kx * xx, xd - kx * xd, dd - kd * xd)
+        gains.append((kx, kd))
+    (kx0, kd0), (kx1, kd1), (kx2, kd2) = gains
+    return kx0, kx1, kx2, kd0, kd1, kd2
+
+
+def _nis(n0: float, n1: float, n2: float, spread: Vector3, floor: float, iso: float) -> float:
+    """The gate's NIS of the innovation ``n`` (module text): per axis ``n_i^2 / (P_i + R_i + floor^2)``
+    summed, ``spread`` = ``P_i + R_i``; one denominator when the axes are alike (``iso``)."""
+    f2 = floor * floor
+    if iso:
+        return (n0 * n0 + n1 * n1 + n2 * n2) / (spread[0] + f2)
+    return n0 * n0 / (spread[0] + f2) + n1 * n1 / (spread[1] + f2) + n2 * n2 / (spread[2] + f2)
+
+
 def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float) -> Quaternion4:
     """``quaternion_product((ax, ay, az, aw), quaternion_exp(x, y, z))`` in one call: the same
     operations in the same order (the per-sample paths call it several times a sample)."""
@@ -1403,29 +1388,8 @@ def _turned(ax: float, ay: float, az: float, aw: float, x: float, y: float, z: f
 def _turned_normalised(
     ax: float, ay: float, az: float, aw: float, x: float, y: float, z: float
 ) -> Quaternion4:
-    """``quaternion_normalised(_turned(ax, ay, az, aw, x, y, z))``, the same operations (written
-    out again: the call it saves is a tenth of its cost)."""
-    angle = _sqrt(x * x + y * y + z * z)
-    if angle < 1e-8:
-        bx = 0.5 * x
-        by = 0.5 * y
-        bz = 0.5 * z
-        bw = 1.0 - angle * angle / 8.0
-        norm = _sqrt(bx * bx + by * by + bz * bz + bw * bw)
-        bx = bx / norm
-        by = by / norm
-        bz = bz / norm
-        bw = bw / norm
-    else:
-        k = _sin(0.5 * angle) / angle
-        bx = k * x
-        by = k * y
-        bz = k * z
-        bw = _cos(0.5 * angle)
-    qx = aw * bx + ax * bw + ay * bz - az * by
-    qy = aw * by - ax * bz + ay * bw + az * bx
-    qz = aw * bz + ax * by - ay * bx + az * bw
-    qw = aw * bw - ax * bx - ay * by - az * bz
+    """``quaternion_normalised(_turned(ax, ay, az, aw, x, y, z))``, the same operations."""
+    qx, qy, qz, qw = _turned(ax, ay, az, aw, x, y, z)
     norm = _sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if qw < 0.0:
         norm = -norm

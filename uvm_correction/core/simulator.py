@@ -48,6 +48,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -438,9 +439,45 @@ def _motor_constants(
     return joint_array(actuators, "gain"), joint_array(actuators, "time_constant")
 
 
-def _joint(value: float | FloatArray, j: int) -> float:
+def per_joint(value: float | FloatArray, j: int) -> float:
     """Joint ``j``'s value of a per-joint quantity held as one float or one per joint."""
     return float(value) if isinstance(value, float | int) else float(value[j])
+
+
+class JointLoop(NamedTuple):
+    """One joint's loop over a run as plain floats, for the per-tick loops (:func:`joint_loop`)."""
+
+    feedforward: list[float]
+    """[V] per tick."""
+    ref_q: list[float]
+    """[rad] per tick."""
+    ref_w: list[float]
+    """[rad/s] per tick."""
+    law: tuple[float, float, float]
+    """(Kp [V/rad], Kd [V s/rad], voltage limit [V])."""
+    zoh: tuple[float, float, float, float, float]
+    """The drive's exact step (a00, a01, a11, b0, b1)."""
+
+
+def joint_loop(
+    j: int,
+    feedforward: FloatArray,
+    reference: tuple[FloatArray, FloatArray],
+    gains: tuple[float | FloatArray, float | FloatArray],
+    limit: float,
+    zoh: tuple[float, float, float, float, float],
+) -> JointLoop:
+    """Joint ``j``'s :class:`JointLoop` from the (ticks, joints) feedforward and reference (q*, q*')
+    and the per-joint or common gains (Kp, Kd)."""
+    ref_q, ref_w = reference
+    kp, kd = gains
+    return JointLoop(
+        feedforward[:, j].tolist(),
+        ref_q[:, j].tolist(),
+        ref_w[:, j].tolist(),
+        (per_joint(kp, j), per_joint(kd, j), limit),
+        zoh,
+    )
 
 
 def _loop_gains(
@@ -498,32 +535,18 @@ def track(
     positions, velocities, voltages = (np.empty((count, joints)) for _ in range(3))
     clipped = np.zeros((count, joints), dtype=bool)
     for j in range(joints):
-        limit = min(_joint(law_limit, j), plant.joint_params[j].voltage_limit)
-        columns = _track_joint(
-            feedforward[:, j].tolist(),
-            ref_q[:, j].tolist(),
-            ref_w[:, j].tolist(),
-            (_joint(kp, j), _joint(kd, j), limit),
-            plant.joint_zoh[j],
-            float(position[j]),
-            float(velocity[j]),
-        )
+        limit = min(per_joint(law_limit, j), plant.joint_params[j].voltage_limit)
+        loop = joint_loop(j, feedforward, (ref_q, ref_w), (kp, kd), limit, plant.joint_zoh[j])
+        columns = _track_joint(loop, float(position[j]), float(velocity[j]))
         positions[:, j], velocities[:, j], voltages[:, j], clipped[:, j] = columns
     return LoopRecord(positions, velocities, voltages, np.any(clipped, axis=1))
 
 
 def _track_joint(
-    feedforward: list[float],
-    ref_q: list[float],
-    ref_w: list[float],
-    law: tuple[float, float, float],
-    zoh: tuple[float, float, float, float, float],
-    q: float,
-    w: float,
+    loop: JointLoop, q: float, w: float
 ) -> tuple[list[float], list[float], list[float], list[bool]]:
     """One joint's loop: ``u = ff + Kp (q* - q) + Kd (q*' - q')`` clipped, then the exact ZOH step."""
-    kp, kd, limit = law
-    a00, a01, a11, b0, b1 = zoh
+    feedforward, ref_q, ref_w, (kp, kd, limit), (a00, a01, a11, b0, b1) = loop
     count = len(ref_q)
     qs, ws, us = [0.0] * count, [0.0] * count, [0.0] * count
     clipped = [False] * count

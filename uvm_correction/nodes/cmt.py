@@ -196,6 +196,10 @@ VEHICLE_INPUTS = ("pose_imu", "odometry", "odometry_imu")
 """``vehicle_input``: nav/pose + gyro/imu; odom alone; odom for the position, gyro/imu for the attitude."""
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec.world_frame("expected frame id of fps/target, nav/pose and odom"),
+    ParameterSpec.body_frame(
+        "expected frame id of gyro/imu and child frame id of odom; frame id of cmt/target"
+    ),
     ParameterSpec(
         "vehicle_input",
         "pose_imu",
@@ -288,10 +292,6 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         minimum=0.01,
         maximum=60.0,
         read_only=True,
-    ),
-    ParameterSpec.world_frame("expected frame id of fps/target, nav/pose and odom"),
-    ParameterSpec.body_frame(
-        "expected frame id of gyro/imu and child frame id of odom; frame id of cmt/target"
     ),
     ParameterSpec(
         "target_mode",

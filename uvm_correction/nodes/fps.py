@@ -72,6 +72,7 @@ from uvm_correction.ros.runtime import node_main
 from uvm_correction.ros.status import StatusReporter, log_published_at_shutdown
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec.world_frame("frame id of fps/target"),
     ParameterSpec(
         "rate", 200.0, "[Hz] fps/target publication rate", minimum=0.1, maximum=2000.0, read_only=True
     ),
@@ -125,7 +126,6 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=0.1,
         read_only=True,
     ),
-    ParameterSpec.world_frame("frame id of fps/target"),
     rpy_spec(
         "orientation_rpy",
         "[rad] the tool's fixed world orientation (pose mode), roll-pitch-yaw about fixed axes",

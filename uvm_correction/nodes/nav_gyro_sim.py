@@ -152,6 +152,8 @@ def _motion_specs() -> list[ParameterSpec]:
 
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec.world_frame("frame id of nav/pose, odom and truth/vehicle_pose"),
+    ParameterSpec.body_frame("frame id of gyro/imu and truth/imu; child frame id of odom"),
     ParameterSpec(
         "nav_rate", 50.0, "[Hz] nav/pose publication rate", minimum=0.1, maximum=2000.0, read_only=True
     ),
@@ -188,8 +190,6 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         maximum=60.0,
         read_only=True,
     ),
-    ParameterSpec.world_frame("frame id of nav/pose, odom and truth/vehicle_pose"),
-    ParameterSpec.body_frame("frame id of gyro/imu and truth/imu; child frame id of odom"),
     ParameterSpec(
         "body_axes",
         "paper",

@@ -269,6 +269,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def _plots(runs: list[BagRun], output: Path) -> list[Path]:
+    """Fig. 5 (the corrected run), Fig. 6 (the uncorrected one, if given) and the comparison."""
+    corrected = "Graph, with correction: effector and eps(t)"
+    written = [plot_run(runs[0], output / "fig5_graph_corrected.png", title=corrected)]
+    if len(runs) == 2:
+        uncorrected = "Graph, without correction: eps(t)"
+        written.append(plot_run(runs[1], output / "fig6_graph_uncorrected.png", title=uncorrected))
+    written.append(
+        plot_deviation_comparison(
+            [(run.label, run.times, run.point_error) for run in runs],
+            output / "graph_deviation_comparison.png",
+            title="eps(t) = |Pk - P(t)| from the bags",
+        )
+    )
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv if argv is not None else sys.argv[1:])
     try:
@@ -295,29 +312,7 @@ def main(argv: list[str] | None = None) -> int:
             f"(truth extrapolated to its publish time) {run.live_point_error_max * 1000:.4f} mm"
         )
     if not args.no_plots:
-        written = [
-            plot_run(
-                runs[0],
-                args.output / "fig5_graph_corrected.png",
-                title="Graph, with correction: effector and eps(t)",
-            )
-        ]
-        if len(runs) == 2:
-            written.append(
-                plot_run(
-                    runs[1],
-                    args.output / "fig6_graph_uncorrected.png",
-                    title="Graph, without correction: eps(t)",
-                )
-            )
-        written.append(
-            plot_deviation_comparison(
-                [(run.label, run.times, run.point_error) for run in runs],
-                args.output / "graph_deviation_comparison.png",
-                title="eps(t) = |Pk - P(t)| from the bags",
-            )
-        )
-        print("plots: " + ", ".join(str(path) for path in written))
+        print("plots: " + ", ".join(str(path) for path in _plots(runs, args.output)))
     return 0
 
 

@@ -158,6 +158,43 @@ def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
     return arm, results
 
 
+def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, output: Path) -> list[Path]:
+    """Fig. 5 and 6 (feedforward CS with and without correction), the comparison of all runs, the
+    corrected run's joints and, with an estimator, its vehicle estimate against the truth."""
+    best, uncorrected = results[labels[0]], results[labels[1]]
+    limits = arm.limits
+    written = [
+        plot_run(
+            best, output / "fig5_corrected.png", title="With correction (feedforward CS): effector and eps(t)"
+        ),
+        plot_run(
+            uncorrected, output / "fig6_uncorrected.png", title="Without correction: effector and eps(t)"
+        ),
+        plot_deviation_comparison(
+            [(label, r.times, r.point_error) for label, r in results.items()],
+            output / "deviation_comparison.png",
+            title="eps(t) = |Pk - P(t)|, all runs",
+        ),
+        plot_joints(
+            best.times,
+            best.joint_positions,
+            list(arm.joint_names),
+            limits.lower,
+            limits.upper,
+            limits.velocity,
+            output / "joints_corrected.png",
+            title="With correction (feedforward CS): joints q(t), q'(t)",
+        ),
+    ]
+    track = best.vehicle
+    if track is not None:
+        title = "Vehicle position: estimate used by the correction against the truth"
+        times = best.times[-len(track.position) :]
+        estimate = (track.position, track.true_position, track.attitude_error())
+        written.append(plot_vehicle_estimate(times, *estimate, output / "vehicle_estimate.png", title=title))
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -188,46 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = sum(r.wall_time for r in results.values())
     print(f"\nsimulated {simulated:.1f} s in {wall:.2f} s wall ({simulated / wall:.0f}x real time)")
     if not args.no_plots:
-        best, uncorrected = results[labels[0]], results[labels[1]]
-        written = [
-            plot_run(
-                best,
-                args.output / "fig5_corrected.png",
-                title="With correction (feedforward CS): effector and eps(t)",
-            ),
-            plot_run(
-                uncorrected,
-                args.output / "fig6_uncorrected.png",
-                title="Without correction: effector and eps(t)",
-            ),
-            plot_deviation_comparison(
-                [(label, r.times, r.point_error) for label, r in results.items()],
-                args.output / "deviation_comparison.png",
-                title="eps(t) = |Pk - P(t)|, all runs",
-            ),
-            plot_joints(
-                best.times,
-                best.joint_positions,
-                list(arm.joint_names),
-                arm.limits.lower,
-                arm.limits.upper,
-                arm.limits.velocity,
-                args.output / "joints_corrected.png",
-                title="With correction (feedforward CS): joints q(t), q'(t)",
-            ),
-        ]
-        track = best.vehicle
-        if track is not None:
-            written.append(
-                plot_vehicle_estimate(
-                    best.times[-len(track.position) :],
-                    track.position,
-                    track.true_position,
-                    track.attitude_error(),
-                    args.output / "vehicle_estimate.png",
-                    title="Vehicle position: estimate used by the correction against the truth",
-                )
-            )
+        written = _plots(results, labels, arm, args.output)
         print("plots: " + ", ".join(str(p) for p in written))
     return 0
 
