@@ -47,10 +47,10 @@ from uvm_correction.bags.bag_io import joint_series, pose_series, read_bag, vect
 from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.core.viz_scene import arm_tree
-from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
+from uvm_correction.params_file import ParamsFileError
 from uvm_correction.paths import config_file
-from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
-from uvm_correction.ros.params import ParameterError, validate
+from uvm_correction.ros.arm_params import arm_from_parameters, arm_values_in_file
+from uvm_correction.ros.params import ParameterError
 
 TF, TF_STATIC, DESCRIPTION, EPS = "/tf", "/tf_static", "/robot_description", "/viz/eps"
 ADDED = (TF, TF_STATIC, DESCRIPTION, EPS)
@@ -88,12 +88,9 @@ class ArmFrames:
 def arm_frames(params_file: Path, node: str = "arm_plant") -> ArmFrames:
     """The arm and frames ``node`` reads from a graph parameter file (its section over ``/**``)."""
     try:
-        values = node_values(load_params_file(params_file), node)
+        values, arm_values = arm_values_in_file(params_file, node)
     except ParamsFileError as error:
         raise BagVizError(str(error)) from None
-    names = {spec.name for spec in ARM_PARAMETERS}
-    try:
-        arm_values = validate(ARM_PARAMETERS, {k: v for k, v in values.items() if k in names})
     except ParameterError as error:
         raise BagVizError(f"params file {params_file}, {node}: {error}") from None
     return ArmFrames(

@@ -50,10 +50,10 @@ from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.scenario import ScenarioError, load_scenario
 from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.core.simulator import load_arm
-from uvm_correction.params_file import ParamsFileError, load_params_file, node_values
+from uvm_correction.params_file import ParamsFileError
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import plot_deviation_comparison, plot_run
-from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
+from uvm_correction.ros.arm_params import arm_from_parameters, arm_values_in_file
 from uvm_correction.ros.params import ParameterError
 
 EFFECTOR_TOPIC = "arm/effector_pose"
@@ -146,13 +146,10 @@ def arm_of_params_file(path: Path) -> RunArm:
     :data:`~uvm_correction.ros.arm_params.ARM_PARAMETERS` for the ones it leaves out) and
     ``joint_prefix``; the run's own arm, not a scenario's copy of it."""
     try:
-        section = node_values(load_params_file(path), "ipk")
+        section, values = arm_values_in_file(path, "ipk")
+        arm = arm_from_parameters(values)
     except ParamsFileError as error:
         raise ReportError(str(error)) from None
-    values: dict[str, object] = {spec.name: spec.default for spec in ARM_PARAMETERS}
-    values.update({k: v for k, v in section.items() if k in values})
-    try:
-        arm = arm_from_parameters(values)
     except (ParameterError, ValueError, OSError) as error:
         raise ReportError(f"{path}: the ipk section's arm: {error}") from None
     return RunArm(arm, str(section.get("joint_prefix", "")))

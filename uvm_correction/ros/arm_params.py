@@ -15,8 +15,9 @@ from rclpy.node import Node
 from uvm_correction.core.arm import arm_from_description, default_urdf_path
 from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, ArmDescriptionError
 from uvm_correction.core.serial_arm import SerialArm
+from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.paths import config_file
-from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, rpy_spec
+from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, rpy_spec, validate
 
 DEFAULT_MOUNT_POSITION = [0.1, -0.2, 0.6]
 
@@ -66,6 +67,14 @@ ARM_PARAMETERS = (
         read_only=True,
     ),
 )
+
+
+def arm_values_in_file(path: Path, node: str) -> tuple[dict[str, object], dict[str, object]]:
+    """``node``'s section of a graph params file (over ``/**``, as rcl reads it) and its arm
+    parameters checked, the defaults for those it leaves out; ParamsFileError, ParameterError."""
+    section = node_values(load_params_file(path), node)
+    names = {spec.name for spec in ARM_PARAMETERS}
+    return section, validate(ARM_PARAMETERS, {k: v for k, v in section.items() if k in names})
 
 
 def arm_from_parameters(parameters: Mapping[str, object]) -> SerialArm:
