@@ -12,7 +12,8 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
     ROS_DOMAIN_ID=$(( 1 + $$ % 100 ))
     for _uvm_step in $(seq 0 99); do
         _uvm_id=$(( 1 + ($$ + _uvm_step) % 100 ))
-        if exec {_uvm_fd}>"$_uvm_locks/$_uvm_id.lock" 2>/dev/null; then
+        # (no redirection on the exec itself: it would stay on the shell for good)
+        if touch "$_uvm_locks/$_uvm_id.lock" 2>/dev/null && exec {_uvm_fd}>>"$_uvm_locks/$_uvm_id.lock"; then
             if flock -n "$_uvm_fd"; then
                 ROS_DOMAIN_ID=$_uvm_id
                 break

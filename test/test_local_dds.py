@@ -104,3 +104,18 @@ def test_a_domain_the_caller_chose_is_kept() -> None:
         timeout=30,
     )
     assert shell.stdout.strip() == "142"
+
+
+def test_sourcing_the_script_leaves_the_shells_output_alone() -> None:
+    """The lock taken in the shell must not redirect the shell's own stderr or stdout (a script's
+    error messages would be lost)."""
+    shell = subprocess.run(
+        ["bash", "-c", "source scripts/ros_local_env.sh && echo out && echo err >&2"],
+        cwd=str(REPO_ROOT),
+        env=_env_without_domain(),
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=30,
+    )
+    assert (shell.stdout, shell.stderr) == ("out\n", "err\n"), shell
