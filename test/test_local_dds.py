@@ -41,10 +41,19 @@ def all_held_but_one() -> Iterator[int]:
             os.close(fd)
 
 
-def _env_without_domain() -> dict[str, str]:
-    env = dict(os.environ)
-    env.pop("ROS_DOMAIN_ID", None)
-    return env
+def _sourced(then: str, **env: str) -> subprocess.CompletedProcess[str]:
+    """``bash -c "source scripts/ros_local_env.sh && <then>"`` without this run's ROS_DOMAIN_ID,
+    with ``env`` added."""
+    environment = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    return subprocess.run(
+        ["bash", "-c", f"source scripts/ros_local_env.sh && {then}"],
+        cwd=str(REPO_ROOT),
+        env={**environment, **env},
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=30,
+    )
 
 
 def test_python_and_the_shell_take_the_one_domain_left() -> None:
@@ -53,15 +62,7 @@ def test_python_and_the_shell_take_the_one_domain_left() -> None:
             [sys.executable, "-c", CLAIM], capture_output=True, text=True, check=True, timeout=30
         )
         assert int(python.stdout) == free, python
-        shell = subprocess.run(
-            ["bash", "-c", "source scripts/ros_local_env.sh && echo $ROS_DOMAIN_ID"],
-            cwd=str(REPO_ROOT),
-            env=_env_without_domain(),
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=30,
-        )
+        shell = _sourced("echo $ROS_DOMAIN_ID")
         assert int(shell.stdout) == free, shell
 
 
@@ -94,28 +95,11 @@ def test_a_held_domain_is_not_taken_again_until_its_holder_ends() -> None:
 
 
 def test_a_domain_the_caller_chose_is_kept() -> None:
-    shell = subprocess.run(
-        ["bash", "-c", "source scripts/ros_local_env.sh && echo $ROS_DOMAIN_ID"],
-        cwd=str(REPO_ROOT),
-        env={**_env_without_domain(), "ROS_DOMAIN_ID": "142"},
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=30,
-    )
-    assert shell.stdout.strip() == "142"
+    assert _sourced("echo $ROS_DOMAIN_ID", ROS_DOMAIN_ID="142").stdout.strip() == "142"
 
 
 def test_sourcing_the_script_leaves_the_shells_output_alone() -> None:
     """The lock taken in the shell must not redirect the shell's own stderr or stdout (a script's
     error messages would be lost)."""
-    shell = subprocess.run(
-        ["bash", "-c", "source scripts/ros_local_env.sh && echo out && echo err >&2"],
-        cwd=str(REPO_ROOT),
-        env=_env_without_domain(),
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=30,
-    )
+    shell = _sourced("echo out && echo err >&2")
     assert (shell.stdout, shell.stderr) == ("out\n", "err\n"), shell

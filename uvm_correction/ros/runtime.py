@@ -49,6 +49,9 @@ EXIT_OK = 0
 EXIT_PARAMETER_ERROR = 2
 SPIN_PERIOD = 0.05
 """[s] longest wait in the spin loop: how soon a stop request is seen."""
+TEARDOWN_REPORT_AFTER = 5.0
+"""[s] a teardown still running this long after the stop says on stderr which step it is in
+(launchers kill a node that has not exited some seconds after SIGINT; the log then says where)."""
 EXECUTOR_ENV = "UVM_EXECUTOR"
 """Environment variable choosing the executor when the caller does not."""
 EXECUTORS = ("single", "multi", "events")
@@ -128,6 +131,7 @@ def run_nodes(
         print(f"command line error: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
     stop = threading.Event()
+    teardown = _Teardown()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[Node] = []
     code = EXIT_OK
@@ -157,21 +161,53 @@ def run_nodes(
         except ExternalShutdownException:
             pass
         finally:
+            teardown.start()
+            teardown.step = "the executor's shutdown"
             exe.shutdown(timeout_sec=1.0)
     except KeyboardInterrupt:
         pass
     finally:
+        teardown.start()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         for node in reversed(nodes):
+            teardown.step = f"destroy_node of {node.get_name()}"
             try:
                 node.destroy_node()
             except Exception as exc:
                 print(f"error while destroying node {node.get_name()}: {exc}", file=sys.stderr)
                 code = code or 1
             code = code or int(getattr(node, "exit_code", EXIT_OK))
+        teardown.step = "the context's shutdown"
         rclpy.try_shutdown()
+        teardown.done()
     return code
+
+
+class _Teardown:
+    """Says on stderr which step a teardown is in when it has run :data:`TEARDOWN_REPORT_AFTER` s
+    (a thread that only reports: it never ends the process, which may still be closing a bag)."""
+
+    def __init__(self) -> None:
+        self.step = "the start of the teardown"
+        self._finished = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._watch, name="teardown report", daemon=True)
+            self._thread.start()
+
+    def done(self) -> None:
+        self._finished.set()
+
+    def _watch(self) -> None:
+        if not self._finished.wait(TEARDOWN_REPORT_AFTER):
+            print(
+                f"shutdown: still in {self.step} {TEARDOWN_REPORT_AFTER:g} s after the stop",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 class EndingNode(Protocol):
