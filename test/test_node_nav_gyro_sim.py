@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-import statistics
 import time
 from collections.abc import Callable
 from typing import Any
@@ -72,8 +71,11 @@ def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[N
 
 
 def _stamp_spacing(messages: list[tuple[Any, int]]) -> float:
-    stamps = [stamp_to_ns(m.header.stamp) for m, _ in messages]
-    return statistics.median(np.diff(stamps)) / NS_PER_S
+    """Mean spacing of the stamps [s] after the first three (the timers' start-up catch-up). Not
+    the median: interleaved timers alternate a stream's spacing (9.4 / 10.6 ms at 100 Hz
+    measured, wider on a slower machine), and the median picks one side of it."""
+    stamps = [stamp_to_ns(m.header.stamp) for m, _ in messages][3:]
+    return (stamps[-1] - stamps[0]) / (len(stamps) - 1) / NS_PER_S
 
 
 def _expected(motion: VehicleMotion, t: float) -> dict[str, np.ndarray]:
