@@ -770,25 +770,16 @@ class VehicleEstimator:
 
     def _predict(self, s: list[float], stamp_ns: int, std: bool = True) -> VehicleState:
         """The state ``s`` predicted to ``stamp_ns`` (the std fields are zeros unless ``std``)."""
-        tau = (stamp_ns - s[_TT]) * 1e-9
-        since = (stamp_ns - s[_TIMU]) * 1e-9
-        h = 0.5 * tau * tau
+        position, q, tau, since = _predicted_pose(s, stamp_ns)
         a0, a1, a2 = s[22] - s[6], s[23] - s[7], s[24] - s[8]
         v0, v1, v2 = s[3], s[4], s[5]
         wd0, wd1, wd2 = s[19], s[20], s[21]
         r0, r1, r2 = s[16] - s[13], s[17] - s[14], s[18] - s[15]
-        hs = 0.5 * since * since
-        q = quaternion_normalised(
-            quaternion_product(
-                (s[9], s[10], s[11], s[12]),
-                quaternion_exp(r0 * since + wd0 * hs, r1 * since + wd1 * hs, r2 * since + wd2 * hs),
-            )
-        )
         zero = (0.0, 0.0, 0.0)
         pstd, vstd, astd = self._predicted_std(s, tau, since) if std else (zero, zero, zero)
         return VehicleState(
             stamp_ns,
-            (s[0] + v0 * tau + a0 * h, s[1] + v1 * tau + a1 * h, s[2] + v2 * tau + a2 * h),
+            position,
             (v0 + a0 * tau, v1 + a1 * tau, v2 + a2 * tau),
             (a0, a1, a2),
             q,
@@ -1301,9 +1292,9 @@ def _predicted_columns(c: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[
 
 
 def _predicted_pose(s: list[float], stamp_ns: int) -> tuple[Vector3, Quaternion4, float, float]:
-    """(position, quaternion) of the state ``s`` predicted to ``stamp_ns`` with
-    ``VehicleEstimator._predict``'s operations in its order, and its two prediction times
-    (tau from the translation's stamp, since from the IMU's) [s]."""
+    """(position, quaternion) of the state ``s`` predicted to ``stamp_ns`` by the kinematic model
+    (module text), and its two prediction times (tau from the translation's stamp, since from the
+    IMU's) [s]: the one prediction of ``_predict``, ``_pose_output`` and the blend's restart."""
     tau = (stamp_ns - s[_TT]) * 1e-9
     since = (stamp_ns - s[_TIMU]) * 1e-9
     h = 0.5 * tau * tau
