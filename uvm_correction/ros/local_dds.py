@@ -41,12 +41,15 @@ def default_domain(offset: int = 1) -> int:
     ``offset + pid % 100`` on, held for this process's life (module text); ``offset + pid % 100``
     if every one is held or the locks cannot be taken."""
     own = os.getpid() % DOMAIN_COUNT
+    try:
+        DOMAIN_LOCKS.mkdir(exist_ok=True)
+    except OSError:
+        return offset + own
     for step in range(DOMAIN_COUNT):
         domain = offset + (own + step) % DOMAIN_COUNT
         if domain in _held:
             return domain
         try:
-            DOMAIN_LOCKS.mkdir(exist_ok=True)
             fd = os.open(DOMAIN_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
         except OSError:
             break
