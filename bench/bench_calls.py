@@ -13,11 +13,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from uvm_correction.core.correction import correct
-from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
+from uvm_correction.core.arm.dynamics import BaseMotion, WaterProperties, inverse_dynamics
+from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.rotation import rotation_matrix
-from uvm_correction.core.scenario import load_scenario
-from uvm_correction.core.simulator import load_arm
+from uvm_correction.core.runners.scenario import load_scenario
+from uvm_correction.core.runners.simulator import load_arm
 
 ROUNDS = 5
 BATCH = 10_000

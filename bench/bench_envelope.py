@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from uvm_correction.core.envelope import (
+from uvm_correction.core.runners.envelope import (
     CellPool,
     CellResult,
     CellRunner,
@@ -29,7 +29,7 @@ from uvm_correction.core.envelope import (
     grid,
     single_threaded_blas,
 )
-from uvm_correction.core.scenario import load_scenario
+from uvm_correction.core.runners.scenario import load_scenario
 
 SPEED_UP_TARGET = 1.7
 CELLS_PER_SECOND_TARGET = 10.0

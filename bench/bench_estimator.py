@@ -25,11 +25,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from uvm_correction.core import estimator as est
-from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.rotation import quaternion_from_angles
-from uvm_correction.core.scenario import MeasurementModel, load_scenario
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.runners.scenario import MeasurementModel, load_scenario
+from uvm_correction.core.runners.simulator import load_arm, simulate
+from uvm_correction.core.vehicle import estimator as est
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import (
     NS_PER_S,
     ImuSample,
     PositionFix,
@@ -38,8 +40,6 @@ from uvm_correction.core.sensor_model import (
     load_sensor_preset,
     sensor_streams,
 )
-from uvm_correction.core.simulator import load_arm, simulate
-from uvm_correction.core.vehicle_motion import VehicleMotion
 
 BUDGET = 50.0
 """[us] per sample (an update or a query)."""

@@ -27,10 +27,10 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from uvm_correction.core.arm import ArmModel
-from uvm_correction.core.scenario import Scenario, load_scenario
-from uvm_correction.core.serial_arm import SerialArm, extrapolated_guess
-from uvm_correction.core.simulator import _inputs, load_arm
+from uvm_correction.core.arm.closed_form import ArmModel
+from uvm_correction.core.arm.serial_arm import SerialArm, extrapolated_guess
+from uvm_correction.core.runners.scenario import Scenario, load_scenario
+from uvm_correction.core.runners.simulator import _inputs, load_arm
 
 SCENARIOS = ("paper_scenario.yaml", "alpha5_scenario.yaml", "eca5e_scenario.yaml", "bravo7_scenario.yaml")
 TARGET_US = 100.0

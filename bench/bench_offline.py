@@ -13,8 +13,8 @@ import multiprocessing
 import os
 import time
 
-from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
-from uvm_correction.core.simulator import LEAD_IN, load_arm, simulate
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, load_scenario
+from uvm_correction.core.runners.simulator import LEAD_IN, load_arm, simulate
 
 TARGET = 50.0
 """Simulated seconds per wall second wanted."""

@@ -30,13 +30,13 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
-from uvm_correction.core.control import ReferenceEstimator
-from uvm_correction.core.correction import correct, uncorrect
-from uvm_correction.core.metrics import point_deviation
+from uvm_correction.core.correction.transform import correct, uncorrect
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator
+from uvm_correction.core.drives.control import ReferenceEstimator
 from uvm_correction.core.rotation import rotation_matrix
-from uvm_correction.core.scenario import Scenario, load_scenario
-from uvm_correction.core.simulator import LEAD_IN, load_arm, make_controller, track
+from uvm_correction.core.runners.metrics import point_deviation
+from uvm_correction.core.runners.scenario import Scenario, load_scenario
+from uvm_correction.core.runners.simulator import LEAD_IN, load_arm, make_controller, track
 
 FloatArray = np.ndarray
 

@@ -22,7 +22,7 @@ import yaml
 from common import PYTHON, REPO, build, domain_id, ros_env
 
 from uvm_correction.bags.bag_io import pose_series, read_bag
-from uvm_correction.core.correction import correct
+from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
 from uvm_correction.reporting.report import load_run
 

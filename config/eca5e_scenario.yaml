@@ -1,7 +1,7 @@
 # A 5-joint arm of the ECA ARM 5E class (config/arms/eca_arm5e.urdf) on the paper's drifting vehicle.
 # The paper's vehicle motion, actuators, CS and sensors (as config/paper_scenario.yaml); the arm and a
 # path inside its reach are this file's. Units SI, angles in radians. Frames: see
-# uvm_correction/core/rotation.py; the arm keys: uvm_correction/core/arm_description.py.
+# uvm_correction/core/rotation.py; the arm keys: uvm_correction/core/arm/description.py.
 
 name: eca5e
 
@@ -45,10 +45,10 @@ control:
   law: feedforward        # feedforward (the project's CS) or proportional (baseline)
   proportional_gain: 10.0 # [V/rad] baseline: critically damped loop
 
-measurement:              # the navigation system and gyros (uvm_correction/core/sensor_model.py)
+measurement:              # the navigation system and gyros (uvm_correction/core/vehicle/sensor_model.py)
   preset: paper           # config/sensors/paper.yaml: 50 Hz fixes, 100 Hz IMU, no noise, no delay;
                           # the keys below override the preset's values
-  estimator: true         # the correction reads the vehicle-state estimator (core/estimator.py) fed by
+  estimator: true         # the correction reads the vehicle-state estimator (core/vehicle/estimator.py) fed by
                           # the sensor model; false: the motion sampled `latency` late at every tick,
                           # plus white noise (position_noise per axis, attitude_noise per angle)
   position_noise: 0.0     # [m] standard deviation per axis (paper: accurate to 0.01 m)

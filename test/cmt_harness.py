@@ -16,9 +16,9 @@ from rclpy.parameter import Parameter
 from ros_helpers import make_executor, ros_context, spin_until, wait_for_publishers, wait_for_subscribers
 from sensor_msgs.msg import Imu
 
-from uvm_correction.core.correction import correct
+from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
-from uvm_correction.core.sensor_sync import integrate_body_rate
+from uvm_correction.core.vehicle.sensor_sync import integrate_body_rate
 from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.ros.conversions import imu_to_msg, ns_to_stamp, pose_to_msg
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS

@@ -17,8 +17,8 @@ from uvm_correction.reporting.accuracy_table import AccuracyRow
 from uvm_correction.ros.local_dds import default_domain, use_local_dds
 
 if TYPE_CHECKING:  # the core's imports load pinocchio: only in the tests that ask for them
-    from uvm_correction.core.scenario import Scenario
-    from uvm_correction.core.serial_arm import SerialArm
+    from uvm_correction.core.arm.serial_arm import SerialArm
+    from uvm_correction.core.runners.scenario import Scenario
 
 # Set before any test imports rclpy: Fast DDS reads these at rclpy.init().
 TEST_ROS_LOG_DIR = Path(tempfile.gettempdir()) / "uvm_correction_test_ros_log"
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def scenario() -> Scenario:
     """The default scenario (``config/scenario.yaml``), once per module."""
-    from uvm_correction.core.scenario import load_scenario
+    from uvm_correction.core.runners.scenario import load_scenario
 
     return load_scenario()
 
@@ -39,7 +39,7 @@ def scenario() -> Scenario:
 @pytest.fixture(scope="module")
 def arm(scenario: Scenario) -> SerialArm:
     """The default scenario's arm; a module that tests another arm defines its own ``arm``."""
-    from uvm_correction.core.simulator import load_arm
+    from uvm_correction.core.runners.simulator import load_arm
 
     return load_arm(scenario)
 

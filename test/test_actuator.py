@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator, discretize
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator, discretize
 
 PARAMS = ActuatorParameters()
 K = PARAMS.gain

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uvm_correction.core.arm import (
+from uvm_correction.core.arm.closed_form import (
     ArmModel,
     JointLimits,
     UnreachableTargetError,

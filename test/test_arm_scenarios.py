@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uvm_correction.core.scenario import ScenarioError, load_scenario, scenario_from_mapping
-from uvm_correction.core.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.runners.scenario import ScenarioError, load_scenario, scenario_from_mapping
+from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.tools.offline_sim import rate_lines, run_records
 

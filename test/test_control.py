@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator, discretize
-from uvm_correction.core.control import (
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator, discretize
+from uvm_correction.core.drives.control import (
     Controller,
     FeedforwardControl,
     ProportionalControl,

@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 from test_arm import L2, L3, MOUNT
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.dynamics import (
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.arm.dynamics import (
     STANDARD_GRAVITY,
     BaseMotion,
     WaterProperties,

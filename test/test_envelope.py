@@ -1,4 +1,4 @@
-"""The compensability envelope (core/envelope.py, the envelope command): eps per cell, the limit
+"""The compensability envelope (core/runners/envelope.py, the envelope command): eps per cell, the limit
 that binds, and the same bits on one process, a pool and a Dask cluster."""
 
 from __future__ import annotations
@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uvm_correction.core import simulator
-from uvm_correction.core.envelope import (
+from uvm_correction.core.rotation import matrix_from_quaternion
+from uvm_correction.core.runners import simulator
+from uvm_correction.core.runners.envelope import (
     CellRunner,
     chunks,
     costly_first,
@@ -20,11 +21,10 @@ from uvm_correction.core.envelope import (
     scaled_motion,
     sweep,
 )
-from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.scenario import MeasurementModel, Scenario, load_scenario
-from uvm_correction.core.sensor_model import NS_PER_S, load_sensor_preset, sensor_streams
-from uvm_correction.core.vehicle_motion import VehicleMotion
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, load_scenario
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S, load_sensor_preset, sensor_streams
 from uvm_correction.tools import envelope as envelope_cli
 
 TOLERANCE = 1e-3

@@ -10,14 +10,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uvm_correction.core.estimator import Admission, EstimatorConfig, VehicleEstimator, VehicleState
 from uvm_correction.core.rotation import (
     quaternion_exp,
     quaternion_log,
     quaternion_product,
     quaternion_rotate_inverse,
 )
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.vehicle.estimator import Admission, EstimatorConfig, VehicleEstimator, VehicleState
+from uvm_correction.core.vehicle.motion import SineSeries, SineTerm, VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     NS_PER_S,
     ImuSample,
@@ -27,7 +28,6 @@ from uvm_correction.core.sensor_model import (
     load_sensor_preset,
     sensor_streams,
 )
-from uvm_correction.core.vehicle_motion import SineSeries, SineTerm, VehicleMotion
 
 MS = 1_000_000
 G = 9.81

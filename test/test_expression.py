@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uvm_correction.core.expression import (
+from uvm_correction.core.program.expression import (
     FUNCTIONS,
     MAX_DEPTH,
     MAX_NODES,

@@ -9,7 +9,7 @@ under ``scripts/ros_local_env.sh``, so the documented table is the tested one.
 
 Every case checks the outcome, that a rate-limited warning naming the topic,
 the field and the value was logged (through the node's
-:class:`~uvm_correction.core.stamp_check.FaultLog`, which keeps the last lines
+:class:`~uvm_correction.core.vehicle.stamp_check.FaultLog`, which keeps the last lines
 it sent to the ROS logger; :func:`test_fault_warnings_reach_the_ros_log`
 checks that they do reach it), and that no message on any output topic holds
 NaN or Inf.
@@ -43,11 +43,11 @@ from sensor_msgs.msg import Imu, JointState
 
 import uvm_correction.nodes.cmt as cmt_module
 import uvm_correction.nodes.ipk as ipk_module
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.correction import correct
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
-from uvm_correction.core.sensor_sync import integrate_body_rate
-from uvm_correction.core.stamp_check import seconds_text
+from uvm_correction.core.vehicle.sensor_sync import integrate_body_rate
+from uvm_correction.core.vehicle.stamp_check import seconds_text
 from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.nodes.ipk import Ipk
 from uvm_correction.ros.conversions import (

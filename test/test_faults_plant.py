@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from ros_helpers import spin_for
 from test_node_arm_plant import NAMES, NS, Q_COMMAND, QUATERNION, STEP_NS, Graph, plant_graph
 
-from uvm_correction.core.stamp_check import FaultLog
+from uvm_correction.core.vehicle.stamp_check import FaultLog
 from uvm_correction.nodes.arm_plant import (
     COMMAND,
     INPUTS,

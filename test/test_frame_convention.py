@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.frame_convention import FrameConvention
 from uvm_correction.core.rotation import matrix_from_quaternion
+from uvm_correction.core.vehicle.frame_convention import FrameConvention
 
 M = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 B = np.diag([1.0, -1.0, -1.0])

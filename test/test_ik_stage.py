@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.ik_stage import IkOutcome, IkStage
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.arm.ik_stage import IkOutcome, IkStage
 
 MOUNT = [0.1, -0.2, 0.6]
 

@@ -30,9 +30,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from uvm_correction.core.ik_stage import IkStage
+from uvm_correction.core.arm.ik_stage import IkStage
+from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.serial_arm import SerialArm
 from uvm_correction.nodes.ipk import PARAMETERS, Ipk
 from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.arm_params import arm_from_parameters

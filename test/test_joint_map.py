@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uvm_correction.core.joint_map import JointMap, JointMapError
+from uvm_correction.core.arm.joint_map import JointMap, JointMapError
 
 ARM = ("axis_e", "axis_d", "axis_c", "axis_b")
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.metrics import ErrorSummary, accuracy_ratio, point_deviation, summarize
+from uvm_correction.core.runners.metrics import ErrorSummary, accuracy_ratio, point_deviation, summarize
 
 
 def test_point_deviation_is_the_euclidean_distance_per_sample() -> None:

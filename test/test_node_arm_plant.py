@@ -28,9 +28,9 @@ from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_f
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.correction import uncorrect
-from uvm_correction.core.plant import HoldReason
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.correction.transform import uncorrect
+from uvm_correction.core.drives.plant import HoldReason
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
 from uvm_correction.nodes.arm_plant import COMMAND, INPUTS, TARGET, TRUTH_IMU, TRUTH_POSE, ArmPlantNode
 from uvm_correction.ros.conversions import (

@@ -14,8 +14,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_helpers import make_executor, ros_context, spin_for, spin_until
 
-from uvm_correction.core.correction import correct
-from uvm_correction.core.vehicle_motion import VehicleMotion
+from uvm_correction.core.correction.transform import correct
+from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.nodes.cmt import Cmt
 from uvm_correction.nodes.fps import Fps
 from uvm_correction.nodes.nav_gyro_sim import NavGyroSim

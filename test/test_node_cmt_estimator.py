@@ -13,15 +13,15 @@ import numpy as np
 from cmt_harness import MS, Harness, harness
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from uvm_correction.core.correction import correct
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.correction.transform import correct
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import (
     ImuSample,
     PositionFix,
     SensorParameters,
     load_sensor_preset,
     sensor_streams,
 )
-from uvm_correction.core.vehicle_motion import VehicleMotion
 from uvm_correction.ros.conversions import imu_to_msg, pose_to_msg, stamp_to_ns
 
 MOTION = VehicleMotion.paper()

@@ -26,9 +26,9 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from ros_helpers import spin_until, wait_for_subscribers
 
-from uvm_correction.core.correction import correct
-from uvm_correction.core.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
+from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_product, quaternion_rotate_inverse
+from uvm_correction.core.vehicle.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
 from uvm_correction.ros.conversions import imu_to_msg, odometry_to_msg, stamp_to_ns
 from uvm_correction.ros.qos import COMMAND_QOS
 

@@ -15,7 +15,7 @@ from rclpy.node import Node
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
 from sensor_msgs.msg import JointState
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
 from uvm_correction.nodes.ipk import Ipk
 from uvm_correction.ros.conversions import pose_to_msg, stamp_to_ns
 from uvm_correction.ros.qos import COMMAND_QOS, STATE_QOS

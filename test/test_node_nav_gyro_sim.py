@@ -17,7 +17,7 @@ from ros_helpers import make_executor, ros_context, spin_until, start_node_proce
 from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import angles_from_quaternion, rotation_matrix
-from uvm_correction.core.vehicle_motion import SineSeries, SineTerm, VehicleMotion
+from uvm_correction.core.vehicle.motion import SineSeries, SineTerm, VehicleMotion
 from uvm_correction.nodes.nav_gyro_sim import EXACT_VARIANCE, NavGyroSim, exact_reading
 from uvm_correction.ros.conversions import NS_PER_S, stamp_to_ns
 from uvm_correction.ros.params import ParameterError

@@ -17,8 +17,8 @@ from std_msgs.msg import Float64
 from test_node_arm_plant import MOUNT, NAMESPACE, NS, ROTATION, TARGET_POINT, Graph, plant_graph
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.correction import uncorrect
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.correction.transform import uncorrect
 from uvm_correction.ros.conversions import stamp_to_ns
 from uvm_correction.ros.params import ParameterError
 from uvm_correction.ros.qos import STATE_QOS

@@ -15,7 +15,7 @@ from ros_helpers import make_executor, ros_context, spin_until, wait_for_subscri
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uvm_correction.core.correction import uncorrect
+from uvm_correction.core.correction.transform import uncorrect
 from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from_angles
 from uvm_correction.nodes.viz import MARKERS_TOPIC, VizNode, tf_message_class
 from uvm_correction.ros.arm_params import load_arm

@@ -12,11 +12,11 @@ import pytest
 import yaml
 from test_estimator import random_drift
 
-from uvm_correction.core.arm import ArmModel
-from uvm_correction.core.metrics import ErrorSummary
-from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
-from uvm_correction.core.sensor_model import SensorParameters, load_sensor_preset
-from uvm_correction.core.simulator import RunResult, simulate
+from uvm_correction.core.arm.closed_form import ArmModel
+from uvm_correction.core.runners.metrics import ErrorSummary
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
+from uvm_correction.core.runners.simulator import RunResult, simulate
+from uvm_correction.core.vehicle.sensor_model import SensorParameters, load_sensor_preset
 from uvm_correction.paths import config_file
 from uvm_correction.tools.offline_sim import estimate_lines, scenario_for
 

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.actuator import ActuatorParameters
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.control import FeedforwardControl, ProportionalControl
-from uvm_correction.core.plant import (
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.drives.actuator import ActuatorParameters
+from uvm_correction.core.drives.control import FeedforwardControl, ProportionalControl
+from uvm_correction.core.drives.plant import (
     ArmPlant,
     CommandResult,
     HoldReason,

@@ -21,16 +21,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uvm_correction.core.actuator import ActuatorParameters
-from uvm_correction.core.arm import ArmModel, default_urdf_path
-from uvm_correction.core.control import (
+from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
+from uvm_correction.core.drives.actuator import ActuatorParameters
+from uvm_correction.core.drives.control import (
     FeedforwardControl,
     ProportionalControl,
     Reference,
     ReferenceEstimator,
     ReferenceLimiter,
 )
-from uvm_correction.core.plant import ArmPlant, PlantLimits
+from uvm_correction.core.drives.plant import ArmPlant, PlantLimits
 
 H = 1e-3
 PARAMS = ActuatorParameters()

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.pose_at import Policy, Where, blend_quaternions, bracket, poses_at
 from uvm_correction.core.rotation import slerp
+from uvm_correction.core.vehicle.pose_at import Policy, Where, blend_quaternions, bracket, poses_at
 
 TIMES = [0.0, 1.0, 3.0]
 

@@ -24,8 +24,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Header
 
-from uvm_correction.core.scenario import load_scenario
-from uvm_correction.core.simulator import load_arm
+from uvm_correction.core.runners.scenario import load_scenario
+from uvm_correction.core.runners.simulator import load_arm
 from uvm_correction.reporting.report import ReportError, arm_of_params_file, load_run
 from uvm_correction.ros.conversions import joint_state_to_msg, pose_to_msg
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uvm_correction.core.correction import correct, uncorrect
+from uvm_correction.core.correction.transform import correct, uncorrect
 from uvm_correction.core.rotation import (
     angles_from_matrix,
     angles_from_quaternion,

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from uvm_correction.core.actuator import ActuatorParameters
-from uvm_correction.core.scenario import ScenarioError, load_scenario
+from uvm_correction.core.drives.actuator import ActuatorParameters
+from uvm_correction.core.runners.scenario import ScenarioError, load_scenario
 from uvm_correction.paths import config_file
 
 PAPER = config_file("paper_scenario.yaml")

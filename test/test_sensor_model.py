@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from uvm_correction.core.rotation import quaternion_log, quaternion_product
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     NS_PER_S,
     SensorModel,
@@ -21,7 +22,6 @@ from uvm_correction.core.sensor_model import (
     sensor_streams,
     true_imu,
 )
-from uvm_correction.core.vehicle_motion import VehicleMotion
 
 MOTION = VehicleMotion.paper()
 IDENTITY = (0.0, 0.0, 0.0, 1.0)

@@ -13,7 +13,7 @@ from uvm_correction.core.rotation import (
     quaternion_from_angles,
     rotation_z,
 )
-from uvm_correction.core.sensor_sync import (
+from uvm_correction.core.vehicle.sensor_sync import (
     QUATERNION_NORM_TOLERANCE,
     QUATERNION_UNIT_TOLERANCE,
     Failure,

@@ -9,9 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uvm_correction.core.arm import ArmModel, arm_from_description, default_urdf_path
-from uvm_correction.core.arm_description import ArmDescription, ArmDescriptionError
-from uvm_correction.core.serial_arm import REACHED_TOLERANCE, SerialArm, extrapolated_guess
+from uvm_correction.core.arm.closed_form import ArmModel, arm_from_description, default_urdf_path
+from uvm_correction.core.arm.description import ArmDescription, ArmDescriptionError
+from uvm_correction.core.arm.serial_arm import REACHED_TOLERANCE, SerialArm, extrapolated_guess
 from uvm_correction.paths import config_dir
 
 ARMS = config_dir() / "arms"

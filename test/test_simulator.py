@@ -5,20 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator
-from uvm_correction.core.arm import ArmModel, UnreachableTargetError
-from uvm_correction.core.control import FeedforwardControl, ProportionalControl, ReferenceEstimator
-from uvm_correction.core.expression import compile_expression
-from uvm_correction.core.metrics import accuracy_ratio
-from uvm_correction.core.scenario import MeasurementModel, Scenario
-from uvm_correction.core.simulator import (
+from uvm_correction.core.arm.closed_form import ArmModel, UnreachableTargetError
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator
+from uvm_correction.core.drives.control import FeedforwardControl, ProportionalControl, ReferenceEstimator
+from uvm_correction.core.program.expression import compile_expression
+from uvm_correction.core.program.trajectory import ProgramTrajectory, SpeedProfile, TrajectoryIntegrator
+from uvm_correction.core.runners.metrics import accuracy_ratio
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario
+from uvm_correction.core.runners.simulator import (
     RunResult,
     simulate,
     simulate_reference,
     track,
     track_stepwise,
 )
-from uvm_correction.core.trajectory import ProgramTrajectory, SpeedProfile, TrajectoryIntegrator
 
 PERIOD = 1e-3
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from uvm_correction.core.stamp_check import (
+from uvm_correction.core.vehicle.stamp_check import (
     DEFAULT_MAX_FUTURE,
     FaultLog,
     StampCheck,

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uvm_correction.core.expression import compile_expression
-from uvm_correction.core.trajectory import (
+from uvm_correction.core.program.expression import compile_expression
+from uvm_correction.core.program.trajectory import (
     ProgramTrajectory,
     SpeedProfile,
     TrajectoryIntegrator,

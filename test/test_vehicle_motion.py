@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from uvm_correction.core import rotation
-from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion
+from uvm_correction.core.vehicle.motion import AXES, SineSeries, SineTerm, VehicleMotion
 
 
 def test_paper_values_at_zero():
@@ -197,7 +197,7 @@ def test_cached_terms_leave_equality_hashing_and_pickling_alone():
 
 
 def test_a_started_vehicle_joins_the_law_smoothly_and_its_derivatives_are_consistent() -> None:
-    from uvm_correction.core.vehicle_motion import started_sample
+    from uvm_correction.core.vehicle.motion import started_sample
 
     motion = VehicleMotion.paper()
     lead = 1.0

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uvm_correction.core.kinematic_tree import (
+from uvm_correction.core.arm.kinematic_tree import (
     KinematicTree,
     KinematicTreeError,
     matrix_from_quaternion_xyzw,
     quaternion_from_matrix,
 )
-from uvm_correction.core.viz_scene import SceneSettings, VizScene, arm_tree
+from uvm_correction.core.runners.scene import SceneSettings, VizScene, arm_tree
 from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.params import validate

@@ -2,7 +2,7 @@
 # (the class of the Nortek / Teledyne DVL-aided INS products: a tactical-grade MEMS or FOG IMU
 # whose drift the DVL's bottom-track velocity bounds). Every figure is datasheet-class, the
 # order of magnitude such products state, not one product's number.
-# Keys and units: uvm_correction/core/sensor_model.py (SensorParameters).
+# Keys and units: uvm_correction/core/vehicle/sensor_model.py (SensorParameters).
 
 nav_rate: 10.0            # [Hz] the INS position output the integrator reads (DVL pings at 4-10 Hz)
 gyro_rate: 200.0          # [Hz] IMU output (MEMS / FOG IMUs give 100-1000 Hz)

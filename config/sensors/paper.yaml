@@ -1,6 +1,6 @@
 # Sensor preset "paper": the perfect, prompt navigation of the paper's simulation (Filaretov &
 # Konoplin 2015): exact fixes and IMU samples, no noise, no bias, no delay. Not a real device.
-# Keys and units: uvm_correction/core/sensor_model.py (SensorParameters). Read by
+# Keys and units: uvm_correction/core/vehicle/sensor_model.py (SensorParameters). Read by
 # load_sensor_preset and by a scenario's `measurement: {preset: paper}`.
 
 nav_rate: 50.0            # [Hz] position fixes

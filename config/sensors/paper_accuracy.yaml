@@ -2,7 +2,7 @@
 # 0.01 m", read as a fix noise of 0.01 m per axis at a realistic 10 Hz, with the 1 mrad attitude
 # noise of a MEMS AHRS, the dvl_ins preset's IMU and a 50 ms delay. Datasheet-class figures (the
 # class of a MEMS-IMU INS with a coarse position aid), not one product's.
-# Keys and units: uvm_correction/core/sensor_model.py (SensorParameters).
+# Keys and units: uvm_correction/core/vehicle/sensor_model.py (SensorParameters).
 
 nav_rate: 10.0            # [Hz]
 gyro_rate: 200.0          # [Hz] as dvl_ins

@@ -3,7 +3,7 @@
 # range) with the DVL-aided INS preset's IMU on board. Datasheet-class figures: USBL accuracy is
 # stated as a fraction of slant range (~0.1-0.2 %), update rates are limited by the acoustic travel
 # time, and the fix is computed topside and sent down, so it is late.
-# Keys and units: uvm_correction/core/sensor_model.py (SensorParameters).
+# Keys and units: uvm_correction/core/vehicle/sensor_model.py (SensorParameters).
 
 nav_rate: 4.0             # [Hz] acoustic fixes (1-5 Hz at short range, set by the travel time)
 gyro_rate: 200.0          # [Hz] the on-board IMU, as dvl_ins

@@ -12,7 +12,7 @@ What is added
     link transform at its recorded position.
     ``/tf_static`` (one message at the bag's start, transient local): ``body ->`` the URDF's
     root link (the arm's mount) and every fixed or held joint (see
-    :mod:`uvm_correction.core.kinematic_tree`).
+    :mod:`uvm_correction.core.arm.kinematic_tree`).
     ``/robot_description`` (std_msgs/String, the URDF text, transient local, at the start).
     ``/viz/eps`` (std_msgs/Float64): eps = |arm/deviation| [m] at each of its messages' log
     times, for a plot panel (Foxglove's message paths cannot take a vector's norm).
@@ -44,9 +44,14 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from uvm_correction.bags.bag_io import joint_series, pose_series, read_bag, vector3_messages
-from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform, homogeneous
+from uvm_correction.core.arm.kinematic_tree import (
+    FrameTransform,
+    arm_transforms,
+    frame_transform,
+    homogeneous,
+)
 from uvm_correction.core.rotation import matrix_from_quaternion, slerp
-from uvm_correction.core.viz_scene import arm_tree
+from uvm_correction.core.runners.scene import arm_tree
 from uvm_correction.params_file import ParamsFileError
 from uvm_correction.paths import config_file
 from uvm_correction.ros.arm_params import arm_from_parameters, arm_values_in_file

@@ -12,7 +12,7 @@ Topics
         the pose carries R).
     in  ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS): P(t).
     out ``joint_states`` (JointState, STATE QoS): q, q' and the joint torques
-        [N m] of :func:`~uvm_correction.core.dynamics.inverse_dynamics` (rigid
+        [N m] of :func:`~uvm_correction.core.arm.dynamics.inverse_dynamics` (rigid
         body on the moving base plus water); stamp = the plant's grid time.
     out ``arm/effector_pose`` (PoseStamped, ``world_frame``, STATE QoS):
         ``P_k = Pc + R DK(q)`` with the truth pose brought to the plant's time;
@@ -33,7 +33,7 @@ Markers
     arrow or eps. ``bench/bench_viz.py --plant`` measures the cost against ``markers_rate`` 0.
 
 Timing
-    The physics runs in :class:`~uvm_correction.core.plant.ArmPlant` on the
+    The physics runs in :class:`~uvm_correction.core.drives.plant.ArmPlant` on the
     fixed grid of ``period`` (1 ms): a timer at ``publish_rate`` calls
     ``plant.advance_to(now)``, which takes every 1 ms step up to ``now``, then
     the node publishes. Callback jitter therefore never changes the physics,
@@ -49,7 +49,7 @@ Timing
     A tick that comes late publishes the grid state at every publish period it
     passed (up to ``MAX_CATCH_UP``), so the published stream keeps its rate
     while the process is starved of CPU. It steps only as far as the commands
-    taken allow (``command_wait``, :meth:`~uvm_correction.core.plant.ArmPlant.horizon`):
+    taken allow (``command_wait``, :meth:`~uvm_correction.core.drives.plant.ArmPlant.horizon`):
     the commands that waited in the queue during the stall are taken first.
 
 Latency compensation
@@ -59,7 +59,7 @@ Latency compensation
     command stream's delay through FPS -> CMT -> IPK -> here is thereby
     predicted away instead of showing as a lag of the arm.
 
-Stale command (:mod:`uvm_correction.core.plant`, "Hold")
+Stale command (:mod:`uvm_correction.core.drives.plant`, "Hold")
     A gap longer than ``command_timeout`` makes the plant hold: the reference
     brakes within the joint limits and stays where it stops (no jump, and the
     last command is not extrapolated further nor replayed); the status says
@@ -71,7 +71,7 @@ Stale command (:mod:`uvm_correction.core.plant`, "Hold")
 Joint limits
     Position and velocity limits from the URDF, acceleration from
     ``acceleration_limit`` (the URDF format has none), enforced in
-    :class:`~uvm_correction.core.plant.ArmPlant` on the reference and on the
+    :class:`~uvm_correction.core.drives.plant.ArmPlant` on the reference and on the
     drive: ``joint_states`` never leave them. Each grid state is published
     once (a tick that took no step publishes nothing).
 
@@ -92,20 +92,21 @@ Stale truth: never extrapolated beyond ``max_extrapolation``
     the torques for a still base. Publishing resumes with the next fresh sample.
 
 Input checks (every subscription; each refusal is a warning naming topic,
-field and value, throttled per topic and field, see :class:`~uvm_correction.core.stamp_check.FaultLog`)
+field and value, throttled per topic and field, see
+:class:`~uvm_correction.core.vehicle.stamp_check.FaultLog`)
     - NaN or Inf in any numeric field;
     - frame id: ``world_frame`` for truth/vehicle_pose and fps/target,
       ``body_frame`` for truth/imu, empty for ipk/joint_command (joint space
       has no frame);
     - quaternions (the pose orientations; the IMU's unless its covariance
       marks it "not provided", -1): a norm within
-      :data:`~uvm_correction.core.sensor_sync.QUATERNION_NORM_TOLERANCE` of 1
+      :data:`~uvm_correction.core.vehicle.sensor_sync.QUATERNION_NORM_TOLERANCE` of 1
       is normalised (with a warning unless it is off by rounding only), any
       other (zero included) is refused;
     - ipk/joint_command: names must be the arm's joints, each once, in any
       order (an empty list means URDF order); position must have one value per
       joint, velocity and effort none or one per joint;
-    - header stamp (:class:`~uvm_correction.core.stamp_check.StampCheck`, one
+    - header stamp (:class:`~uvm_correction.core.vehicle.stamp_check.StampCheck`, one
       per topic): zero, more than ``max_stamp_future`` ahead of this node's
       clock, or not newer than the last accepted one on that topic;
     - commands the plant refuses (more than 1 s behind its time).
@@ -158,19 +159,26 @@ from numpy.typing import NDArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from uvm_correction.core.actuator import (
+from uvm_correction.core.arm.closed_form import DEFAULT_ACCELERATION_LIMIT
+from uvm_correction.core.arm.dynamics import BaseMotion, WaterProperties, inverse_dynamics
+from uvm_correction.core.correction.transform import uncorrect
+from uvm_correction.core.drives.actuator import (
     ACTUATOR_FIELDS,
     ActuatorParameters,
     ActuatorValueError,
     actuators_per_joint,
 )
-from uvm_correction.core.arm import DEFAULT_ACCELERATION_LIMIT
-from uvm_correction.core.control import Controller, FeedforwardControl, ProportionalControl
-from uvm_correction.core.correction import uncorrect
-from uvm_correction.core.dynamics import BaseMotion, WaterProperties, inverse_dynamics
-from uvm_correction.core.plant import ArmPlant, HoldReason, PlantLimits, PlantState, PointHistory, PoseHistory
+from uvm_correction.core.drives.control import Controller, FeedforwardControl, ProportionalControl
+from uvm_correction.core.drives.plant import (
+    ArmPlant,
+    HoldReason,
+    PlantLimits,
+    PlantState,
+    PointHistory,
+    PoseHistory,
+)
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
-from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
+from uvm_correction.core.vehicle.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, node_arm
 from uvm_correction.ros.conversions import (
     NS_PER_S,
@@ -752,7 +760,7 @@ class ArmPlantNode(Node):
         if self._last_tick is not None:
             self.worst_interval = max(self.worst_interval, now - self._last_tick)
         self._last_tick = now
-        # Physics goes only as far as the commands it needs have been taken (core/plant.py,
+        # Physics goes only as far as the commands it needs have been taken (core/drives/plant.py,
         # "Waiting for late commands"): a stall of this process does not extrapolate past them.
         horizon = self.plant.horizon(now, min(self.command_wait, self.plant.command_timeout))
         self.behind = max(self.behind, now - horizon)

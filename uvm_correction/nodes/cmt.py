@@ -17,7 +17,7 @@ Subscribes (SENSOR QoS)
     pose covariance's diagonal is the fix variance (unknown, <= 0: ``position_noise``).
     Every vehicle input is in z-up frames, or NED / FRD as ``world_convention``
     / ``body_convention`` say (converted by the fixed rotations of
-    :mod:`uvm_correction.core.frame_convention`; never inferred from a name).
+    :mod:`uvm_correction.core.vehicle.frame_convention`; never inferred from a name).
 
 Publishes
     ``cmt/target`` (PoseStamped, ``body_frame``, COMMAND QoS): P* [m], origin at
@@ -43,7 +43,7 @@ arm never jumps.
 
 Vehicle state (``vehicle_state``)
     ``estimator`` (default): every nav/pose fix and gyro/imu sample goes into a
-    :class:`~uvm_correction.core.estimator.VehicleEstimator` (IMU-driven
+    :class:`~uvm_correction.core.vehicle.estimator.VehicleEstimator` (IMU-driven
     kinematics, fixes and orientation fused, late samples re-run, outliers
     gated), and each target is corrected with the estimator's smoothed output
     at the target's own stamp, predicted past the newest sample: the latency is
@@ -67,7 +67,7 @@ Vehicle state (``vehicle_state``)
     described below (no estimation, no weighting): for exact, fast sensors and
     for replays that must reproduce a recorded pairing.
 
-Pairing rule (``interpolate``, :class:`~uvm_correction.core.sensor_sync.SensorSync`): every
+Pairing rule (``interpolate``, :class:`~uvm_correction.core.vehicle.sensor_sync.SensorSync`): every
 target is paired with the measurements at its own header stamp t. Each
 channel (nav position, gyro attitude) is interpolated when t is bracketed by
 two of its samples (linear for Pc, slerp for R), else extrapolated from its
@@ -82,7 +82,7 @@ age of its newest sample. A stale sensor therefore stops the corrected
 stream: no target is ever corrected with data older than the timeout.
 
 Bad input is dropped with a warning naming topic, field and value, throttled
-per topic, field and kind (:class:`~uvm_correction.core.stamp_check.FaultLog`),
+per topic, field and kind (:class:`~uvm_correction.core.vehicle.stamp_check.FaultLog`),
 and the status is at least WARN, naming the topic, for :data:`FAULT_WINDOW`
 after the last one. The checks, in order, on every input:
 
@@ -90,12 +90,12 @@ after the last one. The checks, in order, on every input:
 * NaN/Inf in any numeric field, used or not (an IMU's covariances included);
 * the orientation quaternion (used on gyro/imu, checked on the poses too):
   zero, or a norm off 1 by more than
-  :data:`~uvm_correction.core.sensor_sync.QUATERNION_NORM_TOLERANCE`, is
+  :data:`~uvm_correction.core.vehicle.sensor_sync.QUATERNION_NORM_TOLERANCE`, is
   refused; a near-unit one is normalised and used (a throttled warning says so);
 * gyro/imu only: an orientation covariance marked "not provided" (-1);
 * ``header.stamp`` zero, more than ``max_stamp_future`` ahead of this node's
   clock, or not newer than the last accepted stamp of its topic
-  (:class:`~uvm_correction.core.stamp_check.StampCheck`).
+  (:class:`~uvm_correction.core.vehicle.stamp_check.StampCheck`).
 
 No NaN is ever published: the message builders refuse one.
 """
@@ -116,25 +116,25 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from uvm_correction.core.arm_description import TARGET_MODES
-from uvm_correction.core.correction import correct, correct_orientation
-from uvm_correction.core.estimator import Admission as EstimatorAdmission
-from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
+from uvm_correction.core.arm.description import TARGET_MODES
+from uvm_correction.core.correction.transform import correct, correct_orientation
 from uvm_correction.core.rotation import (
     matrix_from_quaternion,
     quaternion_product,
     quaternion_rotate,
     quaternion_rotate_inverse,
 )
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.vehicle.estimator import Admission as EstimatorAdmission
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
+from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     SensorParameterError,
     SensorParameters,
     load_sensor_preset,
 )
-from uvm_correction.core.sensor_sync import ChannelResult, Failure, SensorSync
-from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
+from uvm_correction.core.vehicle.sensor_sync import ChannelResult, Failure, SensorSync
+from uvm_correction.core.vehicle.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.paths import config_dir
 from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,

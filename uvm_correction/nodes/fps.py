@@ -3,17 +3,17 @@
 Publishes ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS) at ``rate``:
 the position is the program point ``(gx(y), y, gz(y))`` [m] with
 ``ydot = v(t) / Phi(y)`` integrated by
-:class:`~uvm_correction.core.trajectory.TrajectoryIntegrator` (RK4, steps of
+:class:`~uvm_correction.core.program.trajectory.TrajectoryIntegrator` (RK4, steps of
 at most ``max_step``); the orientation is the tool's fixed world orientation
 ``orientation_rpy`` (fixed-axis roll-pitch-yaw [rad]; identity by default), used by
 the arm in ``pose`` mode. The speed v(t) ramps smoothly from 0 to ``speed`` over
-``ramp_time`` (:meth:`~uvm_correction.core.trajectory.SpeedProfile.ramped`).
+``ramp_time`` (:meth:`~uvm_correction.core.program.trajectory.SpeedProfile.ramped`).
 ``status`` (DiagnosticArray) at 1 Hz and on change; its value ``fps/target published``
 counts the messages published. The total is logged at shutdown
 (``published at shutdown: <topic> <count>``), so a recording can be checked for losses.
 
 ``gx`` and ``gz`` are expressions in ``y`` (see
-:mod:`uvm_correction.core.expression`); a refused or non-finite expression
+:mod:`uvm_correction.core.program.expression`); a refused or non-finite expression
 at ``y0`` is a start-up failure naming the parameter (exit code 2).
 
 Time: ``t = stamp - t0``. Before t = 0 the first point (y = y0) is held. t0 is,
@@ -48,9 +48,9 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from uvm_correction.core.arm_description import quaternion_from_rpy
-from uvm_correction.core.expression import ExpressionError, compile_expression
-from uvm_correction.core.trajectory import (
+from uvm_correction.core.arm.description import quaternion_from_rpy
+from uvm_correction.core.program.expression import ExpressionError, compile_expression
+from uvm_correction.core.program.trajectory import (
     DEFAULT_MAX_STEP,
     PAPER_GX,
     PAPER_GZ,

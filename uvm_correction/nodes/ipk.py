@@ -9,7 +9,7 @@ Topics
         accepted target, names from the URDF in joint order, ``header.stamp`` =
         the target's stamp (the time of the desired point it encodes), velocity
         and effort empty: the plant derives the derivatives from the stamped
-        stream (:class:`~uvm_correction.core.control.ReferenceEstimator`),
+        stream (:class:`~uvm_correction.core.drives.control.ReferenceEstimator`),
         which is better conditioned than a per-message difference here.
     in  ``joint_states`` (JointState, CONTROLLER QoS: reliable, matches a ros2_control
         joint_state_broadcaster and arm_plant): the measured joints, by name with
@@ -25,7 +25,7 @@ Topics
         one per command and one at a hold.
     out ``status`` (DiagnosticArray, STATE QoS): 1 Hz and on change.
 
-Behaviour (logic in :class:`~uvm_correction.core.ik_stage.IkStage`)
+Behaviour (logic in :class:`~uvm_correction.core.arm.ik_stage.IkStage`)
     Each target is solved on the branch nearest the previous command. An
     unreachable target gives the nearest reachable configuration (within the
     joint limits) and a throttled warning naming the target and the miss
@@ -88,11 +88,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from uvm_correction.core.arm import DEFAULT_ACCELERATION_LIMIT
-from uvm_correction.core.ik_stage import SOLVERS, IkOutcome, IkStage
-from uvm_correction.core.joint_map import JointMap, JointMapError
+from uvm_correction.core.arm.closed_form import DEFAULT_ACCELERATION_LIMIT
+from uvm_correction.core.arm.ik_stage import SOLVERS, IkOutcome, IkStage
+from uvm_correction.core.arm.joint_map import JointMap, JointMapError
 from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
+from uvm_correction.core.vehicle.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.ros.arm_outputs import (
     FORWARD_INTERFACES,
     OUTPUTS,

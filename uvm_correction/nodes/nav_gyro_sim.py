@@ -1,6 +1,6 @@
 """``nav_gyro_sim``: the navigation system and gyros (NS+H of the paper's Fig. 3), simulated.
 
-Evaluates the vehicle's motion law (:class:`~uvm_correction.core.vehicle_motion.VehicleMotion`,
+Evaluates the vehicle's motion law (:class:`~uvm_correction.core.vehicle.motion.VehicleMotion`,
 one sine series per coordinate, the paper's section 4 law by default) at the
 scenario time ``t = stamp - start_time`` and publishes:
 
@@ -20,14 +20,14 @@ scenario time ``t = stamp - start_time`` and publishes:
     shutdown (``published at shutdown: <topic> <count>, ...``), so a recording can be
     checked for losses.
 
-Measurement model: :class:`~uvm_correction.core.sensor_model.SensorModel`,
+Measurement model: :class:`~uvm_correction.core.vehicle.sensor_model.SensorModel`,
 the same as the offline simulator's, fed the truth at each stamp. Its
 parameters are this node's parameters of the same names (``nav_rate``,
 ``gyro_rate``, ``position_noise``, ``attitude_noise``, ``rate_noise``,
 ``acceleration_noise``, the bias and drift terms, ``position_fix`` dvl_ins or
 usbl with its outliers, ``latency`` and ``latency_jitter``, ``nav_latency`` /
 ``gyro_latency`` (-1: ``latency``), ``seed``; units in
-:class:`~uvm_correction.core.sensor_model.SensorParameters`), or, with
+:class:`~uvm_correction.core.vehicle.sensor_model.SensorParameters`), or, with
 ``sensor_preset`` set (a name under ``config/sensors`` or a path), the preset's
 values with this node's ``seed``. All off by default: the paper's perfect
 sensors. A sample of measurement time t is stamped t and published at its
@@ -51,7 +51,7 @@ program's t = 0 that ``fps`` announces on ``fps/program_start`` once the chain
 is ready. Until then the vehicle rests at the motion law's pose of
 ``t = -motion_lead`` (zero rates, the accelerometer reads gravity only); from
 ``t = -motion_lead`` it joins the law smoothly, position, velocity and
-acceleration continuous (:func:`~uvm_correction.core.vehicle_motion.started_sample`:
+acceleration continuous (:func:`~uvm_correction.core.vehicle.motion.started_sample`:
 a velocity step would be an impulse no accelerometer measures), and follows it
 exactly from t = 0. With fps's ``start_margin`` equal to ``motion_lead`` the
 start is the moment it is announced, so the pose never jumps and the arm and
@@ -86,13 +86,13 @@ from uvm_correction.core.rotation import (
     quaternion_rotate_inverse,
     rotation_matrix,
 )
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.vehicle.motion import AXES, SineSeries, SineTerm, VehicleMotion, started_sample
+from uvm_correction.core.vehicle.sensor_model import (
     SensorModel,
     SensorParameterError,
     SensorParameters,
     load_sensor_preset,
 )
-from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion, started_sample
 from uvm_correction.paths import config_dir
 from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,
@@ -367,7 +367,7 @@ class ExactReading(NamedTuple):
 def exact_reading(motion: VehicleMotion, t: float, gravity: float, *, lead: float = 0.0) -> ExactReading:
     """The noise-free readings at scenario time ``t`` [s] of the motion law, or with ``lead`` > 0 of
     the vehicle that rests until ``-lead`` and joins the law smoothly by t = 0
-    (:func:`~uvm_correction.core.vehicle_motion.started_sample`)."""
+    (:func:`~uvm_correction.core.vehicle.motion.started_sample`)."""
     s = started_sample(motion, t, lead)
     angles = s.angles[0]
     alpha, beta, gamma = angles.tolist()  # floats: the rotation functions' plain-math path

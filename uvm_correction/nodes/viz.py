@@ -5,7 +5,7 @@ Topics
     in  ``truth/vehicle_pose`` (PoseStamped, ``world_frame``, SENSOR QoS): Pc and R.
     in  ``fps/target`` (PoseStamped, ``world_frame``, SENSOR QoS): P(t).
     out ``viz/markers`` (MarkerArray, ``world_frame``, STATE QoS) at ``rate``: the scene of
-        :mod:`uvm_correction.core.viz_scene` (path, effector trace, target, vehicle axes,
+        :mod:`uvm_correction.core.runners.scene` (path, effector trace, target, vehicle axes,
         arm links, deviation arrow ``deviation_scale`` times its length, eps label); the
         path is sent once a second (markers persist until replaced).
     out ``/tf`` and latched ``/tf_static`` (tf2_msgs/TFMessage), only where ``tf2_msgs``
@@ -43,9 +43,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from uvm_correction.core.kinematic_tree import FrameTransform, arm_transforms, frame_transform
+from uvm_correction.core.arm.kinematic_tree import FrameTransform, arm_transforms, frame_transform
 from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.stamp_check import FaultLog
+from uvm_correction.core.vehicle.stamp_check import FaultLog
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
 from uvm_correction.ros.conversions import (
     frame_problem,

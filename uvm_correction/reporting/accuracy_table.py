@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from uvm_correction.core.metrics import ErrorSummary
+from uvm_correction.core.runners.metrics import ErrorSummary
 
 MM = 1000.0
 

@@ -43,13 +43,13 @@ from uvm_correction.bags.bag_io import (
     read_bag,
     stamp_ns,
 )
-from uvm_correction.core.correction import uncorrect
-from uvm_correction.core.metrics import point_deviation, summarize
-from uvm_correction.core.pose_at import Policy, interpolate_columns, poses_at
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.correction.transform import uncorrect
 from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.scenario import ScenarioError, load_scenario
-from uvm_correction.core.serial_arm import SerialArm
-from uvm_correction.core.simulator import load_arm
+from uvm_correction.core.runners.metrics import point_deviation, summarize
+from uvm_correction.core.runners.scenario import ScenarioError, load_scenario
+from uvm_correction.core.runners.simulator import load_arm
+from uvm_correction.core.vehicle.pose_at import Policy, interpolate_columns, poses_at
 from uvm_correction.params_file import ParamsFileError
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import plot_deviation_comparison, plot_run

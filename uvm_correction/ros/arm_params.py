@@ -1,6 +1,6 @@
 """The arm parameters that ``ipk`` and ``arm_plant`` share, and the arm they describe.
 
-Names and meanings are those of :class:`~uvm_correction.core.arm_description.ArmDescription`
+Names and meanings are those of :class:`~uvm_correction.core.arm.description.ArmDescription`
 (the scenario's ``arm:`` keys); acceleration limits stay with each node's own
 parameter (``ipk`` ``max_joint_acceleration``, ``arm_plant`` ``acceleration_limit``).
 """
@@ -12,9 +12,9 @@ from pathlib import Path
 
 from rclpy.node import Node
 
-from uvm_correction.core.arm import arm_from_description, default_urdf_path
-from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, ArmDescriptionError
-from uvm_correction.core.serial_arm import SerialArm
+from uvm_correction.core.arm.closed_form import arm_from_description, default_urdf_path
+from uvm_correction.core.arm.description import TARGET_MODES, ArmDescription, ArmDescriptionError
+from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.paths import config_file
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues, rpy_spec, validate

@@ -26,7 +26,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 
-from uvm_correction.core.sensor_sync import QUATERNION_NORM_TOLERANCE, repair_quaternion
+from uvm_correction.core.vehicle.sensor_sync import QUATERNION_NORM_TOLERANCE, repair_quaternion
 
 NS_PER_S = 1_000_000_000
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])

@@ -1,4 +1,4 @@
-"""The scene of :mod:`uvm_correction.core.viz_scene` as ``viz/markers`` and ``viz/eps``, for any node.
+"""The scene of :mod:`uvm_correction.core.runners.scene` as ``viz/markers`` and ``viz/eps``, for any node.
 
 Shared by the ``viz`` node (an arm it does not simulate: it subscribes to the arm's state)
 and ``arm_plant`` (which holds the state already and draws it from a timer of its own).
@@ -19,10 +19,10 @@ from rclpy.node import Node
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uvm_correction.core.expression import ExpressionError, compile_expression
-from uvm_correction.core.serial_arm import SerialArm
-from uvm_correction.core.trajectory import PAPER_GX, PAPER_GZ
-from uvm_correction.core.viz_scene import ArmSample, SceneSettings, Shape, VizScene, arm_tree, path_points
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.program.expression import ExpressionError, compile_expression
+from uvm_correction.core.program.trajectory import PAPER_GX, PAPER_GZ
+from uvm_correction.core.runners.scene import ArmSample, SceneSettings, Shape, VizScene, arm_tree, path_points
 from uvm_correction.ros.conversions import ns_to_stamp
 from uvm_correction.ros.params import ParameterError, ParameterSpec, ParameterValues
 from uvm_correction.ros.qos import STATE_QOS
@@ -130,7 +130,7 @@ class MarkerOutput:
         self.scene = scene
         self.world_frame = world_frame
         self._warn = warn
-        """(kind, text): a throttled warning (:class:`~uvm_correction.core.stamp_check.FaultLog`)."""
+        """(kind, text): a throttled warning (:class:`~uvm_correction.core.vehicle.stamp_check.FaultLog`)."""
         self.arrays = 0
         """MarkerArrays published."""
         self._last_path_ns = -math.inf

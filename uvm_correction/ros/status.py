@@ -16,7 +16,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-from uvm_correction.core.stamp_check import FaultLog
+from uvm_correction.core.vehicle.stamp_check import FaultLog
 from uvm_correction.ros.conversions import worse_level
 from uvm_correction.ros.qos import STATE_QOS
 

@@ -2,7 +2,7 @@
 
 Sweeps the scenario's vehicle motion (or a JONSWAP-shaped random drift, ``--sea jonswap``)
 scaled in amplitude and frequency, one offline run per cell on every core
-(``uvm_correction/core/envelope.py`` says what a cell runs and how the binding limit is
+(``uvm_correction/core/runners/envelope.py`` says what a cell runs and how the binding limit is
 chosen). Prints a table, writes ``--json`` (a list, one object per cell: ``amplitude_scale``,
 ``frequency_scale``, ``eps_max_m``, ``eps_rms_m``, ``holds``, ``binding_limit``, and
 ``first_limit``, ``limits`` ...) and a heat map. Examples::
@@ -24,9 +24,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from uvm_correction.core.arm_description import ArmDescriptionError
-from uvm_correction.core.envelope import ENGINES, CellResult, default_workers, jonswap_motion, sweep
-from uvm_correction.core.scenario import Scenario, ScenarioError
+from uvm_correction.core.arm.description import ArmDescriptionError
+from uvm_correction.core.runners.envelope import ENGINES, CellResult, default_workers, jonswap_motion, sweep
+from uvm_correction.core.runners.scenario import Scenario, ScenarioError
 from uvm_correction.tools import offline_sim
 
 

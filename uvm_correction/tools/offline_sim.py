@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from uvm_correction.core.arm_description import ArmDescriptionError
-from uvm_correction.core.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
-from uvm_correction.core.sensor_model import SensorParameterError, load_sensor_preset
-from uvm_correction.core.serial_arm import SerialArm
-from uvm_correction.core.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.arm.description import ArmDescriptionError
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
+from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.vehicle.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import (
     plot_deviation_comparison,

@@ -98,7 +98,7 @@ from uvm_correction.core.rotation import (
     quaternion_product,
     quaternion_rotate,
 )
-from uvm_correction.core.sensor_model import (
+from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     GRAVITY,
     ImuSample,
@@ -369,7 +369,7 @@ class VehicleEstimator:
         return self._add(int(stamp_ns), _FIX, event)
 
     def add(self, sample: PositionFix | ImuSample) -> Admission:
-        """A sample as :mod:`~uvm_correction.core.sensor_model` gives it (its delivery time unused)."""
+        """A sample as :mod:`~uvm_correction.core.vehicle.sensor_model` gives it (delivery time unused)."""
         if isinstance(sample, PositionFix):
             return self.add_fix(sample.stamp_ns, sample.position, sample.variance)
         return self.add_imu(

@@ -54,16 +54,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator, joint_array
-from uvm_correction.core.arm import arm_from_description
-from uvm_correction.core.control import (
-    FeedforwardControl,
-    ProportionalControl,
-    Reference,
-    ReferenceEstimator,
-)
-from uvm_correction.core.correction import correct, uncorrect
-from uvm_correction.core.dynamics import (
+from uvm_correction.core.arm.closed_form import arm_from_description
+from uvm_correction.core.arm.dynamics import (
     BaseMotion,
     WaterProperties,
     _Links,
@@ -72,14 +64,22 @@ from uvm_correction.core.dynamics import (
     floating_arm,
     inverse_dynamics,
 )
-from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.metrics import ErrorSummary, point_deviation, summarize
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.correction.transform import correct, uncorrect
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator, joint_array
+from uvm_correction.core.drives.control import (
+    FeedforwardControl,
+    ProportionalControl,
+    Reference,
+    ReferenceEstimator,
+)
+from uvm_correction.core.program.trajectory import TrajectorySamples
 from uvm_correction.core.rotation import matrix_from_quaternion, rotation_matrix
-from uvm_correction.core.scenario import Scenario, measurement_rng
-from uvm_correction.core.sensor_model import NS_PER_S, sensor_streams
-from uvm_correction.core.serial_arm import SerialArm
-from uvm_correction.core.trajectory import TrajectorySamples
-from uvm_correction.core.vehicle_motion import VehicleSamples
+from uvm_correction.core.runners.metrics import ErrorSummary, point_deviation, summarize
+from uvm_correction.core.runners.scenario import Scenario, measurement_rng
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.motion import VehicleSamples
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S, sensor_streams
 
 FloatArray = np.ndarray
 ProgressCallback = Callable[[int, int], None]

@@ -7,7 +7,7 @@ this tree against the arm model's own forward kinematics.
 Joint values
     A joint named in the positions given takes that value. Every other movable joint
     (a jaw, a mimic finger, a zero-range dummy, a joint the arm does not control) is
-    held where :mod:`~uvm_correction.core.arm_description` locks it: 0 clipped to its
+    held where :mod:`~uvm_correction.core.arm.description` locks it: 0 clipped to its
     range (0 for a continuous joint), so the drawn arm is the modelled arm.
 
 Frames

@@ -5,7 +5,7 @@ Frames
     :mod:`uvm_correction.core.rotation`). ``root``: the Pinocchio model's world
     frame, the URDF's root link; its pose in the body frame is ``root_in_body``
     (the mount pose of ``base_link`` times the fixed transform from the root to
-    ``base_link``, see :mod:`uvm_correction.core.arm_description`). Every
+    ``base_link``, see :mod:`uvm_correction.core.arm.description`). Every
     position and rotation this module takes or returns is in the body frame:
     ``p_body = root_in_body * p_root(q)``; the tool's rotation ``R_tool`` maps
     the ``tip_link`` frame's axes to the body frame's.
@@ -50,7 +50,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.arm_description import DEFAULT_ACCELERATION_LIMIT, ArmDescription, load_chain
+from uvm_correction.core.arm.description import DEFAULT_ACCELERATION_LIMIT, ArmDescription, load_chain
 
 FloatArray = NDArray[np.float64]
 

@@ -8,16 +8,16 @@ required keys, wrong types and out-of-range values are refused with a
 YAML is read with ``yaml.safe_load``: no tags, no code.
 
 The ``arm:`` section takes the keys of
-:class:`~uvm_correction.core.arm_description.ArmDescription` (``urdf`` relative
+:class:`~uvm_correction.core.arm.description.ArmDescription` (``urdf`` relative
 to the scenario's folder, ``base_link``, ``tip_link``, ``joints``,
 ``mount_position``, ``mount_rpy``, ``velocity_limits``, ``acceleration_limits``,
 ``target_mode``); ``trajectory.orientation_rpy`` [rad] is the tool's fixed
 world orientation in ``pose`` mode (roll-pitch-yaw about fixed world axes, as
 URDF ``rpy``). Whether the URDF fits these keys is checked when the arm is
-built (:func:`~uvm_correction.core.arm.arm_from_description`).
+built (:func:`~uvm_correction.core.arm.closed_form.arm_from_description`).
 
 The ``actuator:`` section takes the fields of
-:class:`~uvm_correction.core.actuator.ActuatorParameters` (``resistance``,
+:class:`~uvm_correction.core.drives.actuator.ActuatorParameters` (``resistance``,
 ``back_emf_constant``, ``torque_constant``, ``rotor_inertia``, ``gear_ratio``,
 ``voltage_limit``), each one number for every joint or a list of one per
 joint; absent keys keep the paper's motor.
@@ -35,17 +35,21 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from uvm_correction.core.actuator import (
+from uvm_correction.core.arm.description import TARGET_MODES, ArmDescription, rpy_matrix
+from uvm_correction.core.drives.actuator import (
     ACTUATOR_FIELDS,
     ActuatorParameters,
     ActuatorValueError,
     actuators_per_joint,
 )
-from uvm_correction.core.arm_description import TARGET_MODES, ArmDescription, rpy_matrix
-from uvm_correction.core.expression import ExpressionError, compile_expression
-from uvm_correction.core.sensor_model import SensorParameterError, SensorParameters, load_sensor_preset
-from uvm_correction.core.trajectory import ProgramTrajectory, SpeedProfile
-from uvm_correction.core.vehicle_motion import VehicleMotion
+from uvm_correction.core.program.expression import ExpressionError, compile_expression
+from uvm_correction.core.program.trajectory import ProgramTrajectory, SpeedProfile
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import (
+    SensorParameterError,
+    SensorParameters,
+    load_sensor_preset,
+)
 from uvm_correction.paths import config_dir
 
 PAPER_SCENARIO = "paper_scenario.yaml"
@@ -60,12 +64,12 @@ class ScenarioError(ValueError):
 class MeasurementModel:
     """Quality of the navigation system and gyros, and how the correction uses them.
 
-    The sensor fields are those of :class:`~uvm_correction.core.sensor_model.SensorParameters`
+    The sensor fields are those of :class:`~uvm_correction.core.vehicle.sensor_model.SensorParameters`
     (same names, units and defaults; see that module).
 
     ``estimator`` True (the shipped scenario's choice): the correction takes the vehicle's
-    pose from :class:`~uvm_correction.core.estimator.VehicleEstimator` fed by
-    :class:`~uvm_correction.core.sensor_model.SensorModel` at the sensors' rates and delays,
+    pose from :class:`~uvm_correction.core.vehicle.estimator.VehicleEstimator` fed by
+    :class:`~uvm_correction.core.vehicle.sensor_model.SensorModel` at the sensors' rates and delays,
     each control tick using only what was delivered by then; ``blend_time`` [s] overrides the
     estimator's output blending (None: its default).
 

@@ -71,7 +71,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.serial_arm import SerialArm
+from uvm_correction.core.arm.serial_arm import SerialArm
 
 FloatArray = NDArray[np.float64]
 

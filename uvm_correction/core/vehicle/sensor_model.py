@@ -74,7 +74,7 @@ from uvm_correction.core.rotation import (
     quaternion_product,
     rotation_matrix,
 )
-from uvm_correction.core.vehicle_motion import VehicleMotion
+from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.paths import config_dir
 
 NS_PER_S = 1_000_000_000

@@ -63,7 +63,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.actuator import ActuatorParameters, discretize, given_joints, joint_array
+from uvm_correction.core.drives.actuator import ActuatorParameters, discretize, given_joints, joint_array
 
 FloatArray = NDArray[np.float64]
 

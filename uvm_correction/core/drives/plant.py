@@ -1,9 +1,9 @@
 """The arm plant stage of Fig. 3: control system (CS) + actuators + joints, ROS-free.
 
 :class:`ArmPlant` holds the joint state ``(q, q')``, the
-:class:`~uvm_correction.core.control.ReferenceEstimator` that turns the stream of
+:class:`~uvm_correction.core.drives.control.ReferenceEstimator` that turns the stream of
 joint commands ``q*`` into ``(q*, q*', q*'')``, the control law and the exactly
-discretised actuators (:class:`~uvm_correction.core.actuator.DiscreteActuator`).
+discretised actuators (:class:`~uvm_correction.core.drives.actuator.DiscreteActuator`).
 Times are float seconds on one clock (the node passes seconds since its own
 epoch, so that the values stay small and keep their resolution).
 
@@ -56,7 +56,7 @@ Hold
     one (stamp within ``command_timeout`` of the plant's time) ends it; the
     reference then goes on from the estimator's fit, and if that lies away
     from the held position it gets there through the
-    :class:`~uvm_correction.core.control.ReferenceLimiter`, within the velocity
+    :class:`~uvm_correction.core.drives.control.ReferenceLimiter`, within the velocity
     and acceleration limits. After a gap longer than ``max_age`` the estimator
     restarts from the new command. With no initial position the plant has no
     state until the first accepted command, which becomes the initial state,
@@ -66,7 +66,7 @@ Joint limits (:class:`PlantLimits`: position and velocity from the URDF, acceler
 given apart, since the URDF format has none)
     Reference: clipped to the position limits (velocity and acceleration zeroed
     on the clipped joints), then through the
-    :class:`~uvm_correction.core.control.ReferenceLimiter`, which passes a
+    :class:`~uvm_correction.core.drives.control.ReferenceLimiter`, which passes a
     smooth reference unchanged and leads a stepping one within the velocity
     and acceleration limits. Drive: the control law's voltage is clipped to
     the window in which the actuator's acceleration ``(k u - q') / T1`` stays
@@ -113,16 +113,22 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.actuator import ActuatorParameters, DiscreteActuator, per_joint
-from uvm_correction.core.control import Controller, Reference, ReferenceEstimator, ReferenceLimiter, clamp
-from uvm_correction.core.pose_at import Policy, bracket
+from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator, per_joint
+from uvm_correction.core.drives.control import (
+    Controller,
+    Reference,
+    ReferenceEstimator,
+    ReferenceLimiter,
+    clamp,
+)
 from uvm_correction.core.rotation import slerp
+from uvm_correction.core.vehicle.pose_at import Policy, bracket
 
 FloatArray = NDArray[np.float64]
 
 FIT_EXTRAPOLATION = 0.05
 """[s] past the newest command (and ``command_delay``) the reference coasts at the fit's velocity
-instead of following the polynomial (:class:`~uvm_correction.core.control.ReferenceEstimator`)."""
+instead of following the polynomial (:class:`~uvm_correction.core.drives.control.ReferenceEstimator`)."""
 
 _GRID_EPS = 1e-9
 """Fraction of a period by which a requested time may fall short of a grid point and still reach it."""
@@ -217,7 +223,7 @@ class PlantState:
 class ArmPlant:
     """CS + actuators + joints of ``joints`` decoupled joints on a fixed grid of ``period`` (module text).
 
-    ``controller`` is any :class:`~uvm_correction.core.control.Controller`; it
+    ``controller`` is any :class:`~uvm_correction.core.drives.control.Controller`; it
     should be built for the same ``period`` and ``actuator`` parameters.
     ``initial_position`` None: no state until the first command.
     """

@@ -17,7 +17,7 @@ Time
     :class:`TrajectoryIntegrator` start integrating ``y`` at their first time,
     where ``y = y0``; a node passes time since its own start.
 
-Derivatives are exact: gx, gz and v are :class:`~uvm_correction.core.expression.Expression`
+Derivatives are exact: gx, gz and v are :class:`~uvm_correction.core.program.expression.Expression`
 jets, and ``yddot = v'/Phi - v Phi' ydot / Phi^2`` with
 ``Phi' = (gx' gx'' + gz' gz'') / Phi``. Only ``y(t)`` is integrated
 numerically, by classical RK4 with a step of at most ``max_step``.
@@ -33,7 +33,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.expression import Expression, compile_expression
+from uvm_correction.core.program.expression import Expression, compile_expression
 
 FloatArray = NDArray[np.float64]
 
@@ -83,7 +83,7 @@ class SpeedProfile:
 
     @classmethod
     def from_expression(cls, text: str) -> SpeedProfile:
-        """v(t) from an expression in ``t`` (see :mod:`uvm_correction.core.expression`)."""
+        """v(t) from an expression in ``t`` (see :mod:`uvm_correction.core.program.expression`)."""
         return cls(expression_text=text)
 
     @property

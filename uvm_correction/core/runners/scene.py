@@ -9,7 +9,7 @@ The scene, one :class:`Shape` per namespace
     ``target``: P(t), a sphere; ``effector``: P_k, a smaller sphere;
     ``vehicle``: the body frame's axes (x red, y green, z blue, ``axes_length`` long);
     ``arm``: a line from each link's origin to its child's, from the joint positions
-    (:class:`~uvm_correction.core.kinematic_tree.KinematicTree`), on the vehicle's pose;
+    (:class:`~uvm_correction.core.arm.kinematic_tree.KinematicTree`), on the vehicle's pose;
     ``deviation``: an arrow from P(t) along ``P_k - P(t)``, ``deviation_scale`` times its
     length, shortened to ``max_arrow`` (the label says so);
     ``label``: text above the target, ``eps <value> mm (arrow x<scale>)``.
@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from uvm_correction.core.expression import Expression
-from uvm_correction.core.kinematic_tree import KinematicTree, homogeneous
-from uvm_correction.core.serial_arm import SerialArm
+from uvm_correction.core.arm.kinematic_tree import KinematicTree, homogeneous
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.program.expression import Expression
 
 FloatArray = NDArray[np.float64]
 Color = tuple[float, float, float, float]

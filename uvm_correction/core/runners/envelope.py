@@ -4,11 +4,11 @@ A cell is one vehicle motion: the scenario's own (or a random sea state,
 :func:`jonswap_motion`) with every term's amplitude multiplied by ``amplitude_scale``
 and every angular frequency by ``frequency_scale`` (offsets and phases kept, position
 and attitude alike). Each cell is the scenario's corrected, feedforward run of the
-offline simulator (``core/simulator.py``: same inputs, IK, reference estimator, control
+offline simulator (``core/runners/simulator.py``: same inputs, IK, reference estimator, control
 law and exact actuator step), with what the simulator leaves out for speed or because
 it never binds on the paper's case:
 
-* the joints' drive limits of the plant (``core/plant.py``): the control law's voltage
+* the joints' drive limits of the plant (``core/drives/plant.py``): the control law's voltage
   clipped to the supply (``voltage``), then to the window in which the motor's steady
   speed ``k u`` stays within the velocity limit (``velocity``) and its acceleration
   ``(k u - q') / T1`` within the acceleration limit (``acceleration``); a joint beyond
@@ -57,18 +57,16 @@ import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from uvm_correction.core.actuator import DiscreteActuator
-from uvm_correction.core.arm import WAIST_AXIS_TOLERANCE, ArmModel
-from uvm_correction.core.control import FeedforwardControl, ReferenceEstimator
-from uvm_correction.core.correction import correct, uncorrect
-from uvm_correction.core.dynamics import WaterProperties
-from uvm_correction.core.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.metrics import point_deviation, summarize
+from uvm_correction.core.arm.closed_form import WAIST_AXIS_TOLERANCE, ArmModel
+from uvm_correction.core.arm.dynamics import WaterProperties
+from uvm_correction.core.arm.serial_arm import SerialArm, UnreachableTargetError, extrapolated_guess
+from uvm_correction.core.correction.transform import correct, uncorrect
+from uvm_correction.core.drives.actuator import DiscreteActuator
+from uvm_correction.core.drives.control import FeedforwardControl, ReferenceEstimator
 from uvm_correction.core.rotation import matrix_from_quaternion
-from uvm_correction.core.scenario import Scenario, ScenarioError
-from uvm_correction.core.sensor_model import NS_PER_S, sensor_streams
-from uvm_correction.core.serial_arm import SerialArm, UnreachableTargetError, extrapolated_guess
-from uvm_correction.core.simulator import (
+from uvm_correction.core.runners.metrics import point_deviation, summarize
+from uvm_correction.core.runners.scenario import Scenario, ScenarioError
+from uvm_correction.core.runners.simulator import (
     LEAD_IN,
     WARM_UP,
     JointLoop,
@@ -78,7 +76,9 @@ from uvm_correction.core.simulator import (
     measured_vehicle,
     per_joint,
 )
-from uvm_correction.core.vehicle_motion import AXES, SineSeries, SineTerm, VehicleMotion
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.motion import AXES, SineSeries, SineTerm, VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S, sensor_streams
 
 FloatArray = NDArray[np.float64]
 

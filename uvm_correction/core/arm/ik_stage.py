@@ -1,6 +1,6 @@
 """The IPK stage of Fig. 3: body-frame targets P* in, joint commands q* out, ROS-free.
 
-:class:`IkStage` wraps :class:`~uvm_correction.core.arm.ArmModel` with the state
+:class:`IkStage` wraps :class:`~uvm_correction.core.arm.closed_form.ArmModel` with the state
 a stream of targets needs:
 
 * branch continuity: each target is solved relative to the previous command,
@@ -42,9 +42,9 @@ Stamps must increase; :meth:`IkStage.solve` refuses one that does not.
 Solvers: ``"closed_form"`` (the paper's PUMA arm; exact, branch aware) and
 ``"numeric"`` (damped least squares from the previous command; results are
 within the position limits, and a failure to converge is reported as a miss).
-An arm without a closed form (:class:`~uvm_correction.core.serial_arm.SerialArm`
+An arm without a closed form (:class:`~uvm_correction.core.arm.serial_arm.SerialArm`
 of any N joints) always uses its own numeric IK, whose limits, damping and use
-of spare joints :mod:`uvm_correction.core.serial_arm` describes; in ``pose``
+of spare joints :mod:`uvm_correction.core.arm.serial_arm` describes; in ``pose``
 mode :meth:`IkStage.solve` also takes the tool's target rotation in the body
 frame, ``R* = R^T R_target``.
 """
@@ -57,8 +57,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.arm import ArmModel, UnreachableTargetError
-from uvm_correction.core.serial_arm import SerialArm, extrapolated_guess
+from uvm_correction.core.arm.closed_form import ArmModel, UnreachableTargetError
+from uvm_correction.core.arm.serial_arm import SerialArm, extrapolated_guess
 
 FloatArray = NDArray[np.float64]
 

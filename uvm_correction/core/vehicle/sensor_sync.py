@@ -50,12 +50,12 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.pose_at import Policy, Where, bracket
 from uvm_correction.core.rotation import integrate_body_rate, matrix_from_quaternion, slerp
 from uvm_correction.core.rotation import (  # re-exported: the quaternion helpers' old home
     quaternion_from_rotation_vector as quaternion_from_rotation_vector,
 )
-from uvm_correction.core.stamp_check import seconds_text
+from uvm_correction.core.vehicle.pose_at import Policy, Where, bracket
+from uvm_correction.core.vehicle.stamp_check import seconds_text
 
 FloatArray = NDArray[np.float64]
 

@@ -56,13 +56,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from uvm_correction.core.arm_description import DEFAULT_ACCELERATION_LIMIT, ArmDescription, load_chain
-from uvm_correction.core.serial_arm import JointLimits, SerialArm, UnreachableTargetError
+from uvm_correction.core.arm.description import DEFAULT_ACCELERATION_LIMIT, ArmDescription, load_chain
+from uvm_correction.core.arm.serial_arm import JointLimits, SerialArm, UnreachableTargetError
+from uvm_correction.paths import config_dir
 
 FloatArray = NDArray[np.float64]
 
 URDF_NAME = "puma3.urdf"
-PACKAGE_NAME = "uvm_correction"
 
 __all__ = [
     "DEFAULT_ACCELERATION_LIMIT",
@@ -82,20 +82,10 @@ _TWO_PI = 2.0 * math.pi
 
 def default_urdf_path() -> Path:
     """``config/puma3.urdf``: from the source tree if present, else from the package's installed share."""
-    source = Path(__file__).resolve().parents[2] / "config" / URDF_NAME
-    if source.is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        installed = Path(get_package_share_directory(PACKAGE_NAME)) / "config" / URDF_NAME
-        if installed.is_file():
-            return installed
-    except (ImportError, LookupError, ValueError, OSError):
-        pass
-    raise FileNotFoundError(
-        f"{URDF_NAME} neither in {source.parent} nor in the {PACKAGE_NAME} share directory"
-    )
+    path = config_dir() / URDF_NAME
+    if not path.is_file():
+        raise FileNotFoundError(f"{URDF_NAME} not in {path.parent} (the source tree or the installed share)")
+    return path
 
 
 @dataclass(frozen=True)
