@@ -27,6 +27,7 @@
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mujoco-core-pip</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
 
