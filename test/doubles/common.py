@@ -10,11 +10,14 @@ with NaN.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import math
+import signal
 import sys
 from collections.abc import Sequence
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
@@ -89,9 +92,15 @@ def arguments(description: str, argv: Sequence[str] | None) -> tuple[argparse.Na
 
 
 def spin(node: Node) -> None:
+    """Spin until SIGINT/SIGTERM, then a clean exit (code 0).
+
+    rclpy's signal handler both raises KeyboardInterrupt and shuts the context down; which of
+    the two ends ``spin`` first is a race, so both count as the stop. SIGUSR1 prints the
+    threads' stacks (what graph_run sends before killing a process that did not stop)."""
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         rclpy.spin(node)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.destroy_node()

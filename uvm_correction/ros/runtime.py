@@ -19,10 +19,15 @@ milliseconds put millimetre spikes into eps (README, "Through the node
 graph"). It is experimental in Jazzy; ``UVM_EXECUTOR=single`` is the fallback.
 Every kind is spun by the same ``spin_once`` loop below, so SIGINT/SIGTERM end
 it the same way (the events executor's own ``spin()`` is never used).
+
+SIGUSR1 writes every thread's Python stack to stderr (:mod:`faulthandler`) and the process
+goes on: ``graph_run`` sends it to a node that has not exited some seconds after SIGINT, before
+killing it, so that the node's log says where its shutdown hangs.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -130,6 +135,8 @@ def run_nodes(
     except RuntimeError as exc:  # rcl's RCLError: a malformed params file or --ros-args, the user's input
         print(f"command line error: {exc}", file=sys.stderr)
         return EXIT_PARAMETER_ERROR
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     stop = threading.Event()
     teardown = _Teardown()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}

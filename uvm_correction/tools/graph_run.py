@@ -22,6 +22,7 @@ replayed topics.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import os
 import shutil
@@ -163,8 +164,18 @@ def start_process(
     return NodeProcess(name, process, log_path)
 
 
+STACKS_GRACE = 2.0
+"""[s] how long a process that missed its stop deadline gets to write its threads' stacks
+(SIGUSR1, :func:`uvm_correction.ros.runtime.run_nodes`) before it is killed."""
+
+
 def stop_nodes(nodes: Sequence[NodeProcess], timeout: float = 10.0) -> dict[str, int]:
-    """SIGINT every process, wait for all of them (SIGKILL after ``timeout`` s); the exit codes."""
+    """SIGINT every process and wait for all of them; the exit codes.
+
+    A process still running ``timeout`` s after the SIGINT gets SIGUSR1 (the nodes then print
+    every thread's stack to their log: where the shutdown hangs), then SIGKILL after
+    :data:`STACKS_GRACE` s; its code is then ``-SIGKILL`` even if it ended in the grace time (an
+    exit that late is a hang to a launcher)."""
     for node in nodes:
         if node.process.poll() is None:
             node.process.send_signal(signal.SIGINT)
@@ -174,9 +185,24 @@ def stop_nodes(nodes: Sequence[NodeProcess], timeout: float = 10.0) -> dict[str,
         try:
             codes[node.name] = node.process.wait(max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
+            node.process.send_signal(signal.SIGUSR1)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                node.process.wait(STACKS_GRACE)
             node.process.kill()
-            codes[node.name] = node.process.wait()
+            node.process.wait()
+            codes[node.name] = -signal.SIGKILL
     return codes
+
+
+def exit_failures(codes: dict[str, int], timeout: float = 10.0) -> dict[str, str]:
+    """The processes that did not exit with 0, each with what happened, for an error message."""
+    failed: dict[str, str] = {}
+    for name, code in codes.items():
+        if code == -signal.SIGKILL:
+            failed[name] = f"still running {timeout:g} s after SIGINT, killed (stacks in its log)"
+        elif code != 0:
+            failed[name] = f"exit code {code}"
+    return failed
 
 
 @dataclass(frozen=True)
@@ -319,7 +345,7 @@ def run_once(
         recorder = [n for n in nodes if n.name == "recorder"]
         codes = stop_nodes([n for n in nodes if n.name != "recorder"])
         codes.update(stop_nodes(recorder))
-    failed = {name: code for name, code in codes.items() if code != 0}
+    failed = exit_failures(codes)
     if failed:
         raise GraphRunError(f"nodes did not exit cleanly: {failed}; logs in {log_dir}")
     add_transforms(bag_path, params_file)
@@ -410,7 +436,7 @@ def replay_once(
         watch.close()
         codes = stop_nodes(nodes[1:] + ([replay] if replay is not None else []))
         codes.update(stop_nodes(nodes[:1]))
-    failed = {name: code for name, code in codes.items() if code != 0}
+    failed = exit_failures(codes)
     if failed:
         raise GraphRunError(f"nodes did not exit cleanly: {failed}; logs in {log_dir}")
     return codes
