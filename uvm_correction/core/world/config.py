@@ -31,6 +31,7 @@ FloatArray = NDArray[np.float64]
 VEHICLE_KINDS = ("prescribed", "free")
 ENGINES = ("builtin", "mujoco")
 SPECTRA = ("jonswap", "pierson_moskowitz")
+INTEGRATORS = ("rk4", "implicitfast")
 
 SURGE_SWAY_HEAVE_TO_BODY = (1, 0, 2)
 """Body axis index of surge, sway, heave (and of roll, pitch, yaw: about Y*, X*, Z*)."""
@@ -259,6 +260,10 @@ class WorldConfig:
     """``prescribed``: the vehicle follows :meth:`MujocoWorld.set_vehicle_state`; ``free``: Fossen's model."""
     timestep: float = 1e-3
     """[s] physics step."""
+    integrator: str = "rk4"
+    """The free vehicle's: ``rk4`` (momentum kept to 1e-9 m at 1 ms, first-order ones drift 1e-5 m
+    per second of arm swing) or ``implicitfast``; the prescribed vehicle always steps with
+    ``implicitfast`` (its base force is set between the engine's two half-steps)."""
     water_density: float = WATER_DENSITY
     """[kg/m^3]; 0 = no water (no buoyancy, no fluid forces)."""
     water_viscosity: float = WATER_VISCOSITY
@@ -280,6 +285,8 @@ class WorldConfig:
         if self.vehicle not in VEHICLE_KINDS:
             raise ValueError(f"world.vehicle: must be one of {VEHICLE_KINDS}, got {self.vehicle!r}")
         _positive("world.timestep", self.timestep)
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"world.integrator: must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.timestep > 0.01:
             raise ValueError(f"world.timestep: {self.timestep} s is too coarse for the arm (at most 0.01 s)")
         _positive("world.water_density", self.water_density, zero_ok=True)

@@ -32,6 +32,11 @@ def skew(v: FloatArray) -> FloatArray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a x b`` of two 3-vectors (np.cross costs ten times more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def rotation_log(rotation: FloatArray) -> FloatArray:
     """The rotation vector (axis times angle) of ``rotation``."""
     cosine = float(np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0))
@@ -53,7 +58,7 @@ class ThrusterSet:
         for i, thruster in enumerate(vehicle.thrusters):
             direction = np.array(thruster.direction, dtype=float)
             self.matrix[:3, i] = direction
-            self.matrix[3:, i] = np.cross(np.array(thruster.position, dtype=float), direction)
+            self.matrix[3:, i] = cross(np.array(thruster.position, dtype=float), direction)
         self.allocation = np.linalg.pinv(self.matrix) if count else np.zeros((0, 6))
         self.upper = np.array([t.forward_limit for t in vehicle.thrusters])
         self.lower = -np.array([t.reverse_limit for t in vehicle.thrusters])
@@ -142,5 +147,5 @@ class FossenTerms:
         out[:3] += -self.residual * a_relative + self.water_inertia * a_water_body
         up_body = rotation.T @ np.array([0.0, 0.0, self.buoyancy])
         out[:3] += up_body
-        out[3:] += np.cross(self.centre_of_buoyancy, up_body)
+        out[3:] += cross(self.centre_of_buoyancy, up_body)
         return np.asarray(out)
