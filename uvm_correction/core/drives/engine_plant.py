@@ -1,0 +1,212 @@
+"""The arm plant with its joints in a physics engine (issue 21): drive torques in, joint state out.
+
+:class:`EngineArmPlant` is an :class:`~uvm_correction.core.drives.plant.ArmPlant` whose grid
+step does not integrate the decoupled W(s) joints itself: the drive turns the step's command
+into joint torques, the engine takes one timestep with them (the arm's coupled dynamics, the
+water, the vehicle), and the joints' state is read back from the engine. Everything else is
+the builtin plant's, unchanged: the fixed grid, the command queue (each command enters at its
+stamp), hold and restart, :meth:`~ArmPlant.horizon`, the reference limiter, the counters.
+
+The engine is anything with the joint side of the world's contract (:class:`JointEngine`:
+``reset(q0)``, ``step(torque)``, ``joint_positions()``, ``joint_velocities()``), so this module
+stays below :mod:`uvm_correction.core.world` and is tested with a plain rigid-joint engine.
+``before_step(t)`` is called before each engine step with the step's grid time: where a caller
+sets a prescribed vehicle's state (``set_vehicle_state``).
+
+Drives
+    ``paper``: the paper's CS and W(s) motor (:class:`PaperMotorDrive`). The control law's
+    voltage, clipped to the supply and to the drive's speed and acceleration windows exactly as
+    the builtin plant does, becomes the motor's torque on the joint ``N km / Ra u``; the
+    motor's other two terms, the rotor's reflected inertia ``N^2 J`` and the back-EMF damping
+    ``N^2 km kw / Ra``, are the engine's joint armature and damping
+    (:meth:`PaperMotorDrive.joint_armature`, :meth:`PaperMotorDrive.joint_damping`: the world
+    is built with them). With the arm's own load small against ``N^2 J`` this is W(s); what
+    the load adds is now the engine's coupled dynamics, not neglected.
+    ``servo``: the arm's firmware servo (:class:`~uvm_correction.core.drives.servo.JointServo`),
+    fed, at every step, the newest command whose stamp (plus ``command_delay``) the step has
+    reached: what a real arm has received by then, arrival taken at the stamp so the run
+    depends on the command stream only. The servo samples it at its own command rate. The
+    plant's reference (estimator, limiter, hold) still runs alongside, for the hold state and
+    the status's tracking error; a held plant gives the servo no new command, so it holds
+    the last one, as an arm's firmware does.
+
+Outputs: :meth:`~ArmPlant.state` as the builtin plant's (``acceleration``: the engine's joint
+velocity change over the last step over h; ``voltage``: the paper drive's, zeros with the
+servo) and :attr:`EngineArmPlant.torque`, the drive's torque over the last step [N m].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from uvm_correction.core.drives.actuator import ActuatorParameters, joint_array
+from uvm_correction.core.drives.control import Controller
+from uvm_correction.core.drives.plant import ArmPlant, PlantLimits
+from uvm_correction.core.drives.servo import JointServo
+
+FloatArray = NDArray[np.float64]
+
+DRIVES = ("paper", "servo")
+"""The ``drive`` choices of the plant on the engine (``arm_plant`` parameter, scenario ``world.drive``)."""
+
+
+class JointEngine(Protocol):
+    """The joint side of the physics world's contract (``MujocoWorld``)."""
+
+    def reset(self, q0: ArrayLike) -> None: ...
+
+    def step(self, joint_torque: ArrayLike) -> None: ...
+
+    def joint_positions(self) -> FloatArray: ...
+
+    def joint_velocities(self) -> FloatArray: ...
+
+
+class PaperMotorDrive:
+    """The paper's geared DC motor as torque on an engine's joint (module text, "Drives")."""
+
+    def __init__(self, params: Sequence[ActuatorParameters]) -> None:
+        self.params = tuple(params)
+        n = joint_array(self.params, "gear_ratio")
+        km = joint_array(self.params, "torque_constant")
+        kw = joint_array(self.params, "back_emf_constant")
+        ra = joint_array(self.params, "resistance")
+        rotor = joint_array(self.params, "rotor_inertia")
+        self.torque_per_volt: FloatArray = n * km / ra
+        """[N m/V] ``N km / Ra``: the joint torque of one volt at standstill."""
+        self.joint_armature: FloatArray = n * n * rotor
+        """[kg m^2] ``N^2 J``: the rotor's inertia seen at the joint (the engine's joint armature)."""
+        self.joint_damping: FloatArray = n * n * km * kw / ra
+        """[N m s/rad] ``N^2 km kw / Ra``: the back-EMF's damping (the engine's joint damping)."""
+
+    def torque(self, voltage: FloatArray) -> FloatArray:
+        """[N m] the motor's torque for the applied voltage (the back-EMF is the engine's damping)."""
+        return self.torque_per_volt * voltage
+
+
+class EngineArmPlant(ArmPlant):
+    """:class:`ArmPlant` on a physics engine (module text). ``drive``: a :class:`PaperMotorDrive`
+    (with ``controller``, the paper's CS) or a :class:`~uvm_correction.core.drives.servo.JointServo`."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        engine: JointEngine,
+        drive: PaperMotorDrive | JointServo,
+        *,
+        before_step: Callable[[float], None] | None = None,
+        period: float = 1e-3,
+        actuator: ActuatorParameters | Sequence[ActuatorParameters] | None = None,
+        limits: PlantLimits | None = None,
+        joints: int = 3,
+        initial_position: ArrayLike | None = None,
+        start_time: float | None = None,
+        command_timeout: float = 0.1,
+        max_age: float = 1.0,
+        max_lead: float = 1.0,
+        estimator_window: int = 5,
+        estimator_degree: int = 2,
+        command_delay: float = 0.0,
+    ) -> None:
+        self.engine = engine
+        self.drive = drive
+        self.before_step = before_step
+        self.torque: FloatArray = np.zeros(joints)
+        """[N m] the drive's joint torques over the last step."""
+        self.engine_resets = 0
+        """Times the engine was reset (the first state, a restart, a stall passed over)."""
+        self._servo_command: FloatArray | None = None
+        super().__init__(
+            controller,
+            period=period,
+            actuator=actuator,
+            limits=limits,
+            joints=joints,
+            initial_position=initial_position,
+            start_time=start_time,
+            command_timeout=command_timeout,
+            max_age=max_age,
+            max_lead=max_lead,
+            estimator_window=estimator_window,
+            estimator_degree=estimator_degree,
+            command_delay=command_delay,
+        )
+        if isinstance(drive, JointServo) and drive.joints != self.joints:
+            raise ValueError(f"the servo drives {drive.joints} joints, the plant has {self.joints}")
+
+    @property
+    def drive_name(self) -> str:
+        return "servo" if isinstance(self.drive, JointServo) else "paper"
+
+    def _reset_engine(self, position: FloatArray) -> None:
+        self.engine.reset(position)
+        self.engine_resets += 1
+        if isinstance(self.drive, JointServo):
+            self.drive.reset(position)
+            self._servo_command = None
+
+    def _set_initial(self, position: ArrayLike) -> None:
+        super()._set_initial(position)
+        assert self._q is not None
+        self._reset_engine(self._q)
+
+    def _rest_at_reference(self, reason: object) -> None:
+        super()._rest_at_reference(reason)  # type: ignore[arg-type]
+        assert self._q is not None
+        # The joints come to rest where they are: the engine starts again from there, at rest.
+        self._reset_engine(self._q)
+
+    def _newest_due_command(self, now: float) -> None:
+        """The newest queued command the step at ``now`` has reached (what the arm has received)."""
+        due = now - self.command_delay
+        for stamp, q in self._queue:
+            if stamp > due:
+                break
+            self._servo_command = q
+
+    def _step(self) -> None:
+        """One grid step: the drive's torques, one engine step, the joints' state read back."""
+        assert self._q is not None
+        now = self.time
+        h = self.period
+        if isinstance(self.drive, JointServo):
+            self._newest_due_command(now)
+            reference = self._current_reference(now)
+            command = None if self.holding else self._servo_command
+            torque = self.drive.torque(now, self._q, self._qd, command)
+            applied = np.zeros(self.joints)
+        else:
+            reference = self._current_reference(now)
+            voltages = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
+            applied = self._windowed(voltages)
+            torque = self.drive.torque(applied)
+        if self.before_step is not None:
+            self.before_step(now)
+        self.engine.step(torque)
+        q = np.asarray(self.engine.joint_positions(), dtype=float)
+        qd = np.asarray(self.engine.joint_velocities(), dtype=float)
+        self._qdd = (qd - self._qd) / h
+        self._q, self._qd = q.copy(), qd.copy()
+        self._u = applied
+        self.torque = np.asarray(torque, dtype=float).copy()
+        self._reference = reference
+        self._k += 1
+        self.steps += 1
+
+    def _windowed(self, voltages: FloatArray) -> FloatArray:
+        """The builtin plant's voltage clipping (supply, then speed and acceleration windows)."""
+        applied = []
+        for constants, qd, u in zip(self._step_constants, self._qd.tolist(), voltages.tolist(), strict=True):
+            speed_voltage, acceleration_t1 = constants.speed_voltage, constants.acceleration_t1
+            k, limit = constants.gain, constants.voltage_limit
+            u = min(max(u, -limit), limit) if math.isfinite(u) else 0.0
+            windowed = min(max(u, -speed_voltage), speed_voltage)
+            windowed = min(max(windowed, (qd - acceleration_t1) / k), (qd + acceleration_t1) / k)
+            self.drive_limit_events += windowed != u
+            applied.append(min(max(windowed, -limit), limit))
+        return np.array(applied)
