@@ -44,6 +44,7 @@ from uvm_correction.core.drives.actuator import (
 )
 from uvm_correction.core.program.expression import ExpressionError, compile_expression
 from uvm_correction.core.program.trajectory import ProgramTrajectory, SpeedProfile
+from uvm_correction.core.runners.world_scenario import WorldSection, WorldSectionError, world_section
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.sensor_model import (
     SensorParameterError,
@@ -144,6 +145,8 @@ class Scenario:
     orientation_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     actuator: tuple[tuple[str, tuple[float, ...]], ...] = ()
     """The ``actuator:`` section but ``voltage_limit``'s single value: (field, one value or one per joint)."""
+    world: WorldSection | None = None
+    """The ``world:`` section (:mod:`~uvm_correction.core.runners.world_scenario`); None: builtin plant."""
 
     def joint_actuators(self, joints: int) -> tuple[ActuatorParameters, ...]:
         """Each joint's motor, gear and drive (module text); ``ScenarioError`` names the key that
@@ -191,7 +194,17 @@ class Scenario:
 
 
 _SCHEMA: dict[str, set[str]] = {
-    "": {"name", "simulation", "trajectory", "vehicle_motion", "arm", "actuator", "control", "measurement"},
+    "": {
+        "name",
+        "simulation",
+        "trajectory",
+        "vehicle_motion",
+        "arm",
+        "actuator",
+        "control",
+        "measurement",
+        "world",
+    },
     "simulation": {"duration", "control_period", "torque_period"},
     "trajectory": {"gx", "gz", "y0", "speed", "ramp_time", "orientation_rpy"},
     "arm": {f.name for f in fields(ArmDescription)},
@@ -337,6 +350,10 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
     if target_mode not in TARGET_MODES:
         raise ScenarioError(f"arm.target_mode: {target_mode!r} is not one of {', '.join(TARGET_MODES)}")
     zeros = (0.0, 0.0, 0.0)
+    try:
+        world = world_section(data.get("world"))
+    except WorldSectionError as error:
+        raise ScenarioError(str(error)) from None
 
     return Scenario(
         name=str(data.get("name", "scenario")),
@@ -376,6 +393,7 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
         if "proportional_gain" in control
         else 10.0,
         measurement=measurement_model,
+        world=world,
     )
 
 

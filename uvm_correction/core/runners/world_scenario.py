@@ -1,0 +1,126 @@
+"""The scenario's ``world:`` section: run the scenario on the physics engine (docs/world.md).
+
+Keys (every one optional; unknown keys are refused, naming them)::
+
+    world:
+      engine: mujoco              # builtin (the decoupled W(s) plant, no engine) or mujoco
+      vehicle: prescribed         # prescribed (follows vehicle_motion) or free (Fossen's model)
+      drive: paper                # paper (W(s) motor + the scenario's CS) or servo (the arm's firmware)
+      servo_rate: 100.0           # [Hz] the servo's command rate (Alpha class 100, Bravo class 400)
+      servo_bandwidth: 30.0       # [rad/s] the servo's closed-loop triple pole
+      timestep: 0.001             # [s] physics step
+      integrator: rk4             # the free vehicle's (rk4 or implicitfast)
+      arm_buoyancy: 1.0           # displaced mass over mass of the arm's links
+      vehicle_model: {...}        # VehicleModel fields (core/world/config.py): mass, volume, ...
+      sea: {...}                  # SeaState fields: significant_height, peak_period, seed, depth, current ...
+      station_keeping: {...}      # StationKeeping fields: enabled, position_bandwidth, ...
+
+Lists become tuples; numbers are checked by the world's own dataclasses, whose messages name
+the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from uvm_correction.core.world.config import ENGINES, SeaState, StationKeeping, VehicleModel
+
+DRIVES = ("paper", "servo")
+KEYS = {
+    "engine",
+    "vehicle",
+    "drive",
+    "servo_rate",
+    "servo_bandwidth",
+    "timestep",
+    "integrator",
+    "arm_buoyancy",
+    "vehicle_model",
+    "sea",
+    "station_keeping",
+}
+
+
+class WorldSectionError(ValueError):
+    """A ``world:`` section that cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True)
+class WorldSection:
+    """The parsed ``world:`` section (module text)."""
+
+    engine: str = "mujoco"
+    vehicle: str = "prescribed"
+    drive: str = "paper"
+    servo_rate: float = 100.0
+    servo_bandwidth: float = 30.0
+    timestep: float = 1e-3
+    integrator: str = "rk4"
+    arm_buoyancy: float = 1.0
+    vehicle_model: VehicleModel = field(default_factory=VehicleModel)
+    sea: SeaState = field(default_factory=SeaState)
+    station_keeping: StationKeeping = field(default_factory=StationKeeping)
+
+    def with_sea(self, significant_height: float, peak_period: float) -> WorldSection:
+        """The same world in another sea state (the envelope's sweep)."""
+        sea = dataclasses.replace(self.sea, significant_height=significant_height, peak_period=peak_period)
+        return dataclasses.replace(self, sea=sea)
+
+
+def _tupled(value: object) -> object:
+    if isinstance(value, list):
+        return tuple(_tupled(v) for v in value)
+    return value
+
+
+def _dataclass_section(kind: type, data: object, key: str) -> Any:
+    if data is None:
+        return kind()
+    if not isinstance(data, Mapping):
+        raise WorldSectionError(f"world.{key}: expected a mapping, got {type(data).__name__}")
+    names = {f.name for f in dataclasses.fields(kind) if f.name != "thrusters"}
+    unknown = sorted(set(map(str, data)) - names)
+    if unknown:
+        raise WorldSectionError(
+            f"world.{key}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(names))})"
+        )
+    try:
+        return kind(**{name: _tupled(value) for name, value in data.items()})
+    except (TypeError, ValueError) as error:
+        raise WorldSectionError(f"world.{key}: {error}") from None
+
+
+def world_section(data: object) -> WorldSection | None:
+    """The section of a scenario mapping's ``world`` value (None when absent)."""
+    if data is None:
+        return None
+    if not isinstance(data, Mapping):
+        raise WorldSectionError(f"world: expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(map(str, data)) - KEYS)
+    if unknown:
+        raise WorldSectionError(f"world.{unknown[0]}: unknown key (allowed: {', '.join(sorted(KEYS))})")
+    engine = data.get("engine", "mujoco")
+    if engine not in ENGINES:
+        raise WorldSectionError(f"world.engine: {engine!r} is not one of {', '.join(ENGINES)}")
+    drive = data.get("drive", "paper")
+    if drive not in DRIVES:
+        raise WorldSectionError(f"world.drive: {drive!r} is not one of {', '.join(DRIVES)}")
+    plain = {}
+    for key in ("vehicle", "servo_rate", "servo_bandwidth", "timestep", "integrator", "arm_buoyancy"):
+        if key in data:
+            plain[key] = data[key]
+    for key in ("servo_rate", "servo_bandwidth", "timestep", "arm_buoyancy"):
+        value = plain.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise WorldSectionError(f"world.{key}: expected a number, got {value!r}")
+    return WorldSection(
+        engine=str(engine),
+        drive=str(drive),
+        vehicle_model=_dataclass_section(VehicleModel, data.get("vehicle_model"), "vehicle_model"),
+        sea=_dataclass_section(SeaState, data.get("sea"), "sea"),
+        station_keeping=_dataclass_section(StationKeeping, data.get("station_keeping"), "station_keeping"),
+        **plain,
+    )
