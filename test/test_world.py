@@ -159,3 +159,52 @@ def test_bad_step_and_state_input_is_a_clear_error() -> None:
         world.step([0.0, 0.0])
     with pytest.raises(ValueError, match="vehicle rotation"):
         world.set_vehicle_state(np.zeros(3), 2.0 * np.eye(3), np.zeros(3), np.zeros(3))
+
+
+def test_momentum_is_kept_while_the_arm_swings_the_free_vehicle() -> None:
+    """Thrusters and fluid forces off, neutral buoyancy: the combined centre of mass stays put
+    while the arm swings, and the vehicle's attitude answers the arm (the coupling is the engine's)."""
+    from uvm_correction.core.world.config import StationKeeping
+
+    world = MujocoWorld(
+        WorldConfig(
+            arm=ALPHA,
+            vehicle="free",
+            fluid_forces=False,
+            neutral_vehicle=True,
+            station_keeping=StationKeeping(enabled=False),
+        )
+    )
+    world.reset([math.pi, 0.5, -0.5, 0.0])
+
+    def centre_of_mass() -> np.ndarray:
+        import mujoco
+
+        mujoco.mj_kinematics(world.model, world.data)
+        mujoco.mj_comPos(world.model, world.data)
+        return np.array(world.data.subtree_com[world.built.vehicle_body])
+
+    start = centre_of_mass()
+    while world.time < 1.0:
+        t = world.time
+        world.step([0.05 * math.sin(3 * t), 0.08 * math.sin(2 * t), 0.03, 0.0])
+    drift = float(np.abs(centre_of_mass() - start).max())
+    _, rotation = world.vehicle_pose()
+    tilt = math.acos((float(np.trace(rotation)) - 1.0) / 2.0)
+    swing = float(np.abs(world.joint_positions() - [math.pi, 0.5, -0.5, 0.0]).max())
+    # measured 7.4e-10 m with rk4 at 1 ms (first-order integrators: 1e-5 m); target 1e-6 m
+    assert drift < 1e-6
+    assert swing > 0.5  # measured 1.2 rad at the elbow
+    assert tilt > 1e-3  # measured 0.02 rad: the arm turns the vehicle
+
+
+def test_the_free_vehicle_holds_station_in_calm_water() -> None:
+    """Station keeping on, calm water, the arm still: the vehicle stays where it starts."""
+    world = MujocoWorld(WorldConfig(arm=ALPHA, vehicle="free"))
+    world.reset([math.pi, 0.5, -0.5, 0.0])
+    while world.time < 1.0:
+        world.step(np.zeros(4))
+    position, _ = world.vehicle_pose()
+    # the thrusters' trim is preset to the weight and buoyancy at rest: measured < 1e-6 m
+    assert np.abs(position).max() < 1e-4
+    assert world.thrust_saturated_for() == 0.0

@@ -29,6 +29,7 @@ from uvm_correction.core.arm.description import ArmDescriptionError
 from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
 from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.runners.world_run import WorldFigures, simulate_on_world
 from uvm_correction.core.vehicle.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import (
@@ -152,10 +153,22 @@ def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
                 bar.n = round(100 * done / total)
                 bar.refresh()
 
-            results[label] = simulate(
-                scenario.with_changes(control_law=law), corrected=corrected, arm=arm, progress=advance
-            )
+            run = scenario.with_changes(control_law=law)
+            if scenario.world is not None and scenario.world.engine == "mujoco":
+                results[label], figures = simulate_on_world(run, corrected=corrected, arm=arm)
+                print(world_line(label, figures))
+            else:
+                results[label] = simulate(run, corrected=corrected, arm=arm, progress=advance)
     return arm, results
+
+
+def world_line(label: str, figures: WorldFigures) -> str:
+    """One run's engine figures: FK check, the vehicle's excursion and tilt, thrust saturation, speed."""
+    return (
+        f"world {label}: engine effector vs FK {figures.fk_gap_max:.2g} m; vehicle excursion "
+        f"{figures.vehicle_excursion_max * 1e3:.1f} mm, tilt {figures.vehicle_tilt_max:.4f} rad; "
+        f"thrust saturated {figures.thrust_saturated_max:.2f} s at most; {figures.real_time_factor:.1f}x real time"
+    )
 
 
 def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, output: Path) -> list[Path]:

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from uvm_correction.core.world.config import ENGINES, SeaState, StationKeeping, VehicleModel
+from uvm_correction.core.world.config import ENGINES, VEHICLE_KINDS, SeaState, StationKeeping, VehicleModel
 
 DRIVES = ("paper", "servo")
 KEYS = {
@@ -105,6 +105,9 @@ def world_section(data: object) -> WorldSection | None:
     engine = data.get("engine", "mujoco")
     if engine not in ENGINES:
         raise WorldSectionError(f"world.engine: {engine!r} is not one of {', '.join(ENGINES)}")
+    vehicle = data.get("vehicle", "prescribed")
+    if vehicle not in VEHICLE_KINDS:
+        raise WorldSectionError(f"world.vehicle: {vehicle!r} is not one of {', '.join(VEHICLE_KINDS)}")
     drive = data.get("drive", "paper")
     if drive not in DRIVES:
         raise WorldSectionError(f"world.drive: {drive!r} is not one of {', '.join(DRIVES)}")

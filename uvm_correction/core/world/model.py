@@ -163,7 +163,8 @@ def build_model(config: WorldConfig) -> BuiltModel:
     spec.option.density = config.water_density if config.fluid_forces else 0.0
     spec.option.viscosity = config.water_viscosity if config.fluid_forces else 0.0
     rk4 = config.vehicle == "free" and config.integrator == "rk4"
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4 if rk4 else mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    integrators = mujoco.mjtIntegrator
+    spec.option.integrator = integrators.mjINT_RK4 if rk4 else integrators.mjINT_IMPLICITFAST
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     mass, inertia, added, built_in = _vehicle_inertia(config)
     vehicle = spec.worldbody.add_body(name=VEHICLE)

@@ -125,8 +125,11 @@ class MujocoWorld:
         static = -self.data.qfrc_bias[BASE] + self.data.qfrc_passive[BASE]
         force_body = rotation.T @ static[:3]
         torque_body = static[3:].copy()
-        buoyancy = self.fossen.wrench(rotation, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
-        return np.asarray(-(np.concatenate([force_body, torque_body]) + buoyancy))
+        # Buoyancy, and the drag of the steady current on a vehicle holding still in it: the
+        # vehicle starts as one that has been holding station (its integrator settled).
+        still_in_current = rotation.T @ -self.sea.current
+        water = self.fossen.wrench(rotation, still_in_current, np.zeros(3), np.zeros(3), np.zeros(3))
+        return np.asarray(-(np.concatenate([force_body, torque_body]) + water))
 
     def joint_positions(self) -> FloatArray:
         return np.array(self.data.qpos[self._qpos])

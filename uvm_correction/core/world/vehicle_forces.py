@@ -96,7 +96,8 @@ class StationKeeper:
         """Hold this pose from now on, the integral preset to ``trim_wrench`` (body frame)."""
         self.set_position = np.array(position, dtype=float)
         self.set_rotation = np.array(rotation, dtype=float)
-        self.integral = np.divide(trim_wrench, self.ki, out=np.zeros(6), where=self.ki > 0.0)
+        # the integral term enters as -Ki * integral: preset so that it gives +trim at once
+        self.integral = -np.divide(trim_wrench, self.ki, out=np.zeros(6), where=self.ki > 0.0)
 
     def wrench(
         self, position: FloatArray, rotation: FloatArray, v_body: FloatArray, w_body: FloatArray
