@@ -167,7 +167,8 @@ def world_line(label: str, figures: WorldFigures) -> str:
     return (
         f"world {label}: engine effector vs FK {figures.fk_gap_max:.2g} m; vehicle excursion "
         f"{figures.vehicle_excursion_max * 1e3:.1f} mm, tilt {figures.vehicle_tilt_max:.4f} rad; "
-        f"thrust saturated {figures.thrust_saturated_max:.2f} s at most; {figures.real_time_factor:.1f}x real time"
+        f"thrust saturated {figures.thrust_saturated_max:.2f} s at most; "
+        f"{figures.real_time_factor:.1f}x real time"
     )
 
 
