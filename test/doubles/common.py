@@ -14,16 +14,21 @@ import faulthandler
 import math
 import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.signals import uninstall_signal_handlers
 from sensor_msgs.msg import JointState
 
 SYSTEM_DEFAULT_QOS = QoSProfile(depth=10)
 """Reliable, volatile, keep last 10: what rclcpp's SystemDefaultsQoS gives a controller on Fast DDS."""
+
+SPIN_PERIOD = 0.05
+"""[s] longest wait of the spin loop: how soon a stop request is seen."""
 
 UPDATE_RATE = 100.0
 """[Hz] the controller manager's rate on the Reach arms."""
@@ -94,14 +99,24 @@ def arguments(description: str, argv: Sequence[str] | None) -> tuple[argparse.Na
 def spin(node: Node) -> None:
     """Spin until SIGINT/SIGTERM, then a clean exit (code 0).
 
-    rclpy's signal handler both raises KeyboardInterrupt and shuts the context down; which of
-    the two ends ``spin`` first is a race, so both count as the stop. SIGUSR1 prints the
-    threads' stacks (what graph_run sends before killing a process that did not stop)."""
+    rclpy's own signal handler shuts the context down from the signal, while the spin loop may
+    be building a wait set on it (an RCLError, exit code 1). As the package's nodes do
+    (:func:`uvm_correction.ros.runtime.run_nodes`), the signal here only sets a flag that the
+    loop sees between callbacks. SIGUSR1 prints the threads' stacks (what graph_run sends
+    before killing a process that did not stop)."""
+    uninstall_signal_handlers()
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD)
+    except ExternalShutdownException:
         pass
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
