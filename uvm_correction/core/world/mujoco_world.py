@@ -56,6 +56,17 @@ def _rotation(name: str, value: ArrayLike) -> FloatArray:
     return rotation
 
 
+class _Views:
+    """The engine's arrays the step touches, looked up once (each attribute access makes a new view)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicle: int) -> None:
+        self.qpos: FloatArray = data.qpos
+        self.qvel: FloatArray = data.qvel
+        self.qfrc_applied: FloatArray = data.qfrc_applied
+        self.xfrc_vehicle: FloatArray = data.xfrc_applied[vehicle]
+        self.wind: FloatArray = model.opt.wind
+
+
 class MujocoWorld:
     """One world of :class:`WorldConfig` (see the module text); :meth:`reset` before stepping."""
 
@@ -71,6 +82,7 @@ class MujocoWorld:
         self._vehicle = self.built.vehicle_body
         self._tip = self.built.tip_body
         self.free = config.vehicle == "free"
+        self._keeping = config.station_keeping.enabled
         self.sea = Sea(config.sea, config.gravity)
         vehicle = config.vehicle_model
         residual = self.built.translational_added_mass - self.built.built_in_added_mass
@@ -85,6 +97,9 @@ class MujocoWorld:
         self.thrusters = ThrusterSet(vehicle)
         self.keeper = StationKeeper(config.station_keeping, vehicle, config.timestep)
         self._fresh = False
+        self._rotation_flat = np.zeros(9)
+        self._rate = 1.0 / config.timestep
+        self._views = _Views(self.model, self.data, self._vehicle)
         self._acceleration_world = np.zeros(3)
         self._prescribed: tuple[FloatArray, ...] | None = None
         self._last_set: tuple[float, FloatArray, FloatArray] | None = None
@@ -233,23 +248,27 @@ class MujocoWorld:
         """Advance one timestep with ``joint_torque`` [N m] (or N for a prismatic joint) on the joints."""
         tau = _vector("joint_torque", joint_torque, self.dof)
         data = self.data
-        position, rotation = self.vehicle_pose()
-        v_world = np.array(data.qvel[0:3])
-        water, water_acceleration = self.sea.water_motion(position, self.time)
+        qpos, qvel = self._views.qpos, self._views.qvel
+        position = qpos[0:3].copy()
+        mujoco.mju_quat2Mat(self._rotation_flat, qpos[3:7])
+        rotation = self._rotation_flat.reshape(3, 3).copy()
+        v_world = qvel[0:3].copy()
+        water, water_acceleration = self.sea.water_motion(position, data.time)
         self.water_velocity = water
-        self.model.opt.wind[:] = water
-        data.qfrc_applied[:] = 0.0
-        data.qfrc_applied[self._dof] = tau
-        data.xfrc_applied[self._vehicle] = 0.0
+        self._views.wind[:] = water
+        applied = self._views.qfrc_applied
+        applied[:] = 0.0
+        applied[self._dof] = tau
         if self.free:
             self._vehicle_wrench(position, rotation, v_world, water, water_acceleration)
             mujoco.mj_step(self.model, data)
         else:
+            self._views.xfrc_vehicle[:] = 0.0
             self._place_vehicle()
             mujoco.mj_step1(self.model, data)
             self._prescribe_base_acceleration()
             mujoco.mj_step2(self.model, data)
-        self._acceleration_world = (np.array(data.qvel[0:3]) - v_world) / self.config.timestep
+        self._acceleration_world = (qvel[0:3] - v_world) * self._rate
         self._fresh = False
 
     def _vehicle_wrench(
@@ -260,20 +279,22 @@ class MujocoWorld:
         water: FloatArray,
         water_acceleration: FloatArray,
     ) -> None:
-        w_body = np.array(self.data.qvel[3:6])
-        v_relative = rotation.T @ (v_world - water)
-        a_relative = rotation.T @ (self._acceleration_world - water_acceleration)
-        wrench = self.fossen.wrench(rotation, v_relative, w_body, a_relative, rotation.T @ water_acceleration)
-        if self.config.station_keeping.enabled:
-            wanted = self.keeper.wrench(position, rotation, rotation.T @ v_world, w_body)
+        w_body = self._views.qvel[3:6].copy()
+        to_body = rotation.T
+        v_relative = to_body @ (v_world - water)
+        a_relative = to_body @ (self._acceleration_world - water_acceleration)
+        wrench = self.fossen.wrench(rotation, v_relative, w_body, a_relative, to_body @ water_acceleration)
+        if self._keeping:
+            wanted = self.keeper.wrench(position, rotation, to_body @ v_world, w_body)
             thrust, clipped = self.thrusters.apply(wanted)
             wrench = wrench + thrust
             if clipped and self._saturated_since is None:
                 self._saturated_since = self.time
             elif not clipped:
                 self._saturated_since = None
-        self.data.xfrc_applied[self._vehicle, 0:3] = rotation @ wrench[:3]
-        self.data.xfrc_applied[self._vehicle, 3:6] = rotation @ wrench[3:]
+        applied = self._views.xfrc_vehicle
+        applied[0:3] = rotation @ wrench[:3]
+        applied[3:6] = rotation @ wrench[3:]
 
     def _prescribe_base_acceleration(self) -> None:
         """Set the free joint's generalised force so that its acceleration is the prescribed one.

@@ -69,6 +69,8 @@ class Sea:
         self.wavenumber = self.omega**2 / gravity if gravity > 0.0 else np.zeros(count)
         self.phase = np.random.default_rng(state.seed).uniform(0.0, 2.0 * math.pi, count)
         self.direction = np.array([math.cos(state.heading), math.sin(state.heading)])
+        speed = self.amplitude * self.omega
+        self._speeds = np.stack((speed, speed, speed * self.omega, speed * self.omega))
 
     def significant_height(self) -> float:
         """Hs of the components as drawn: ``4 sqrt(variance of the elevation)``."""
@@ -79,12 +81,13 @@ class Sea:
         if self.calm:
             return self.current.copy(), np.zeros(3)
         depth = max(self.surface_z - float(point[2]), 0.0)
-        along = float(self.direction @ point[:2])
+        along = self.direction[0] * float(point[0]) + self.direction[1] * float(point[1])
         theta = self.omega * time - self.wavenumber * along + self.phase
-        speed = self.amplitude * self.omega * np.exp(-self.wavenumber * depth)
+        decay = np.exp(-self.wavenumber * depth)
         cos, sin = np.cos(theta), np.sin(theta)
-        horizontal, vertical = float(speed @ cos), float(speed @ sin)
-        d_horizontal, d_vertical = float(-(speed * self.omega) @ sin), float((speed * self.omega) @ cos)
-        velocity = self.current + np.array([*(horizontal * self.direction), vertical])
-        acceleration = np.array([*(d_horizontal * self.direction), d_vertical])
+        # [sum u cos, sum u sin, sum u w sin, sum u w cos] in one product (u = a w exp(-k d))
+        horizontal, vertical, d_h, d_v = (self._speeds * np.stack((cos, sin, sin, cos))) @ decay
+        e = self.direction
+        velocity = self.current + np.array([horizontal * e[0], horizontal * e[1], vertical])
+        acceleration = np.array([-d_h * e[0], -d_h * e[1], d_v])
         return velocity, acceleration

@@ -20,6 +20,8 @@ Everything here is in the body frame ``X*Y*Z*`` unless a name says ``world``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -38,15 +40,15 @@ def cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def rotation_log(rotation: FloatArray) -> FloatArray:
-    """The rotation vector (axis times angle) of ``rotation``."""
-    cosine = float(np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0))
-    angle = float(np.arccos(cosine))
+    """The rotation vector (axis times angle) of ``rotation`` (angles below pi)."""
+    cosine = min(1.0, max(-1.0, 0.5 * (rotation[0, 0] + rotation[1, 1] + rotation[2, 2] - 1.0)))
+    angle = math.acos(cosine)
     vee = np.array(
         [rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]]
     )
     if angle < 1e-9:
         return 0.5 * vee
-    return angle / (2.0 * np.sin(angle)) * vee
+    return (angle / (2.0 * math.sin(angle))) * vee
 
 
 class ThrusterSet:
@@ -71,7 +73,7 @@ class ThrusterSet:
         thrust = self.allocation @ wanted
         clipped = np.minimum(np.maximum(thrust, self.lower), self.upper)
         self.thrust = clipped
-        return self.matrix @ clipped, bool(np.any(clipped != thrust))
+        return self.matrix @ clipped, not np.array_equal(clipped, thrust)
 
 
 class StationKeeper:
@@ -143,7 +145,7 @@ class FossenTerms:
         a_water_body: FloatArray,
     ) -> FloatArray:
         """Damping, the residual added mass, the water's acceleration force and buoyancy (body frame)."""
-        twist = np.concatenate([v_relative, w_body])
+        twist = np.concatenate((v_relative, w_body))
         out = -(self.linear + self.quadratic * np.abs(twist)) * twist
         out[:3] += -self.residual * a_relative + self.water_inertia * a_water_body
         up_body = rotation.T @ np.array([0.0, 0.0, self.buoyancy])
