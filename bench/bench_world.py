@@ -58,7 +58,7 @@ def main() -> None:
         verdict = "met" if rate >= TARGET else "not met"
         print(f"free world, 1 ms, servo torques: {rate:6.1f}x real time ({verdict}, target {TARGET:.0f}x)")
         scenario = load_scenario(SCENARIO).with_changes(duration=3.0)
-        result, figures = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
+        _, figures = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
         print(f"whole offline loop (IK, servo, world), 4 s run: {figures.real_time_factor:6.1f}x real time")
         print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 

@@ -1,4 +1,4 @@
-"""The sea (core/world/sea.py): the drawn spectrum's Hs, the Airy decay with depth, acceleration = d(velocity)/dt."""
+"""The sea (core/world/sea.py): the drawn Hs, the Airy decay with depth, acceleration = d(velocity)/dt."""
 
 from __future__ import annotations
 

@@ -10,6 +10,8 @@ chosen). Prints a table, writes ``--json`` (a list, one object per cell: ``ampli
     envelope --amplitude-scales 0.5,1,2,4 --frequency-scales 0.5,1,2 --tolerance 0.001 --json env.json
     envelope --scenario config/alpha5_scenario.yaml --workers 2 --output results/envelope
     envelope --sea jonswap --significant-motion 0.14 --significant-angle 0.15 --peak-period 3.1
+    envelope --scenario config/bluerov2_heavy_alpha5_sea_scenario.yaml --significant-heights 0,0.2,0.5
+                                                  # a free vehicle on the engine: sea states Hs x Tp
     envelope --engine dask                        # the same cells on a local Dask cluster
     envelope --engine dask --dask-address tcp://scheduler:8786   # on an existing cluster
 """
@@ -27,6 +29,7 @@ from tqdm import tqdm
 from uvm_correction.core.arm.description import ArmDescriptionError
 from uvm_correction.core.runners.envelope import ENGINES, CellResult, default_workers, jonswap_motion, sweep
 from uvm_correction.core.runners.scenario import Scenario, ScenarioError
+from uvm_correction.core.runners.world_envelope import SeaCell, sea_sweep
 from uvm_correction.tools import offline_sim
 
 
@@ -37,6 +40,16 @@ def _scales(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
     if not values or any(not (v > 0.0 and v < float("inf")) for v in values):
         raise argparse.ArgumentTypeError(f"expected numbers > 0, got {text!r}")
+    return values
+
+
+def _levels(text: str) -> list[float]:
+    try:
+        values = [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not values or any(not (v >= 0.0 and v < float("inf")) for v in values):
+        raise argparse.ArgumentTypeError(f"expected numbers >= 0, got {text!r}")
     return values
 
 
@@ -71,6 +84,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--peak-period", type=float, default=3.1, help="[s] jonswap: spectral peak")
     parser.add_argument("--gamma", type=float, default=3.3, help="jonswap: peak enhancement")
     parser.add_argument("--sea-seed", type=int, default=1, help="jonswap: the phases' seed")
+    parser.add_argument(
+        "--significant-heights",
+        type=_levels,
+        default=[0.0, 0.2, 0.5],
+        help="[m] free vehicle on the engine: the sea states' Hs, e.g. 0,0.2,0.5",
+    )
+    parser.add_argument(
+        "--peak-periods", type=_scales, default=[3.0, 5.0, 8.0], help="[s] free vehicle: the sea states' Tp"
+    )
     parser.add_argument("--json", type=Path, default=None, help="write the cells to this file")
     parser.add_argument(
         "--output", type=Path, default=Path("results/envelope"), help="folder for the heat map"
@@ -157,6 +179,42 @@ def plot_heat_map(cells: list[CellResult], tolerance: float, path: Path, title: 
     return path
 
 
+def format_sea_table(cells: list[SeaCell], tolerance: float) -> str:
+    """The sea-state cells as a markdown table."""
+    lines = [
+        f"| Hs [m] | Tp [s] | eps_max [mm] | eps_rms [mm] | holds ({tolerance * 1e3:g} mm) | binding limit "
+        "| vehicle excursion [mm] | tilt [rad] | thrust saturated [s] |",
+        "|---:|---:|---:|---:|:---:|---|---:|---:|---:|",
+    ]
+    for c in cells:
+        lines.append(
+            f"| {c.significant_height_m:g} | {c.peak_period_s:g} | {c.eps_max_m * 1e3:.4f} "
+            f"| {c.eps_rms_m * 1e3:.4f} | {'yes' if c.holds else 'no'} | {c.binding_limit} "
+            f"| {c.vehicle_excursion_m * 1e3:.1f} | {c.vehicle_tilt_rad:.4f} | {c.thrust_saturated_s:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def sea_main(args: argparse.Namespace, scenario: Scenario, workers: int) -> int:
+    """The envelope of a free vehicle on the engine: sea states instead of scale factors."""
+    started = time.perf_counter()
+    try:
+        cells = sea_sweep(
+            scenario, args.significant_heights, args.peak_periods, args.tolerance, workers=workers
+        )
+    except (ScenarioError, ArmDescriptionError, ValueError) as error:
+        print(f"envelope: {error}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - started
+    print(format_sea_table(cells, args.tolerance))
+    print(f"\n{len(cells)} sea states of scenario {scenario.name!r} in {wall:.1f} s on {workers} worker(s)")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps([c.record() for c in cells], indent=2) + "\n", encoding="utf-8")
+        print(f"cells: {args.json}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if not (args.tolerance > 0.0 and args.tolerance < float("inf")):
@@ -169,6 +227,12 @@ def main(argv: list[str] | None = None) -> int:
     total = len(args.amplitude_scales) * len(args.frequency_scales)
     try:
         scenario = scenario_for(args)
+        if (
+            scenario.world is not None
+            and scenario.world.engine == "mujoco"
+            and scenario.world.vehicle == "free"
+        ):
+            return sea_main(args, scenario, workers)
         with tqdm(total=total, desc="cells", unit="cell", disable=args.quiet, file=sys.stderr) as bar:
 
             def advance(done: int, _total: int) -> None:

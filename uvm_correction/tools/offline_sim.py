@@ -45,6 +45,19 @@ RUNS = (
     ("corrected, proportional CS", True, "proportional"),
     ("uncorrected, proportional CS", False, "proportional"),
 )
+SERVO_RUNS = (
+    ("corrected, servo drive", True, "feedforward"),
+    ("uncorrected, servo drive", False, "feedforward"),
+)
+"""A scenario on the engine with the arm's firmware servo: no host CS to compare, two runs."""
+
+
+def runs_for(scenario: Scenario) -> tuple[tuple[str, bool, str], ...]:
+    """The runs of ``scenario``: (label, corrected, control law), corrected first in each pair."""
+    world = scenario.world
+    if world is not None and world.engine == "mujoco" and world.drive == "servo":
+        return SERVO_RUNS
+    return RUNS
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -146,7 +159,7 @@ def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
     for warning in arm.warnings:
         print(f"offline_sim: warning: {warning}", file=sys.stderr)
     results: dict[str, RunResult] = {}
-    for label, corrected, law in RUNS:
+    for label, corrected, law in runs_for(scenario):
         with tqdm(total=100, desc=label, unit="%", disable=args.quiet, leave=False, file=sys.stderr) as bar:
 
             def advance(done: int, total: int, bar: tqdm = bar) -> None:
@@ -225,8 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         for label, r in results.items()
     ]
-    labels = [label for label, _, _ in RUNS]
-    print(format_table(rows, [(labels[1], labels[0]), (labels[3], labels[2])]))
+    labels = list(results)
+    print(format_table(rows, [(labels[i + 1], labels[i]) for i in range(0, len(labels), 2)]))
     print("\n" + "\n".join(rate_lines(arm, results)))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

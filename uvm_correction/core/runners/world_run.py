@@ -63,6 +63,10 @@ class WorldFigures:
     """[s] longest time some thruster stayed at its limit."""
     real_time_factor: float
     """Simulated time over wall time."""
+    ik_miss_max: float = 0.0
+    """[m] largest distance the IK left to the target over the window (free vehicle; 0 prescribed)."""
+    drive_limited_ticks: int = 0
+    """Ticks in the window at which the drive clipped (servo torque or the CS's voltage)."""
 
 
 def world_config(scenario: Scenario, section: WorldSection, drive: JointDrive) -> WorldConfig:
@@ -140,7 +144,7 @@ def simulate_on_world(
     true_position, true_rotation = np.empty((count, 3)), np.empty((count, 3, 3))
     used_position, used_rotation = np.empty((count, 3)), np.empty((count, 3, 3))
     torques = np.empty((count, n))
-    fk_gap, saturated_for, saturated_ticks = 0.0, 0.0, 0
+    fk_gap, saturated_for, saturated_ticks, ik_miss = 0.0, 0.0, 0, 0.0
     q_previous = q_start
     for k in range(count):
         t = float(times[k])
@@ -175,7 +179,9 @@ def simulate_on_world(
             target_body[k] = (
                 correct(goal[None, :], measured_p[None, :], measured_r[None, :, :])[0] if corrected else goal
             )
-            q_target = arm.inverse_nearest(target_body[k], q_previous)[0]
+            q_target, miss = arm.inverse_nearest(target_body[k], q_previous)
+            if t >= 0.0:
+                ik_miss = max(ik_miss, miss)
             q_previous = q_target
         p_now, r_now = world.vehicle_pose()
         true_position[k], true_rotation[k] = p_now, r_now
@@ -185,12 +191,12 @@ def simulate_on_world(
         fk_gap = max(fk_gap, world.fk_gap(arm))
         if servo is not None:
             tau = servo.torque(t, q, qd, q_target)
-            saturated_ticks += bool(np.any(servo.saturated))
+            saturated_ticks += t >= 0.0 and bool(np.any(servo.saturated))
         else:
             estimator.add(t, q_target)
             reference: Reference = estimator.reference(t)
             u = np.asarray(controller.voltage(reference, q, qd), dtype=float)
-            saturated_ticks += bool(np.any(controller.saturated))
+            saturated_ticks += t >= 0.0 and bool(np.any(controller.saturated))
             voltages[k] = u
             tau = motor.torque(u)
         torques[k] = tau
@@ -241,5 +247,7 @@ def simulate_on_world(
         vehicle_tilt_max=tilt,
         thrust_saturated_max=saturated_for,
         real_time_factor=float(times[-1] - times[0]) / wall,
+        ik_miss_max=ik_miss,
+        drive_limited_ticks=saturated_ticks,
     )
     return result, figures
