@@ -53,16 +53,27 @@ class WorldSection:
     """The parsed ``world:`` section (module text)."""
 
     engine: str = "mujoco"
+    """``builtin`` (the decoupled W(s) plant, no engine) or ``mujoco``."""
     vehicle: str = "prescribed"
+    """``prescribed`` (follows ``vehicle_motion``) or ``free`` (Fossen's model in the sea)."""
     drive: str = "paper"
+    """``paper`` (W(s) motor as joint torque with the scenario's CS) or ``servo`` (the arm's firmware)."""
     servo_rate: float = 100.0
+    """[Hz] the servo's command rate (Alpha class 100, Bravo class 400)."""
     servo_bandwidth: float = 30.0
+    """[rad/s] the servo's closed-loop triple pole."""
     timestep: float = 1e-3
+    """[s] physics step; must equal ``simulation.control_period``."""
     integrator: str = "rk4"
+    """The free vehicle's integrator: ``rk4`` or ``implicitfast``."""
     arm_buoyancy: float = 1.0
+    """Displaced mass over mass of every arm link (1: neutrally buoyant)."""
     vehicle_model: VehicleModel = field(default_factory=VehicleModel)
+    """The vehicle (keys: the ``world.vehicle_model`` table)."""
     sea: SeaState = field(default_factory=SeaState)
+    """The current and the waves (keys: the ``world.sea`` table)."""
     station_keeping: StationKeeping = field(default_factory=StationKeeping)
+    """The station-keeping controller (keys: the ``world.station_keeping`` table)."""
 
     def with_sea(self, significant_height: float, peak_period: float) -> WorldSection:
         """The same world in another sea state (the envelope's sweep)."""

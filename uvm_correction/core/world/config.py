@@ -203,6 +203,7 @@ class StationKeeping:
     """
 
     enabled: bool = True
+    """Thrusters on, holding the set pose (false: no thrust at all)."""
     position_bandwidth: float = 1.0
     """[rad/s] surge, sway, heave: a DVL-fed position loop (ArduSub's position hold is of this order)."""
     attitude_bandwidth: float = 4.0
