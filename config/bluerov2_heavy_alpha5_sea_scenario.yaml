@@ -50,9 +50,9 @@ control:
 measurement:              # the navigation system and gyros (uvm_correction/core/vehicle/sensor_model.py)
   preset: paper           # config/sensors/paper.yaml: 50 Hz fixes, 100 Hz IMU, no noise, no delay;
                           # the keys below override the preset's values
-  estimator: false        # a free vehicle: the correction reads the engine's pose (perfect sensors; noise below)
-                          # the sensor model; false: the motion sampled `latency` late at every tick,
-                          # plus white noise (position_noise per axis, attitude_noise per angle)
+  estimator: false        # false: the engine's pose at each tick, plus white noise (position_noise per axis,
+                          # attitude_noise per angle); `offline_sim --sensors dvl_ins` runs the sensor model
+                          # and the estimator on the engine's vehicle (core/runners/online_sensors.py)
   position_noise: 0.0     # [m] standard deviation per axis (paper: accurate to 0.01 m)
   attitude_noise: 0.0     # [rad] standard deviation per angle (estimator: per body axis)
   latency: 0.0            # [s] age of the measurements used by the correction

@@ -29,20 +29,23 @@ from numpy.typing import NDArray
 
 from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.correction.transform import correct
-from uvm_correction.core.drives.control import Reference, ReferenceEstimator
+from uvm_correction.core.drives.control import Controller, Reference, ReferenceEstimator
 from uvm_correction.core.drives.engine_plant import PaperMotorDrive
 from uvm_correction.core.drives.servo import JointServo, ServoLimits, ServoParameters, arm_joint_inertia
 from uvm_correction.core.rotation import rotation_matrix
 from uvm_correction.core.runners.metrics import point_deviation
+from uvm_correction.core.runners.online_sensors import OnlineSensors
 from uvm_correction.core.runners.scenario import Scenario, measurement_rng
 from uvm_correction.core.runners.simulator import (
     LEAD_IN,
+    WARM_UP,
     RunResult,
     VehicleTrack,
     _inputs,
     make_controller,
 )
 from uvm_correction.core.runners.world_scenario import WorldSection
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S
 from uvm_correction.core.world.config import JointDrive, WorldConfig
 from uvm_correction.core.world.mujoco_world import MujocoWorld
 
@@ -86,6 +89,49 @@ def world_config(scenario: Scenario, section: WorldSection, drive: JointDrive) -
 
 def _angle(rotation: FloatArray) -> float:
     return float(math.acos(max(-1.0, min(1.0, (float(np.trace(rotation)) - 1.0) / 2.0))))
+
+
+def _sensed(sensors: OnlineSensors, t: float, world: MujocoWorld) -> tuple[FloatArray, FloatArray]:
+    """Measure the engine's vehicle at ``t``; the estimator's pose at ``t``."""
+    tick_ns = round(t * NS_PER_S)
+    position, rotation = world.vehicle_pose()
+    _, rate = world.vehicle_twist()
+    sensors.measure(tick_ns, position, rotation, rate, world.vehicle_specific_force_body())
+    pose = sensors.pose(tick_ns)
+    if pose is None:
+        raise RuntimeError(f"the estimator has no state at t = {t:.3f} s (too few samples)")
+    return pose
+
+
+def _warm_up(
+    world: MujocoWorld,
+    sensors: OnlineSensors,
+    start: float,
+    q_hold: FloatArray,
+    servo: JointServo | None,
+    controller: Controller,
+    motor: PaperMotorDrive,
+    period: float,
+) -> None:
+    """``WARM_UP`` seconds before ``start``: the arm holding ``q_hold``, the sensors and the
+    estimator running on the engine's vehicle (as the prescribed path's sensors run from then)."""
+    ticks = round(WARM_UP / period)
+    estimator = ReferenceEstimator(joints=len(q_hold))
+    for i in range(ticks):
+        t = start - (ticks - i) * period
+        tick_ns = round(t * NS_PER_S)
+        position, rotation = world.vehicle_pose()
+        _, rate = world.vehicle_twist()
+        sensors.measure(tick_ns, position, rotation, rate, world.vehicle_specific_force_body())
+        sensors.pose(tick_ns)
+        q, qd = world.joint_positions(), world.joint_velocities()
+        if servo is not None:
+            tau = servo.torque(t, q, qd, q_hold)
+        else:
+            estimator.add(t, q_hold)
+            u = np.asarray(controller.voltage(estimator.reference(t), q, qd), dtype=np.float64)
+            tau = motor.torque(u)
+        world.step(tau)
 
 
 def simulate_on_world(
@@ -146,6 +192,10 @@ def simulate_on_world(
     torques = np.empty((count, n))
     fk_gap, saturated_for, saturated_ticks, ik_miss = 0.0, 0.0, 0, 0.0
     q_previous = q_start
+    sensors = None
+    if free and noise.estimator:
+        sensors = OnlineSensors(noise.sensor_parameters(), world.config.gravity, noise.blend_time)
+        _warm_up(world, sensors, float(times[0]), q_start, servo, controller, motor, period)
     for k in range(count):
         t = float(times[k])
         if prescribed is not None:
@@ -169,9 +219,11 @@ def simulate_on_world(
         else:
             pc, rotation = world.vehicle_pose()
             measured_p, measured_r = pc, rotation
-            if noise.position_noise > 0.0:
+            if sensors is not None:
+                measured_p, measured_r = _sensed(sensors, t, world)
+            elif noise.position_noise > 0.0:
                 measured_p = pc + rng.normal(0.0, noise.position_noise, 3)
-            if noise.attitude_noise > 0.0:
+            if sensors is None and noise.attitude_noise > 0.0:
                 a = rng.normal(0.0, noise.attitude_noise, 3)
                 measured_r = rotation @ rotation_matrix(a[0], a[1], a[2])
             used_position[k], used_rotation[k] = measured_p, measured_r
