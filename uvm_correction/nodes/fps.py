@@ -36,20 +36,36 @@ see it whenever they start. Each stamp is
 the node clock's time of the timer event; if the clock goes back (a restarted
 simulation), the integration restarts from y0 at t = 0. A ``start_time`` far
 in the past is caught up at the first tick (RK4 from t = 0), which takes time.
+
+Teleoperation (``source`` teleop, runtime): P(t) is the pilot's instead of the program's.
+``fps/twist`` (geometry_msgs/TwistStamped, MoveIt Servo's conventions: ``header.frame_id``
+is ``world_frame``, ``body_frame`` or ``tool_frame``) is integrated into a world-fixed
+target within speed, acceleration and workspace limits
+(:mod:`uvm_correction.core.program.teleop`, :mod:`uvm_correction.ros.teleop_source`);
+body and tool twists are turned into the world with the vehicle's attitude of the moment
+(``nav/pose`` + ``gyro/imu``). Teleoperation engages at the program's t = 0 (before it the
+first point is held, as for the program), on a switch of ``source`` to teleop, and on
+``fps/teleop_engage`` (``std_srvs/Trigger``, which also switches ``source``): each time at
+the effector's world pose (``ipk/effector_pose`` and the vehicle's pose at its stamp), so
+the arm does not jump. A switch back to ``program`` hands the target over to the path point
+with a smoothstep blend within ``max_linear_speed`` and ``max_linear_acceleration``.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from uvm_correction.core.arm.description import quaternion_from_rpy
 from uvm_correction.core.program.expression import ExpressionError, compile_expression
+from uvm_correction.core.program.teleop import Blend, Vector3
 from uvm_correction.core.program.trajectory import (
     DEFAULT_MAX_STEP,
     PAPER_GX,
@@ -58,7 +74,9 @@ from uvm_correction.core.program.trajectory import (
     SpeedProfile,
     TrajectoryIntegrator,
 )
-from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg, time_origin_ns
+from uvm_correction.core.rotation import Quaternion4
+from uvm_correction.core.vehicle.stamp_check import FaultLog
+from uvm_correction.ros.conversions import NS_PER_S, pose_to_msg, time_origin_ns, worse_level
 from uvm_correction.ros.params import (
     ParameterError,
     ParameterSpec,
@@ -69,7 +87,13 @@ from uvm_correction.ros.params import (
 from uvm_correction.ros.qos import LATCHED_QOS, SENSOR_QOS
 from uvm_correction.ros.readiness import PROGRAM_START_TOPIC, READY_HOLD, ReadinessWatcher
 from uvm_correction.ros.runtime import node_main
-from uvm_correction.ros.status import StatusReporter, log_published_at_shutdown
+from uvm_correction.ros.status import REJECTED, StatusReporter, log_published_at_shutdown
+from uvm_correction.ros.teleop_source import PARAMETERS as TELEOP_PARAMETERS
+from uvm_correction.ros.teleop_source import THROTTLE_S, TeleopSource
+
+SOURCES = ("program", "teleop")
+FAULT_WINDOW = 1.0
+"""[s] the status stays at least WARN this long after a refused twist."""
 
 PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec.world_frame("frame id of fps/target"),
@@ -130,6 +154,14 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         "orientation_rpy",
         "[rad] the tool's fixed world orientation (pose mode), roll-pitch-yaw about fixed axes",
     ),
+    ParameterSpec(
+        "source",
+        "program",
+        "where P(t) comes from: program (the path gx, gz) or teleop (fps/twist integrated from the "
+        "effector's world pose); may be changed at runtime",
+        choices=SOURCES,
+    ),
+    *TELEOP_PARAMETERS,
 )
 
 
@@ -154,7 +186,7 @@ class Fps(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("fps", **node_kwargs)
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, PARAMETERS, on_change=self._on_parameters)
         self.trajectory = trajectory_from_parameters(p)
         self.world_frame = p.str("world_frame")
         rpy = p.floats("orientation_rpy")
@@ -182,6 +214,23 @@ class Fps(Node):
         self._last_t: float | None = None
         self._last_y = self.trajectory.y0
         self._publisher = self.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
+        self.source = p.str("source")
+        self.faults = FaultLog(self.get_logger().warning, throttle=THROTTLE_S)
+        self.teleop = TeleopSource(self, p, self.world_frame, self.faults)
+        self._engage_pending = False
+        self._engage_since_ns: int | None = None
+        self._blend: Blend | None = None
+        self._blend_pending = False
+        self._last_position: Vector3 = (
+            float(self._start_point[0]),
+            float(self._start_point[1]),
+            float(self._start_point[2]),
+        )
+        qx, qy, qz, qw = (float(v) for v in self.orientation)
+        self._last_orientation: Quaternion4 = (qx, qy, qz, qw)
+        if self.source == "teleop":
+            self.teleop.subscribe()
+        self.create_service(Trigger, "fps/teleop_engage", self._on_teleop_engage)
         self.status = StatusReporter(self, self._status_values)
         rate = p.float("rate")
         self.create_timer(1.0 / rate, self._on_timer)
@@ -189,6 +238,43 @@ class Fps(Node):
             f"publishing {self._publisher.topic_name} at {rate:g} Hz: x = {self.trajectory.gx.text}, "
             f"z = {self.trajectory.gz.text}, y0 = {self.trajectory.y0:g} m, speed {p['speed']} m/s"
         )
+
+    def _on_parameters(self, changed: ParameterValues) -> None:
+        self.teleop.set_parameters(changed)
+        if "source" in changed and changed.str("source") != self.source:
+            self._switch(changed.str("source"))
+
+    def _switch(self, source: str) -> None:
+        """Change the source at the next tick: teleop engages at the effector, program blends in."""
+        self.source = source
+        if source == "teleop":
+            self.teleop.subscribe()
+            self._engage_pending = True
+            self._blend = None
+        else:
+            self.teleop.release()
+            self._blend = None
+            self._engage_pending = False
+            self._blend_pending = True
+        self.get_logger().info(f"source: {source}")
+
+    def _on_teleop_engage(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """``fps/teleop_engage``: teleoperate from where the effector is now (switching ``source``)."""
+        if self.time_origin_ns is None:
+            response.success = False
+            response.message = "the program has not started (t = 0 not set): teleop engages at t = 0"
+            return response
+        if self.source != "teleop":
+            self.set_parameters([Parameter("source", value="teleop")])
+        self._engage_pending = True
+        found = self.teleop.effector_world()
+        response.success = True
+        response.message = (
+            f"engaging at the last target: {found}"
+            if isinstance(found, str)
+            else "engaging at the effector ({:.4f}, {:.4f}, {:.4f}) m".format(*found[0])
+        )
+        return response
 
     def scenario_time(self, stamp_ns: int) -> float:
         """t [s] of a stamp (requires a time origin)."""
@@ -258,9 +344,30 @@ class Fps(Node):
             else:
                 self._wait_for_chain(now)
         t = None if self.time_origin_ns is None else self.scenario_time(now)
+        orientation = self.orientation
+        level = DiagnosticStatus.OK
         if t is None or t < 0.0:
             position = self._start_point
             message = "holding the first point until t = 0"
+        elif self.source == "teleop":
+            if self.teleop.target is None or self._engage_pending:
+                if self._engage_since_ns is None:
+                    self._engage_since_ns = now
+                if self.teleop.engage(
+                    now, self._last_position, self._last_orientation, self._engage_since_ns
+                ):
+                    self._engage_pending, self._engage_since_ns = False, None
+            if self.teleop.target is None or self._engage_pending:  # waiting for the effector's pose
+                position, orientation = np.array(self._last_position), np.array(self._last_orientation)
+            else:
+                try:
+                    teleop_position, teleop_orientation = self.teleop.step(now)
+                except ValueError as exc:
+                    self.get_logger().error(f"fps/target not published: {exc}", throttle_duration_sec=1.0)
+                    self.status.update(DiagnosticStatus.ERROR, str(exc))
+                    return
+                position, orientation = np.array(teleop_position), np.array(teleop_orientation)
+            level, message = self._teleop_state()
         else:
             if t < self._integrator.time:
                 back_from = self._integrator.time
@@ -270,8 +377,9 @@ class Fps(Node):
                 self._integrator = TrajectoryIntegrator(self.trajectory, 0.0, self._max_step)
             self._last_y, position, _, _ = self._integrator.advance_to(t)
             message = "publishing"
+            position = self._blended(t, position)
         try:
-            msg = pose_to_msg(now, self.world_frame, position, self.orientation)
+            msg = pose_to_msg(now, self.world_frame, position, orientation)
         except ValueError as exc:
             self.get_logger().error(f"fps/target not published at t = {t}: {exc}", throttle_duration_sec=1.0)
             self.status.update(DiagnosticStatus.ERROR, f"path point not finite at t = {t}")
@@ -279,8 +387,37 @@ class Fps(Node):
         self._publisher.publish(msg)
         self.published += 1
         self._last_t = t
+        self._last_position = (float(position[0]), float(position[1]), float(position[2]))
+        qx, qy, qz, qw = (float(v) for v in orientation)
+        self._last_orientation = (qx, qy, qz, qw)
         if self.time_origin_ns is not None:
-            self.status.update(DiagnosticStatus.OK, message)
+            self.status.update(level, message)
+
+    def _blended(self, t: float, point: np.ndarray) -> np.ndarray:
+        """The program point, reached from the teleop target by a blend after a switch to program."""
+        path = (float(point[0]), float(point[1]), float(point[2]))
+        if self._blend_pending:
+            self._blend_pending = False
+            distance = sum((a - b) ** 2 for a, b in zip(path, self._last_position, strict=True)) ** 0.5
+            limits = self.teleop.limits
+            self._blend = Blend.for_distance(
+                self._last_position, distance, t, limits.max_linear_speed, limits.max_linear_acceleration
+            )
+            self.get_logger().info(f"back to the program: {distance:.4f} m in {self._blend.duration:.2f} s")
+        if self._blend is None:
+            return point
+        if self._blend.done(t):
+            self._blend = None
+            return point
+        return np.array(self._blend.at(t, path))
+
+    def _teleop_state(self) -> tuple[bytes, str]:
+        """The teleop source's level and message, at least WARN while twists were refused."""
+        level, message = self.teleop.level, self.teleop.message
+        if self.faults.active(FAULT_WINDOW, REJECTED):
+            level = worse_level(level, DiagnosticStatus.WARN)
+            message = f"{message}; twists refused in the last {FAULT_WINDOW:g} s"
+        return level, message
 
     def _status_values(self) -> dict[str, str]:
         values = {
@@ -290,6 +427,12 @@ class Fps(Node):
         }
         if self._last_t is not None:
             values["t"] = f"{self._last_t:.3f} s"
+        values["source"] = self.source
+        if self.source == "teleop" or self.teleop.engaged_at is not None:
+            values.update(self.teleop.status_values())
+            recent = self.faults.active(FAULT_WINDOW, REJECTED)
+            if recent:
+                values["last refused twist"] = self.faults.last_text(recent[0])
         if self.time_origin_ns is not None:
             values["program start"] = f"{self.time_origin_ns / NS_PER_S:.6f} s"
         elif self.waiting:
