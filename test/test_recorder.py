@@ -167,3 +167,35 @@ def test_record_subprocess_stops_cleanly(tmp_path: Path, sig: signal.Signals) ->
     assert f"{POSE_TOPIC}: received {N}, written {N}" in err + out
     assert f"{JOINT_TOPIC}: received {N}, written {N}" in err + out
     _check_bag(bag, EXPECTED)
+
+
+def test_optional_topics_are_recorded_when_published_and_not_waited_for(tmp_path: Path) -> None:
+    """A pilot's fps/twist exists only while someone teleoperates: the recorder is ready without it
+    and records it once it is published."""
+    from uvm_correction.ros.readiness import READY_KEY
+
+    with ros_context() as ctx:
+        pub_node = Node("rec_test_pub", context=ctx)
+        pub_pose = pub_node.create_publisher(PoseStamped, POSE_TOPIC, SENSOR_QOS)
+        recorder = Recorder(
+            context=ctx,
+            parameter_overrides=[
+                Parameter("output", value=str(tmp_path / "bag")),
+                Parameter("topics", value=[POSE_TOPIC]),
+                Parameter("optional_topics", value=[JOINT_TOPIC]),
+            ],
+        )
+        executor = make_executor(ctx, pub_node, recorder)
+        try:
+            assert wait_for_subscribers(executor, [pub_pose], timeout=10.0)
+            assert recorder._status_values()[READY_KEY] == "yes"
+            pub_joint = pub_node.create_publisher(JointState, JOINT_TOPIC, STATE_QOS)
+            assert wait_for_subscribers(executor, [pub_joint], timeout=10.0), "optional topic not subscribed"
+            pub_joint.publish(JointState(name=["j"], position=[0.5]))
+            assert spin_until(executor, lambda: recorder.received_counts[JOINT_TOPIC] >= 1, 5.0)
+            summary = recorder.close_bag()
+        finally:
+            executor.shutdown()
+            recorder.destroy_node()
+            pub_node.destroy_node()
+    assert summary[JOINT_TOPIC] == (1, 1)

@@ -84,8 +84,17 @@ PIPELINE_TOPICS = [
     "fps/program_start",
 ]
 
+OPTIONAL_TOPICS = ["fps/twist"]
+"""Recorded when published, never waited for: a pilot's twists exist only while someone teleoperates."""
+
 PARAMETERS = (
     ParameterSpec("topics", list(PIPELINE_TOPICS), "topics to record (relative names) [-]"),
+    ParameterSpec(
+        "optional_topics",
+        list(OPTIONAL_TOPICS),
+        "topics recorded once a publisher appears, not waited for: ready without them (relative names) [-]",
+        list_type="str",
+    ),
     ParameterSpec(
         "output",
         "",
@@ -245,7 +254,9 @@ class Recorder(Node):
         self._max_duration = p.float("max_duration")
         self._depth = p.int("queue_depth")
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._pending = list(dict.fromkeys(self._topics))
+        required = set(self._topics)
+        self._optional = {self.resolve_topic_name(t) for t in p.strings("optional_topics")} - required
+        self._pending = list(dict.fromkeys([*self._topics, *sorted(self._optional)]))
         self._connections: dict[str, Connection] = {}
         self._received: dict[str, int] = {t: 0 for t in self._pending}
         self._written: dict[str, int] = {t: 0 for t in self._pending}
@@ -385,9 +396,10 @@ class Recorder(Node):
             values[f"{topic} written"] = str(self._written[topic])
         writer = self._writer
         values["chunks written"] = str(writer.chunks_written if writer is not None else self._chunks)
-        if self._pending:
-            values["waiting for"] = ", ".join(self._pending)
-        values[READY_KEY] = ready_text(f"waiting for {', '.join(self._pending)}" if self._pending else None)
+        required = [t for t in self._pending if t not in self._optional]
+        if required:
+            values["waiting for"] = ", ".join(required)
+        values[READY_KEY] = ready_text(f"waiting for {', '.join(required)}" if required else None)
         if self._failed:
             values["not recordable"] = ", ".join(sorted(self._failed))
         return values
@@ -418,7 +430,8 @@ class Recorder(Node):
             self.destroy_subscription(sub)
         self._raw_subs.clear()
         written = {c.topic: writer.counts[c.id] for c in writer.connections}
-        summary = {t: (self._received.get(t, 0), written.get(t, 0)) for t in self._topics}
+        recorded = [*self._topics, *sorted(self._optional)]
+        summary = {t: (self._received.get(t, 0), written.get(t, 0)) for t in recorded}
         self._writer = None
         storage = writer.storage
         writer.close()
@@ -426,7 +439,7 @@ class Recorder(Node):
             self._chunks = storage.chunks_written
         lines = [f"  {t}: received {r}, written {w}" for t, (r, w) in summary.items()]
         lines.append(f"  taken from the queues at the stop: {drained}")
-        never = [t for t in self._pending if t not in self._failed]
+        never = [t for t in self._pending if t not in self._failed and t not in self._optional]
         text = f"bag closed: {self.output}\n" + "\n".join(lines)
         if never:
             text += f"\n  never published: {never}"
