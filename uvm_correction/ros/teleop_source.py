@@ -163,7 +163,9 @@ class TeleopSource:
         self.max_stamp_age = values.float("max_stamp_age")
         self.stamp_check = StampCheck(TWIST_TOPIC, values.float("max_stamp_future"))
         self.faults = faults
-        self.sync = SensorSync(max_extrapolation=0.1, timeout=VEHICLE_TIMEOUT, history=2.0)
+        # Extrapolation up to the time-out: slow, late fixes (a DVL-aided INS at 10 Hz, 50 ms late) are
+        # bridged rather than holding the target.
+        self.sync = SensorSync(max_extrapolation=VEHICLE_TIMEOUT, timeout=VEHICLE_TIMEOUT, history=2.0)
         self.target: TeleopTarget | None = None
         self.counts = {"twists received": 0, "twists refused": 0}
         self.level, self.message = DiagnosticStatus.OK, "teleop not engaged"
