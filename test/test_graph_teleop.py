@@ -180,14 +180,13 @@ def test_bad_twists_are_refused_naming_the_field_and_the_target_holds(run: Teleo
     np.testing.assert_array_equal(run.target[held], np.repeat(run.target[held][:1], held.sum(), axis=0))
     window = [s for s in _fps_statuses(run) if bad[0][0] <= s[0] <= bad[-1][1] + 1.0]
     assert any(level == 1 and "twists refused" in message for _, level, message, _ in window), window
-    refused = " | ".join(values.get("last refused twist", "") for *_, values in window)
     for field in (
         "twist.linear.x",
         "header.frame_id",
         "behind this node's clock",
         "ahead of this node's clock",
     ):
-        assert field in refused, refused
+        assert any(field in line and "twist refused" in line for line in run.log.splitlines()), field
     # rate-limited: at most one line per kind and second (each kind lasted 0.25 s, 12 twists)
     for field in ("twist.linear.x", "header.frame_id"):
         lines = [line for line in run.log.splitlines() if "twist refused" in line and field in line]
@@ -226,6 +225,8 @@ def test_the_workspace_edge_stops_the_target_and_the_arm_keeps_its_limits(run: T
         assert np.isfinite(positions).all() and np.isfinite(orientations).all(), topic
     _, names, q, qd, _ = joint_series(run.series["/joint_states"])
     arm = arm_of_params_file(PARAMS).arm
+    columns = [names.index(name) for name in arm.joint_names]
+    q, qd = q[:, columns], qd[:, columns]
     assert np.isfinite(q).all() and np.isfinite(qd).all()
     limits = arm.limits
     assert np.all(q >= limits.lower - 1e-9) and np.all(q <= limits.upper + 1e-9)

@@ -18,6 +18,10 @@ moving (the first ``fps/target`` more than 1 um from the first one; before
 that the arm holds the first point). It lasts ``--duration`` seconds
 (default: to the end).
 
+A teleoperated run (``fps`` ``source`` teleop) gets a section of its own
+(:mod:`uvm_correction.reporting.teleop_section`): eps against the pilot's integrated target and
+how far the effector moved while the target was at rest.
+
 A bad start is never hidden: when eps of the corrected run at t = 0 is above
 ``--start-tolerance`` (the arm was not tracking when the program began), a
 line of its own says so, with the time eps took to come below the tolerance
@@ -53,6 +57,7 @@ from uvm_correction.core.vehicle.pose_at import Policy, interpolate_columns, pos
 from uvm_correction.params_file import ParamsFileError
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import plot_deviation_comparison, plot_run
+from uvm_correction.reporting.teleop_section import summarize_teleop, teleop_twists
 from uvm_correction.ros.arm_params import arm_from_parameters, arm_values_in_file
 from uvm_correction.ros.params import ParameterError
 
@@ -308,6 +313,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{run.label}: eps_max of the plant's live arm/effector_pose "
             f"(truth extrapolated to its publish time) {run.live_point_error_max * 1000:.4f} mm"
         )
+    for run, (bag, _) in zip(runs, [b for b in bags if b[0] is not None], strict=True):
+        twists = teleop_twists(bag, args.namespace)
+        if twists is not None:  # a teleoperated run: eps against the pilot's target, the holds
+            inside = run.times <= (run.times[-1] if args.duration is None else args.duration)
+            summary = summarize_teleop(
+                run.label, run.times[inside], run.effector[inside], run.desired[inside], twists
+            )
+            print("\n".join(summary.lines()))
     if not args.no_plots:
         print("plots: " + ", ".join(str(path) for path in _plots(runs, args.output)))
     return 0

@@ -202,7 +202,7 @@ class TeleopSource:
             return
         self._subscribed = True
         node = self._node
-        self.twist_topic = node.create_subscription(
+        self.twist_topic = self.stamp_check.stream = node.create_subscription(
             TwistStamped, TWIST_TOPIC, self._on_twist, TWIST_QOS
         ).topic_name
         self.nav_topic = node.create_subscription(
