@@ -77,7 +77,7 @@ arm_plant:
     mount_position: [0.1, -0.2, 0.6]   # [m]
     markers_rate: 10.0    # [Hz] viz/markers and viz/eps drawn by the plant (0 = off); bench/bench_viz.py --plant
     markers:              # the drawing, as the viz node's parameters of the same names
-      trace_duration: 5.0     # [s] the effector's trace
+      trace_duration: 30.0    # [s] the effector's trace: a whole teleoperated run
       deviation_scale: 100.0  # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
       gx: "0.3*sin(7*y) + 0.1"   # the path, as fps's
       gz: "1.0"
@@ -89,7 +89,7 @@ viz:
     world_frame: world
     body_frame: body
     rate: 10.0            # [Hz] viz/markers (Foxglove, RViz); bench/bench_viz.py measures its cost
-    trace_duration: 5.0   # [s] the effector's trace
+    trace_duration: 30.0  # [s] the effector's trace: a whole teleoperated run
     deviation_scale: 100.0   # [-] the deviation arrow is drawn 100 times its length (0.1 mm -> 1 cm)
     gx: "0.3*sin(7*y) + 0.1"   # the path, as fps's
     gz: "1.0"

@@ -122,6 +122,9 @@ def test_a_target_carried_outside_by_drift_stays_put_and_may_come_back() -> None
     target.command(Twist(TwistFrame.WORLD, START, ZERO3, 0.02))  # straight outwards
     target.advance(0.02, (0.0, 0.0, 0.0), IDENTITY)
     assert target.position == START  # refused
+    target.command(Twist(TwistFrame.WORLD, (0.05, 0.0, 0.0), ZERO3, 0.025))  # outwards and along
+    target.advance(0.025, (0.0, 0.0, 0.0), IDENTITY)
+    assert target.position == START and target.limit is Limit.WORKSPACE
     target.command(Twist(TwistFrame.WORLD, (0.0, 0.0, -0.05), ZERO3, 0.03))
     target.advance(0.03, (0.0, 0.0, 0.0), IDENTITY)
     assert target.position[2] < START[2]  # inwards: followed

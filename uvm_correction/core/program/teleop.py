@@ -14,7 +14,8 @@ centre is fixed in the body frame and so moves with the vehicle. Near its surfac
 outward part of the velocity is braked so that the target comes to rest on the surface
 (at most the linear acceleration limit); what is left of the twist slides the target
 along it. Drift alone never moves the target: a target the vehicle carried outside the
-sphere stays world-fixed, and only twists that bring it back inwards are followed.
+sphere stays world-fixed, and only twists that bring it back inwards are followed (one that
+does not stops it at once: the acceleration limit gives way to the bound).
 
 Everything is plain floats and tuples, no ROS: the node only converts messages.
 """
@@ -190,6 +191,11 @@ class TeleopTarget:
             self._at_boundary = False
             return velocity
         room = self.limits.workspace_radius - distance
+        if room < -1e-9:  # carried outside by the drift: only a way back in is followed
+            self.limit = Limit.WORKSPACE
+            self.workspace_stops += 1
+            self._at_boundary = True
+            return ZERO
         # The largest outward speed v after this step from which the acceleration limit a still stops
         # the target in the room left after the step's travel (trapezoid: (v_old + v) dt / 2):
         # v^2 = 2 a (room - (v_old + v) dt / 2).
