@@ -194,3 +194,43 @@ def test_hold_latches_the_effectors_world_pose_and_release_keeps_the_arm_still()
         assert out is not None
         np.testing.assert_array_equal(target_position(out), held)  # the arm stays where it is on the vehicle
         probe.destroy_node()
+
+
+def test_resume_ends_the_hold_and_corrects_the_target_again_while_engaged() -> None:
+    """cmt/resume (teleoperation's way out of a hold, docs/teleop.md): the next fps/target is
+    corrected again at once; a target at the held point gives the held P* (no jump)."""
+    with harness(vehicle_input="odometry", vehicle_state="interpolate") as h:
+        probe = Node("resume_probe", context=h.cmt.context)
+        h.executor.add_node(probe)
+        effector = probe.create_publisher(PoseStamped, "ipk/effector_pose", COMMAND_QOS)
+        assert wait_for_subscribers(h.executor, [effector])
+        for k in range(4):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        latch = T0 + ODOM_PERIOD * 2
+        lever = np.array([0.3, 0.5, -0.2])
+        before = h.cmt._effector
+        effector.publish(raw_pose(latch, "base_link", (0.3, 0.5, -0.2)))
+        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 3.0)
+        world = vehicle_position(latch) + matrix_from_quaternion(vehicle_quaternion(latch)) @ lever
+        assert _call(h, probe, "cmt/hold").success
+        for k in range(4, 8):
+            h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+        def held_at(stamp: int) -> np.ndarray:  # P* of the latched world point at a stamp
+            return correct(world, vehicle_position(stamp), matrix_from_quaternion(vehicle_quaternion(stamp)))
+
+        stamp = T0 + ODOM_PERIOD * 6
+        held = h.send_target(stamp, position=(9.0, 9.0, 9.0))  # ignored while holding
+        assert held is not None
+        np.testing.assert_allclose(target_position(held), held_at(stamp), rtol=0, atol=1e-9)
+        answer = _call(h, probe, "cmt/resume")
+        assert answer.success and "hold ended" in answer.message, answer.message
+        assert h.cmt.engaged is True and h.cmt._hold is None
+        # the pilot's target re-based at the effector (the held point): P* goes on as the hold's
+        resumed = h.send_target(stamp + MS, position=tuple(world))
+        assert resumed is not None
+        np.testing.assert_allclose(target_position(resumed), held_at(stamp + MS), rtol=0, atol=1e-9)
+        moved = h.send_target(stamp + 2 * MS, position=tuple(world + [0.01, 0.0, 0.0]))
+        assert moved is not None  # followed again: a 10 mm world step is a 10 mm step of P*
+        step = np.linalg.norm(target_position(moved) - held_at(stamp + 2 * MS))
+        assert abs(step - 0.01) < 1e-9
+        probe.destroy_node()

@@ -379,6 +379,7 @@ class Cmt(Node):
         ).topic_name
         self.create_service(Trigger, "cmt/hold", self._on_hold)
         self.create_service(Trigger, "cmt/release", self._on_release)
+        self.create_service(Trigger, "cmt/resume", self._on_resume)
         self._topics = {"position": self._nav_topic, "attitude": self._gyro_topic}
         max_future = p.float("max_stamp_future")
         self.stamp_checks = {
@@ -681,6 +682,19 @@ class Cmt(Node):
         response.message = (
             "released" if was_holding else "not holding"
         ) + ": the arm stays where it is on the vehicle (engaged false; engaged true resumes the program)"
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_resume(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """End the hold and correct fps/target again at once (``engaged`` true). Without a jump
+        when fps/target is at the held point: in teleoperation after ``fps/teleop_engage``
+        (the pilot's target restarts at the effector, which the hold kept there)."""
+        was_holding = self._hold is not None
+        self._hold = None
+        if not self.engaged:
+            self.set_parameters([Parameter("engaged", value=True)])
+        response.success = True
+        response.message = ("hold ended" if was_holding else "not holding") + ": correcting fps/target again"
         self.get_logger().info(response.message)
         return response
 
