@@ -6,8 +6,13 @@ publishing ``fps/twist``. One run serves every target (module-scoped), in this o
 * 5-8 s 2 cm/s along world x, then nothing: it comes to rest 60 mm along x and holds;
 * 13.2-16.2 s 2 cm/s along body x while the vehicle yaws;
 * 17.5-18.5 s bad twists (NaN, a foreign frame id, stamps 5 s old and 5 s ahead): refused;
-* 19-29 s 0.2 m/s along world y, beyond the workspace and the speed limit: the target stops at the
+* 19 s ``cmt/hold``; 19.5-20.5 s 2 cm/s along world x, which the hold does not follow; 21 s
+  ``fps/teleop_engage`` (the target re-based at the held effector), 21.5 s ``cmt/resume``:
+  no jump; 22-23 s -2 cm/s along world x, followed again;
+* 24-34 s 0.2 m/s along world y, beyond the workspace and the speed limit: the target stops at the
   workspace's surface, the arm within its limits.
+
+A second, short run with the ``dvl_ins`` sensors: zero twist, the effector holds its world point.
 
 The effector's world position is rebuilt from the recorded joint states and the truth
 (:func:`uvm_correction.reporting.report.load_run`), as the report does.
@@ -28,16 +33,20 @@ from uvm_correction.bags.bag_io import TopicSeries
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = ROOT / "config" / "teleop_graph.yaml"
 PILOT = ROOT / "test" / "doubles" / "twist_pilot.py"
-DURATION = 29.5
-SEGMENTS = (
+DURATION = 34.5
+SEGMENTS = (  # in order of start: the pilot logs them by their index in this order
     "5.0:3.0:world:0.02,0,0",
     "13.2:3.0:body:0.02,0,0",
     "17.5:0.25:nan:0.02,0,0",
     "17.75:0.25:badframe:0.02,0,0",
     "18.0:0.25:old:0.02,0,0",
     "18.25:0.25:future:0.02,0,0",
-    "19.0:10.0:world:0,0.2,0",
+    "19.5:1.0:world:0.02,0,0",
+    "22.0:1.0:world:-0.02,0,0",
+    "24.0:10.0:world:0,0.2,0",
 )
+WORLD_JOG, BODY_JOG, BAD, HELD_JOG, RESUMED_JOG, EDGE = 0, 1, slice(2, 6), 6, 7, 8
+CALLS = ("19.0:cmt/hold", "21.0:fps/teleop_engage", "21.5:cmt/resume")
 TIMEOUT = 0.1  # [s] teleop_timeout
 STOP = 0.02 / 0.2  # [s] 2 cm/s braked at 0.2 m/s^2
 CENTER = np.array([0.1, -0.2, 0.65])  # workspace_center, body frame
@@ -52,6 +61,7 @@ class TeleopRun:
     target_t: np.ndarray  # program time of the fps/target messages [s]
     target: np.ndarray  # (M, 3) world [m]
     segments: list[tuple[float, float, int]]  # (first, last twist [program s], count) per segment
+    calls: dict[str, tuple[float, bool, str]]  # service: (answered [program s], success, message)
     series: dict[str, TopicSeries]
     start_ns: int
     log: str
@@ -63,7 +73,12 @@ def run(install_prefix: Path, tmp_path_factory: pytest.TempPathFactory) -> Teleo
     from uvm_correction.reporting.report import arm_of_params_file, load_run
 
     tmp_path = tmp_path_factory.mktemp("teleop")
-    pilot = [sys.executable, str(PILOT), *(f"--segment={s}" for s in SEGMENTS)]
+    pilot = [
+        sys.executable,
+        str(PILOT),
+        *(f"--segment={s}" for s in SEGMENTS),
+        *(f"--call={c}" for c in CALLS),
+    ]
     result = run_corrected(install_prefix, tmp_path, PARAMS, DURATION, foreign=[("twist_pilot", pilot)])
     assert result.returncode == 0, result.stdout + result.stderr
     bag = tmp_path / "run"
@@ -73,12 +88,16 @@ def run(install_prefix: Path, tmp_path_factory: pytest.TempPathFactory) -> Teleo
     series = read_bag(bag, topics)
     start_ns = stamp_ns(header_messages(series["/fps/program_start"])[-1].stamp)
     target_ns, target, _ = pose_series(series["/fps/target"])
-    segments = []
+    segments, calls = [], {}
     for line in (tmp_path / "logs" / "twist_pilot.log").read_text().splitlines():
         if line.startswith("segment "):
             _, _, first, last, count = line.split()
             segments.append(((int(first) - start_ns) * 1e-9, (int(last) - start_ns) * 1e-9, int(count)))
+        elif line.startswith("call "):
+            _, service, answered, success, message = line.split(" ", 4)
+            calls[service] = ((int(answered) - start_ns) * 1e-9, success == "True", message)
     assert len(segments) == len(SEGMENTS), segments
+    assert len(calls) == len(CALLS), calls
     return TeleopRun(
         loaded.times,
         loaded.effector,
@@ -86,6 +105,7 @@ def run(install_prefix: Path, tmp_path_factory: pytest.TempPathFactory) -> Teleo
         (target_ns - start_ns) * 1e-9,
         target,
         segments,
+        calls,
         series,
         start_ns,
         (tmp_path / "logs" / "fps.log").read_text(),
@@ -110,7 +130,7 @@ def test_zero_twist_holds_the_effector_at_its_world_point(run: TeleopRun) -> Non
 
 
 def test_a_world_x_jog_comes_to_rest_60_mm_along_x_on_the_straight_line(run: TeleopRun) -> None:
-    first, last, _ = run.segments[0]
+    first, last, _ = run.segments[WORLD_JOG]
     start, rest = _target_at(run, first - 0.05), _target_at(run, last + 1.0)
     moved = rest - start
     # expected: 2 cm/s from the first twist to the last plus the 0.1 s time-out (the ramps up and
@@ -126,7 +146,7 @@ def test_a_world_x_jog_comes_to_rest_60_mm_along_x_on_the_straight_line(run: Tel
 
 
 def test_after_the_twists_stop_the_target_rests_and_the_effector_holds(run: TeleopRun) -> None:
-    _, last, _ = run.segments[0]
+    _, last, _ = run.segments[WORLD_JOG]
     at_rest = last + TIMEOUT + STOP + 0.03  # plus a tick of fps (10 ms) and the 20 ms twist period
     held = _between(run.target_t, at_rest, last + 5.0)
     np.testing.assert_array_equal(run.target[held], np.repeat(run.target[held][:1], held.sum(), axis=0))
@@ -142,7 +162,7 @@ def test_a_body_jog_follows_the_vehicle_x_axis_while_it_yaws(run: TeleopRun) -> 
     from uvm_correction.core.rotation import matrix_from_quaternion
     from uvm_correction.core.vehicle.pose_at import Policy, poses_at
 
-    first, last, _ = run.segments[1]
+    first, last, _ = run.segments[BODY_JOG]
     moving = _between(run.target_t, first + 0.15, last)  # past the 0.1 s ramp
     t = run.target_t[moving]
     velocity = np.diff(run.target[moving], axis=0) / np.diff(t)[:, None]
@@ -163,6 +183,35 @@ def test_a_body_jog_follows_the_vehicle_x_axis_while_it_yaws(run: TeleopRun) -> 
     assert run.point_error[window].max() <= 1e-3
 
 
+def test_cmt_hold_and_resume_during_teleoperation_take_no_jump(run: TeleopRun) -> None:
+    """cmt/hold latches the resting effector; fps/teleop_engage then cmt/resume hand it back to
+    the pilot (docs/teleop.md): the effector stays at the world point throughout."""
+    for service in ("cmt/hold", "fps/teleop_engage", "cmt/resume"):
+        assert run.calls[service][1], run.calls[service]
+    hold_t, engage_t, resume_t = (run.calls[s][0] for s in ("cmt/hold", "fps/teleop_engage", "cmt/resume"))
+    point = _target_at(run, hold_t)  # the resting target when the hold latched
+    first, last, _ = run.segments[HELD_JOG]
+    jogged = _target_at(run, last + 0.5) - _target_at(run, first - 0.05)
+    print(
+        f"hold: a jog during the hold moved fps's target {jogged[0] * 1e3:.2f} mm; re-based at "
+        f"{np.linalg.norm(_target_at(run, resume_t) - point) * 1e3:.3f} mm from the held point"
+    )
+    assert abs(jogged[0] - 0.02 * (last - first + TIMEOUT)) <= 0.5e-3  # the target moved...
+    assert np.linalg.norm(_target_at(run, resume_t) - point) <= 0.5e-3  # ...and was re-based at the effector
+    resumed_first = run.segments[RESUMED_JOG][0]
+    window = _between(run.times, hold_t - 0.5, resumed_first)
+    drift = np.linalg.norm(run.effector[window] - point, axis=1)
+    print(
+        f"hold: effector within {drift.max() * 1e3:.3f} mm of the held point from 0.5 s before cmt/hold "
+        f"({hold_t:.2f} s) through fps/teleop_engage ({engage_t:.2f} s) and cmt/resume ({resume_t:.2f} s)"
+    )
+    assert drift.max() <= 0.5e-3
+    _, resumed_last, _ = run.segments[RESUMED_JOG]
+    after = run.effector[np.searchsorted(run.times, resumed_last + 1.0)] - point
+    print(f"hold: the jog after cmt/resume moved the effector {after[0] * 1e3:.2f} mm along x")
+    assert abs(after[0] + 0.02 * (resumed_last - resumed_first + TIMEOUT)) <= 1e-3  # the pilot has it again
+
+
 def _fps_statuses(run: TeleopRun) -> list[tuple[float, int, str, dict[str, str]]]:
     out = []
     for log_ns, msg in zip(run.series["/status"].log_times_ns, run.series["/status"].messages, strict=True):
@@ -174,7 +223,7 @@ def _fps_statuses(run: TeleopRun) -> list[tuple[float, int, str, dict[str, str]]
 
 
 def test_bad_twists_are_refused_naming_the_field_and_the_target_holds(run: TeleopRun) -> None:
-    bad = run.segments[2:6]
+    bad = run.segments[BAD]
     assert all(count >= 5 for _, _, count in bad), bad
     held = _between(run.target_t, bad[0][0] - 0.3, bad[-1][1] + 0.3)
     np.testing.assert_array_equal(run.target[held], np.repeat(run.target[held][:1], held.sum(), axis=0))
@@ -199,7 +248,7 @@ def test_the_workspace_edge_stops_the_target_and_the_arm_keeps_its_limits(run: T
     from uvm_correction.core.vehicle.pose_at import Policy, poses_at
     from uvm_correction.reporting.report import arm_of_params_file
 
-    first, last, _ = run.segments[6]
+    first, last, _ = run.segments[EDGE]
     window = _between(run.target_t, first, last)
     stamps_ns = run.start_ns + (run.target_t[window] * 1e9).astype(np.int64)
     truth_ns, truth_p, truth_q = pose_series(run.series["/truth/vehicle_pose"])
@@ -233,3 +282,33 @@ def test_the_workspace_edge_stops_the_target_and_the_arm_keeps_its_limits(run: T
     assert np.all(np.abs(qd) <= limits.velocity * 1.01)
     edge = _between(run.times, first, last)
     print(f"edge: effector within {run.point_error[edge].max() * 1e3:.3f} mm of the target")
+
+
+DVL_DURATION = 5.5
+
+
+def test_with_dvl_ins_sensors_zero_twist_holds_the_effector_in_the_world(
+    install_prefix: Path, tmp_path: Path
+) -> None:
+    from uvm_correction.bags.bag_io import header_messages, pose_series, read_bag, stamp_ns
+    from uvm_correction.reporting.report import arm_of_params_file, load_run
+
+    result = run_corrected(install_prefix, tmp_path, PARAMS, DVL_DURATION, sensors="dvl_ins", seed=1)
+    assert result.returncode == 0, result.stdout + result.stderr
+    bag = tmp_path / "run"
+    loaded = load_run(bag, "teleop dvl_ins", scenario_path=None, run_arm=arm_of_params_file(PARAMS))
+    series = read_bag(bag, ["/fps/target", "/fps/program_start"])
+    start_ns = stamp_ns(header_messages(series["/fps/program_start"])[-1].stamp)
+    target_ns, target, _ = pose_series(series["/fps/target"])
+    target_t = (target_ns - start_ns) * 1e-9
+    point = target[np.searchsorted(target_t, 0.0)]
+    window = _between(loaded.times, 0.0, 5.0)
+    assert window.sum() > 400
+    from_target = np.linalg.norm(loaded.effector[window] - point, axis=1)
+    from_start = np.linalg.norm(loaded.effector[window] - loaded.effector[window][0], axis=1)
+    print(
+        f"dvl_ins, zero twist: effector within {from_target.max() * 1e3:.3f} mm of the target "
+        f"(the estimated world point), moved {from_start.max() * 1e3:.3f} mm in the world over 5 s"
+    )
+    assert from_target.max() <= 5e-3  # the issue's target
+    assert from_start.max() <= 5e-3
