@@ -65,6 +65,7 @@ class TeleopRun:
     series: dict[str, TopicSeries]
     start_ns: int
     log: str
+    engaged_t: float  # program time [s] of fps's first "teleop engaged" line
 
 
 @pytest.fixture(scope="module")
@@ -98,6 +99,7 @@ def run(install_prefix: Path, tmp_path_factory: pytest.TempPathFactory) -> Teleo
             calls[service] = ((int(answered) - start_ns) * 1e-9, success == "True", message)
     assert len(segments) == len(SEGMENTS), segments
     assert len(calls) == len(CALLS), calls
+    log = (tmp_path / "logs" / "fps.log").read_text()
     return TeleopRun(
         loaded.times,
         loaded.effector,
@@ -108,8 +110,17 @@ def run(install_prefix: Path, tmp_path_factory: pytest.TempPathFactory) -> Teleo
         calls,
         series,
         start_ns,
-        (tmp_path / "logs" / "fps.log").read_text(),
+        log,
+        _engaged_time(log, start_ns),
     )
+
+
+def _engaged_time(log: str, start_ns: int) -> float:
+    """Program time [s] of the first engagement, from its log line's ROS time."""
+    for line in log.splitlines():
+        if "teleop engaged" in line:
+            return (float(line.split("]")[1].strip(" [")) * 1e9 - start_ns) * 1e-9
+    raise AssertionError(f"no engagement in fps's log:\n{log}")
 
 
 def _between(times: np.ndarray, start: float, end: float) -> np.ndarray:
@@ -121,10 +132,17 @@ def _target_at(run: TeleopRun, t: float) -> np.ndarray:
 
 
 def test_zero_twist_holds_the_effector_at_its_world_point(run: TeleopRun) -> None:
-    point = _target_at(run, 0.0)
-    window = _between(run.times, 0.0, 5.0)
+    # engaged at the first point once the arm is there: at t = 0 on a machine that keeps up
+    # (measured 0.00-0.01 s), later when the arm was still on its way (AT_TARGET_WAIT)
+    assert run.engaged_t < 1.0, f"teleop engaged at t = {run.engaged_t:.2f} s: the arm was late"
+    assert "teleop engaged at the first point" in run.log  # where the chain held the arm before t = 0
+    point = _target_at(run, run.engaged_t)
+    window = _between(run.times, run.engaged_t, run.segments[WORLD_JOG][0])
     drift = np.linalg.norm(run.effector[window] - point, axis=1)
-    print(f"zero twist: effector within {drift.max() * 1e3:.3f} mm of its world point over 5 s")
+    print(
+        f"zero twist: engaged at t = {run.engaged_t:.3f} s; effector within {drift.max() * 1e3:.3f} mm "
+        f"of its world point over {run.segments[WORLD_JOG][0] - run.engaged_t:.2f} s"
+    )
     assert window.sum() > 400
     assert drift.max() <= 0.5e-3  # the issue's target
 

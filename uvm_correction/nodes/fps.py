@@ -219,6 +219,8 @@ class Fps(Node):
         self.teleop = TeleopSource(self, p, self.world_frame, self.faults)
         self._engage_pending = False
         self._engage_since_ns: int | None = None
+        self._held_first_point = False
+        """Whether the first point was published before t = 0 (teleop then engages at it)."""
         self._blend: Blend | None = None
         self._blend_pending = False
         self._last_position: Vector3 = (
@@ -349,14 +351,19 @@ class Fps(Node):
         if t is None or t < 0.0:
             position = self._start_point
             message = "holding the first point until t = 0"
+            self._held_first_point = True
         elif self.source == "teleop":
             if self.teleop.target is None or self._engage_pending:
                 if self._engage_since_ns is None:
                     self._engage_since_ns = now
+                # At the program's t = 0 the chain has held the first point: the effector is there and
+                # teleop starts there; on a switch or fps/teleop_engage it starts at the effector.
+                at_target = self._held_first_point and not self._engage_pending
                 if self.teleop.engage(
-                    now, self._last_position, self._last_orientation, self._engage_since_ns
+                    now, self._last_position, self._last_orientation, self._engage_since_ns, at_target
                 ):
                     self._engage_pending, self._engage_since_ns = False, None
+                    self._held_first_point = False
             if self.teleop.target is None or self._engage_pending:  # waiting for the effector's pose
                 position, orientation = np.array(self._last_position), np.array(self._last_orientation)
             else:

@@ -58,6 +58,12 @@ EFFECTOR_MAX_AGE = 0.5
 last published target."""
 ENGAGE_WAIT = 1.0
 """[s] how long engagement waits for an effector pose and the vehicle state (100 samples at 100 Hz)."""
+AT_TARGET_TOLERANCE = 0.02
+"""[m] engagement at the program's first point requires the effector within this of it (as
+fps sees it through nav/pose: a DVL-aided INS's raw fixes are a few mm off cmt's estimate)."""
+AT_TARGET_WAIT = 10.0
+"""[s] how long engagement at the first point waits for the effector to get there (a loaded
+machine can start the program while the arm still travels); then it starts at the effector."""
 THROTTLE_S = 1.0
 """[s] least interval between two warnings of one kind."""
 
@@ -316,23 +322,45 @@ class TeleopSource:
             return f"vehicle state unknown at the effector's stamp ({self.nav_topic}, {self.gyro_topic})"
         return effector_in_world(vehicle[0], vehicle[1], effector[1], effector[2])
 
-    def engage(self, now_ns: int, position: Vector3, orientation: Quaternion4, since_ns: int) -> bool:
+    def engage(
+        self,
+        now_ns: int,
+        position: Vector3,
+        orientation: Quaternion4,
+        since_ns: int,
+        at_target: bool = False,
+    ) -> bool:
         """Start teleoperation at the effector's world pose; True once engaged. Without an effector
         pose or vehicle state it waits (False) up to ENGAGE_WAIT from ``since_ns``, then starts at
-        the given pose (the last target) with a WARN."""
+        the given pose (the last target) with a WARN. ``at_target``: start at the given pose when
+        the effector is within AT_TARGET_TOLERANCE of it (the arm holds the program's first point:
+        starting there keeps the world point cmt corrected to, free of fps's raw nav/pose noise)."""
         found = self.effector_world()
+        if at_target and not isinstance(found, str):
+            off = math.dist(found[0], position)
+            if off <= AT_TARGET_TOLERANCE:
+                text = f"teleop engaged at the first point, the effector {off * 1e3:.1f} mm from it"
+                return self._start(now_ns, (position, orientation), text, DiagnosticStatus.OK)
+            if (now_ns - since_ns) / NS_PER_S < AT_TARGET_WAIT:
+                self.level = DiagnosticStatus.STALE
+                self.message = (
+                    f"teleop engaging: the effector is {off * 1e3:.1f} mm from the first point "
+                    f"(> {AT_TARGET_TOLERANCE * 1e3:g} mm): holding it until the arm gets there"
+                )
+                return False
         if isinstance(found, str):
             if (now_ns - since_ns) / NS_PER_S < ENGAGE_WAIT:
                 self.level, self.message = DiagnosticStatus.STALE, f"teleop engaging: {found}"
                 return False
-            start, text = (position, orientation), f"{found}: teleop started at the last target"
-            self.level = DiagnosticStatus.WARN
-        else:
-            start, text, self.level = found, "teleop engaged at the effector", DiagnosticStatus.OK
+            text = f"{found}: teleop started at the last target"
+            return self._start(now_ns, (position, orientation), text, DiagnosticStatus.WARN)
+        return self._start(now_ns, found, "teleop engaged at the effector", DiagnosticStatus.OK)
+
+    def _start(self, now_ns: int, start: tuple[Vector3, Quaternion4], text: str, level: bytes) -> bool:
         self.target = TeleopTarget(self.limits, start[0], start[1], now_ns / NS_PER_S)
         self.engaged_at = start[0]
         where = ", ".join(f"{v:.4f}" for v in start[0])
-        self.message = f"{text} ({where}) m in {self.world_frame}"
+        self.level, self.message = level, f"{text} ({where}) m in {self.world_frame}"
         self._node.get_logger().info(self.message)
         return True
 
