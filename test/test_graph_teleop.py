@@ -127,6 +127,20 @@ def _between(times: np.ndarray, start: float, end: float) -> np.ndarray:
     return (times >= start) & (times <= end)
 
 
+STALL = 0.1
+"""[s] a gap this long in the recorded joint states means the plant's process did not run (a 2-core
+machine at load average 12 stalled it for 1.1 s): the effector then rode with the vehicle."""
+
+
+def _plant_kept_up(run: TeleopRun, window: np.ndarray) -> None:
+    """Fail naming the machine, not the correction, when the plant stalled inside ``window``."""
+    gaps = np.diff(run.times[window])
+    assert gaps.size and gaps.max() <= STALL, (
+        f"arm_plant stalled {gaps.max():.3f} s inside the window (an overloaded machine): "
+        "the effector rode with the vehicle meanwhile; re-run on a quieter machine"
+    )
+
+
 def _target_at(run: TeleopRun, t: float) -> np.ndarray:
     return run.target[np.searchsorted(run.target_t, t)]
 
@@ -144,6 +158,7 @@ def test_zero_twist_holds_the_effector_at_its_world_point(run: TeleopRun) -> Non
         f"of its world point over {run.segments[WORLD_JOG][0] - run.engaged_t:.2f} s"
     )
     assert window.sum() > 400
+    _plant_kept_up(run, window)
     assert drift.max() <= 0.5e-3  # the issue's target
 
 
@@ -160,6 +175,7 @@ def test_a_world_x_jog_comes_to_rest_60_mm_along_x_on_the_straight_line(run: Tel
     window = _between(run.times, first, last + 1.0)
     off_line = np.linalg.norm(run.effector[window][:, 1:] - start[1:], axis=1)
     print(f"world jog: effector within {off_line.max() * 1e3:.3f} mm of the straight world line")
+    _plant_kept_up(run, window)
     assert off_line.max() <= 1e-3
 
 
@@ -172,6 +188,7 @@ def test_after_the_twists_stop_the_target_rests_and_the_effector_holds(run: Tele
     window = _between(run.times, at_rest, at_rest + 5.0)
     drift = np.linalg.norm(run.effector[window] - point, axis=1)
     print(f"stop and hold: effector within {drift.max() * 1e3:.3f} mm of its rest point over 5 s")
+    _plant_kept_up(run, window)
     assert drift.max() <= 0.5e-3
 
 
@@ -198,6 +215,7 @@ def test_a_body_jog_follows_the_vehicle_x_axis_while_it_yaws(run: TeleopRun) -> 
     assert off_axis.max() <= 0.2e-3
     window = _between(run.times, first, last + 1.0)
     print(f"body jog: effector within {run.point_error[window].max() * 1e3:.3f} mm of the integrated path")
+    _plant_kept_up(run, window)
     assert run.point_error[window].max() <= 1e-3
 
 
@@ -223,6 +241,7 @@ def test_cmt_hold_and_resume_during_teleoperation_take_no_jump(run: TeleopRun) -
         f"hold: effector within {drift.max() * 1e3:.3f} mm of the held point from 0.5 s before cmt/hold "
         f"({hold_t:.2f} s) through fps/teleop_engage ({engage_t:.2f} s) and cmt/resume ({resume_t:.2f} s)"
     )
+    _plant_kept_up(run, window)
     assert drift.max() <= 0.5e-3
     _, resumed_last, _ = run.segments[RESUMED_JOG]
     after = run.effector[np.searchsorted(run.times, resumed_last + 1.0)] - point
