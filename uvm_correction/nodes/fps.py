@@ -43,12 +43,13 @@ is ``world_frame``, ``body_frame`` or ``tool_frame``) is integrated into a world
 target within speed, acceleration and workspace limits
 (:mod:`uvm_correction.core.program.teleop`, :mod:`uvm_correction.ros.teleop_source`);
 body and tool twists are turned into the world with the vehicle's attitude of the moment
-(``nav/pose`` + ``gyro/imu``). Teleoperation engages at the program's t = 0 (before it the
-first point is held, as for the program), on a switch of ``source`` to teleop, and on
-``fps/teleop_engage`` (``std_srvs/Trigger``, which also switches ``source``): each time at
-the effector's world pose (``ipk/effector_pose`` and the vehicle's pose at its stamp), so
-the arm does not jump. A switch back to ``program`` hands the target over to the path point
-with a smoothstep blend within ``max_linear_speed`` and ``max_linear_acceleration``.
+(``nav/pose`` + ``gyro/imu``). Teleoperation engages at the program's t = 0 at the first
+point the chain held the arm on before it (once the effector is there), on a switch of
+``source`` to teleop and on ``fps/teleop_engage`` (``std_srvs/Trigger``, which also switches
+``source``) at the effector's world pose (``ipk/effector_pose`` and the vehicle's pose at its
+stamp), so the arm does not jump (docs/teleop.md). A switch back to ``program`` hands the
+target over to the path point with a smoothstep blend within ``max_linear_speed`` and
+``max_linear_acceleration``.
 """
 
 from __future__ import annotations
