@@ -132,9 +132,10 @@ STALL = 0.1
 machine at load average 12 stalled it for 1.1 s): the effector then rode with the vehicle."""
 
 
-def _plant_kept_up(run: TeleopRun, window: np.ndarray) -> None:
-    """Fail naming the machine, not the correction, when the plant stalled inside ``window``."""
-    gaps = np.diff(run.times[window])
+def _plant_kept_up(times: np.ndarray, window: np.ndarray) -> None:
+    """Fail naming the machine, not the correction, when the plant stalled inside ``window`` of the
+    effector's sample times ``times``."""
+    gaps = np.diff(times[window])
     assert gaps.size and gaps.max() <= STALL, (
         f"arm_plant stalled {gaps.max():.3f} s inside the window (an overloaded machine): "
         "the effector rode with the vehicle meanwhile; re-run on a quieter machine"
@@ -157,8 +158,8 @@ def test_zero_twist_holds_the_effector_at_its_world_point(run: TeleopRun) -> Non
         f"zero twist: engaged at t = {run.engaged_t:.3f} s; effector within {drift.max() * 1e3:.3f} mm "
         f"of its world point over {run.segments[WORLD_JOG][0] - run.engaged_t:.2f} s"
     )
+    _plant_kept_up(run.times, window)
     assert window.sum() > 400
-    _plant_kept_up(run, window)
     assert drift.max() <= 0.5e-3  # the issue's target
 
 
@@ -175,7 +176,7 @@ def test_a_world_x_jog_comes_to_rest_60_mm_along_x_on_the_straight_line(run: Tel
     window = _between(run.times, first, last + 1.0)
     off_line = np.linalg.norm(run.effector[window][:, 1:] - start[1:], axis=1)
     print(f"world jog: effector within {off_line.max() * 1e3:.3f} mm of the straight world line")
-    _plant_kept_up(run, window)
+    _plant_kept_up(run.times, window)
     assert off_line.max() <= 1e-3
 
 
@@ -188,7 +189,7 @@ def test_after_the_twists_stop_the_target_rests_and_the_effector_holds(run: Tele
     window = _between(run.times, at_rest, at_rest + 5.0)
     drift = np.linalg.norm(run.effector[window] - point, axis=1)
     print(f"stop and hold: effector within {drift.max() * 1e3:.3f} mm of its rest point over 5 s")
-    _plant_kept_up(run, window)
+    _plant_kept_up(run.times, window)
     assert drift.max() <= 0.5e-3
 
 
@@ -215,7 +216,7 @@ def test_a_body_jog_follows_the_vehicle_x_axis_while_it_yaws(run: TeleopRun) -> 
     assert off_axis.max() <= 0.2e-3
     window = _between(run.times, first, last + 1.0)
     print(f"body jog: effector within {run.point_error[window].max() * 1e3:.3f} mm of the integrated path")
-    _plant_kept_up(run, window)
+    _plant_kept_up(run.times, window)
     assert run.point_error[window].max() <= 1e-3
 
 
@@ -241,7 +242,7 @@ def test_cmt_hold_and_resume_during_teleoperation_take_no_jump(run: TeleopRun) -
         f"hold: effector within {drift.max() * 1e3:.3f} mm of the held point from 0.5 s before cmt/hold "
         f"({hold_t:.2f} s) through fps/teleop_engage ({engage_t:.2f} s) and cmt/resume ({resume_t:.2f} s)"
     )
-    _plant_kept_up(run, window)
+    _plant_kept_up(run.times, window)
     assert drift.max() <= 0.5e-3
     _, resumed_last, _ = run.segments[RESUMED_JOG]
     after = run.effector[np.searchsorted(run.times, resumed_last + 1.0)] - point
@@ -293,11 +294,20 @@ def test_the_workspace_edge_stops_the_target_and_the_arm_keeps_its_limits(run: T
     centers = vehicle + matrix_from_quaternion(quaternions) @ CENTER
     distance = np.linalg.norm(run.target[window] - centers, axis=1)
     stepped = np.r_[False, np.any(np.diff(run.target[window], axis=0) != 0.0, axis=1)]
+    # The sphere moves with the vehicle: the drift alone carries a resting target out of it (up to
+    # 1.9 mm measured), and a move then only has to bring it no further out. So: whenever the target
+    # moved, it ended no further from the centre than the sphere or than where it was (same centre).
+    # Measured 1.4e-9 m (fps's view of the vehicle is the perfect nav interpolated; a view error e
+    # changes this by at most step * e / R: 10 mm steps and 0.1 mm error stay under 1e-6 m).
+    before = np.r_[np.nan, np.linalg.norm(run.target[window][:-1] - centers[1:], axis=1)]
+    outward = distance[stepped] - np.maximum(RADIUS, before[stepped])
     print(
-        f"edge: target {distance.max():.4f} m at most from the workspace centre when it moved "
-        f"({distance[stepped].max():.4f} m), travelled {np.ptp(run.target[window][:, 1]):.3f} m along y"
+        f"edge: target {distance.max():.4f} m at most from the workspace centre, "
+        f"{distance[stepped].max():.4f} m when it moved, no move outwards beyond {outward.max():.2e} m; "
+        f"travelled {np.ptp(run.target[window][:, 1]):.3f} m along y"
     )
-    assert distance[stepped].max() <= RADIUS + 1e-3
+    assert outward.max() <= 1e-6
+    assert distance[stepped].max() >= RADIUS - 1e-3  # it went as far as the boundary
     assert (
         np.ptp(run.target[window][:, 1]) < 0.1 * (last - first) * 0.8
     )  # stopped well before 10 s at 0.1 m/s
@@ -340,6 +350,7 @@ def test_with_dvl_ins_sensors_zero_twist_holds_the_effector_in_the_world(
     target_t = (target_ns - start_ns) * 1e-9
     point = target[np.searchsorted(target_t, 0.0)]
     window = _between(loaded.times, 0.0, 5.0)
+    _plant_kept_up(loaded.times, window)
     assert window.sum() > 400
     from_target = np.linalg.norm(loaded.effector[window] - point, axis=1)
     from_start = np.linalg.norm(loaded.effector[window] - loaded.effector[window][0], axis=1)
