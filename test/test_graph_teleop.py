@@ -20,6 +20,7 @@ The effector's world position is rebuilt from the recorded joint states and the 
 
 from __future__ import annotations
 
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -147,10 +148,12 @@ def _target_at(run: TeleopRun, t: float) -> np.ndarray:
 
 
 def test_zero_twist_holds_the_effector_at_its_world_point(run: TeleopRun) -> None:
-    # engaged at the first point once the arm is there: at t = 0 on a machine that keeps up
-    # (measured 0.00-0.01 s), later when the arm was still on its way (AT_TARGET_WAIT)
-    assert run.engaged_t < 1.0, f"teleop engaged at t = {run.engaged_t:.2f} s: the arm was late"
-    assert "teleop engaged at the first point" in run.log  # where the chain held the arm before t = 0
+    # engaged at t = 0 (measured 0.001-0.017 s) at the first point the chain held the arm on
+    assert run.engaged_t < 0.1, f"teleop engaged at t = {run.engaged_t:.3f} s"
+    engaged = re.search(r"teleop engaged at the first point, the effector ([0-9.]+) mm from it", run.log)
+    assert engaged, run.log
+    # measured 0.1 mm; more means the arm was still on its way at t = 0 (a stalled machine)
+    assert float(engaged.group(1)) <= 20.0, f"the arm was {engaged.group(1)} mm from the first point at t = 0"
     point = _target_at(run, run.engaged_t)
     window = _between(run.times, run.engaged_t, run.segments[WORLD_JOG][0])
     drift = np.linalg.norm(run.effector[window] - point, axis=1)

@@ -59,11 +59,8 @@ last published target."""
 ENGAGE_WAIT = 1.0
 """[s] how long engagement waits for an effector pose and the vehicle state (100 samples at 100 Hz)."""
 AT_TARGET_TOLERANCE = 0.02
-"""[m] engagement at the program's first point requires the effector within this of it (as
-fps sees it through nav/pose: a DVL-aided INS's raw fixes are a few mm off cmt's estimate)."""
-AT_TARGET_WAIT = 10.0
-"""[s] how long engagement at the first point waits for the effector to get there (a loaded
-machine can start the program while the arm still travels); then it starts at the effector."""
+"""[m] engagement at the program's first point warns when the effector is further than this from
+it (as fps sees it through nav/pose: a DVL-aided INS's raw fixes are a few mm off cmt's estimate)."""
 THROTTLE_S = 1.0
 """[s] least interval between two warnings of one kind."""
 
@@ -332,22 +329,22 @@ class TeleopSource:
     ) -> bool:
         """Start teleoperation at the effector's world pose; True once engaged. Without an effector
         pose or vehicle state it waits (False) up to ENGAGE_WAIT from ``since_ns``, then starts at
-        the given pose (the last target) with a WARN. ``at_target``: start at the given pose when
-        the effector is within AT_TARGET_TOLERANCE of it (the arm holds the program's first point:
-        starting there keeps the world point cmt corrected to, free of fps's raw nav/pose noise)."""
+        the given pose (the last target) with a WARN. ``at_target``: start at the given pose at once
+        (the program's first point, which the chain held the arm on: starting there keeps the world
+        point cmt corrects to, free of fps's raw nav/pose noise; a WARN when the effector is further
+        than AT_TARGET_TOLERANCE from it)."""
         found = self.effector_world()
-        if at_target and not isinstance(found, str):
-            off = math.dist(found[0], position)
-            if off <= AT_TARGET_TOLERANCE:
+        if at_target:
+            if isinstance(found, str):
+                text, level = f"teleop engaged at the first point ({found})", DiagnosticStatus.WARN
+            else:
+                off = math.dist(found[0], position)
                 text = f"teleop engaged at the first point, the effector {off * 1e3:.1f} mm from it"
-                return self._start(now_ns, (position, orientation), text, DiagnosticStatus.OK)
-            if (now_ns - since_ns) / NS_PER_S < AT_TARGET_WAIT:
-                self.level = DiagnosticStatus.STALE
-                self.message = (
-                    f"teleop engaging: the effector is {off * 1e3:.1f} mm from the first point "
-                    f"(> {AT_TARGET_TOLERANCE * 1e3:g} mm): holding it until the arm gets there"
-                )
-                return False
+                level = DiagnosticStatus.OK
+                if off > AT_TARGET_TOLERANCE:  # the arm still on its way, or the correction disabled
+                    text += f" (> {AT_TARGET_TOLERANCE * 1e3:g} mm: not there yet)"
+                    level = DiagnosticStatus.WARN
+            return self._start(now_ns, (position, orientation), text, level)
         if isinstance(found, str):
             if (now_ns - since_ns) / NS_PER_S < ENGAGE_WAIT:
                 self.level, self.message = DiagnosticStatus.STALE, f"teleop engaging: {found}"
