@@ -2,7 +2,7 @@
 # `bash scripts/demo.sh --params-file config/teleop_graph.yaml`, or each node by
 # `ros2 run uvm_correction <node> --ros-args --params-file <this>`. The vehicle drifts with the
 # paper's motion from the moment the chain is ready (as for the program); teleoperation engages at
-# the program's t = 0 at the effector's world pose, and a pilot's twists on fps/twist
+# the program's t = 0 at the first point the chain held the gripper on, and a pilot's twists on fps/twist
 # (geometry_msgs/TwistStamped, frame id world, body or tool) move the gripper in the world.
 # Units SI, angles in radians. Frame ids are given per node (not under /**), as in paper_graph.yaml.
 
