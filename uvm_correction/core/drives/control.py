@@ -186,9 +186,7 @@ class ProportionalControl:
             )
             self.limit: float | FloatArray = self.params.voltage_limit
         else:  # one value per joint (the vector's length is the number of joints)
-            self.gain = (
-                np.array([critically_damped_gain(p) for p in joints]) if gain is None else float(gain)
-            )
+            self.gain = np.array([critically_damped_gain(p) for p in joints]) if gain is None else float(gain)
             self.limit = joint_array(joints, "voltage_limit")
         self.saturated: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 

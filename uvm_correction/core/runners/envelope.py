@@ -70,15 +70,18 @@ from uvm_correction.core.runners.simulator import (
     LEAD_IN,
     WARM_UP,
     JointLoop,
+    checked_motion,
     joint_loop,
     load_arm,
     make_controller,
     measured_vehicle,
+    navigation_streams,
     per_joint,
 )
 from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.vehicle.motion import AXES, SineSeries, SineTerm, VehicleMotion
-from uvm_correction.core.vehicle.sensor_model import NS_PER_S, sensor_streams
+from uvm_correction.core.vehicle.recorded import RecordedMotion
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S
 
 FloatArray = NDArray[np.float64]
 
@@ -101,14 +104,19 @@ _KIND_ORDER = {"workspace": 0, "singularity": 1, "velocity": 2, "acceleration": 
 # --------------------------------------------------------------------------------------------
 
 
-def scaled_motion(motion: VehicleMotion, amplitude_scale: float, frequency_scale: float) -> VehicleMotion:
+def scaled_motion(
+    motion: VehicleMotion | RecordedMotion, amplitude_scale: float, frequency_scale: float
+) -> VehicleMotion | RecordedMotion:
     """``motion`` with every term's amplitude times ``amplitude_scale``, angular frequency times
-    ``frequency_scale`` (offsets and phases kept). Scales of 1 return ``motion`` itself."""
+    ``frequency_scale`` (offsets and phases kept). Scales of 1 return ``motion`` itself; a recorded
+    motion has no terms to scale and takes only those."""
     for name, value in (("amplitude_scale", amplitude_scale), ("frequency_scale", frequency_scale)):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
     if amplitude_scale == 1.0 and frequency_scale == 1.0:
         return motion
+    if isinstance(motion, RecordedMotion):
+        raise ValueError("a recorded vehicle motion is taken as it is: amplitude and frequency scale 1 only")
     series = {
         axis: SineSeries(
             s.offset,
@@ -251,7 +259,7 @@ class CellRunner:
 
     def run(self, amplitude_scale: float, frequency_scale: float) -> CellResult:
         """The cell of the scenario's motion scaled by ``amplitude_scale`` and ``frequency_scale``."""
-        motion = scaled_motion(self.scenario.vehicle_motion, amplitude_scale, frequency_scale)
+        motion = scaled_motion(checked_motion(self.scenario), amplitude_scale, frequency_scale)
         scenario = self.scenario.with_changes(vehicle_motion=motion)
         truth = motion.sample(self.times)
         true_rotation = truth.rotation()
@@ -308,9 +316,7 @@ class CellRunner:
             return measured_vehicle(scenario, self.times)
         gravity = WaterProperties().gravity
         params = measurement.sensor_parameters()
-        streams = sensor_streams(
-            params, scenario.vehicle_motion, self.times[0] - WARM_UP, self.times[-1], gravity
-        )
+        streams = navigation_streams(scenario, self.times[0] - WARM_UP, self.times[-1], gravity)
         changes = {} if measurement.blend_time is None else {"blend_time": measurement.blend_time}
         estimator = VehicleEstimator(EstimatorConfig.for_sensors(params, gravity=gravity, **changes))
         position, quaternion = estimator.pose_series(streams.deliveries(), self.ticks_ns)

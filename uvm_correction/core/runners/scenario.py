@@ -21,6 +21,12 @@ The ``actuator:`` section takes the fields of
 ``back_emf_constant``, ``torque_constant``, ``rotor_inertia``, ``gear_ratio``,
 ``voltage_limit``), each one number for every joint or a list of one per
 joint; absent keys keep the paper's motor.
+
+The ``vehicle_bag:`` section (instead of ``vehicle_motion:``) takes the vehicle from a recorded
+bag (:class:`VehicleBagSpec`: ``bag`` relative to the scenario's folder, ``pose_topic``,
+``imu_topic``, ``world_convention``, ``body_convention``, ``start``, ``duration``). The scenario
+then only names it; :func:`uvm_correction.bags.vehicle_bag.with_recording` reads the bag and
+attaches the :class:`~uvm_correction.core.vehicle.recorded.RecordedVehicle` the runners use.
 """
 
 from __future__ import annotations
@@ -44,7 +50,9 @@ from uvm_correction.core.drives.actuator import (
 )
 from uvm_correction.core.program.expression import ExpressionError, compile_expression
 from uvm_correction.core.program.trajectory import ProgramTrajectory, SpeedProfile
+from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS
 from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.recorded import RecordedMotion, RecordedVehicle
 from uvm_correction.core.vehicle.sensor_model import (
     SensorParameterError,
     SensorParameters,
@@ -114,6 +122,42 @@ class MeasurementModel:
         return cls(**params.to_mapping(), **changes)
 
 
+DEFAULT_BAG_START = 6.0
+"""[s] ``vehicle_bag.start`` by default: the lead-in (1 s) and the sensors' warm-up (5 s) of the
+offline simulator fit before the program's t = 0."""
+
+
+@dataclass(frozen=True)
+class VehicleBagSpec:
+    """Where a recorded vehicle comes from (the ``vehicle_bag:`` section, module text)."""
+
+    bag: Path
+    pose_topic: str  # nav_msgs/Odometry, geometry_msgs/PoseStamped or PoseWithCovarianceStamped
+    imu_topic: str = ""  # sensor_msgs/Imu; "" = the attitude from the pose topic
+    world_convention: str = "enu"
+    body_convention: str = "flu"
+    start: float = DEFAULT_BAG_START  # [s] the program's t = 0 after the bag's first message
+    duration: float | None = None  # [s] the run's length (None: the scenario's simulation.duration)
+
+    def __post_init__(self) -> None:
+        if not self.pose_topic:
+            raise ScenarioError("vehicle_bag.pose_topic: required key is missing")
+        if self.world_convention not in WORLD_CONVENTIONS:
+            raise ScenarioError(
+                f"vehicle_bag.world_convention: {self.world_convention!r} is not one of "
+                f"{', '.join(WORLD_CONVENTIONS)}"
+            )
+        if self.body_convention not in BODY_CONVENTIONS:
+            raise ScenarioError(
+                f"vehicle_bag.body_convention: {self.body_convention!r} is not one of "
+                f"{', '.join(BODY_CONVENTIONS)}"
+            )
+        if not (math.isfinite(self.start) and self.start >= 0.0):
+            raise ScenarioError(f"vehicle_bag.start: must be a finite number >= 0, got {self.start!r}")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0.0):
+            raise ScenarioError(f"vehicle_bag.duration: must be a finite number > 0, got {self.duration!r}")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Everything one run needs, validated."""
@@ -127,7 +171,7 @@ class Scenario:
     y0: float
     speed: float
     ramp_time: float
-    vehicle_motion: VehicleMotion
+    vehicle_motion: VehicleMotion | RecordedMotion
     urdf_path: Path
     mount_position: tuple[float, float, float]
     acceleration_limits: tuple[float, ...]
@@ -144,6 +188,11 @@ class Scenario:
     orientation_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     actuator: tuple[tuple[str, tuple[float, ...]], ...] = ()
     """The ``actuator:`` section but ``voltage_limit``'s single value: (field, one value or one per joint)."""
+    vehicle_bag: VehicleBagSpec | None = None
+    """The recorded vehicle named by the scenario (read by the bags layer, attached as ``recording``)."""
+    recording: RecordedVehicle | None = None
+    """The recorded dive; with it ``vehicle_motion`` is its smoothed motion and the navigation
+    stream the estimator sees is its recorded messages."""
 
     def joint_actuators(self, joints: int) -> tuple[ActuatorParameters, ...]:
         """Each joint's motor, gear and drive (module text); ``ScenarioError`` names the key that
@@ -191,7 +240,18 @@ class Scenario:
 
 
 _SCHEMA: dict[str, set[str]] = {
-    "": {"name", "simulation", "trajectory", "vehicle_motion", "arm", "actuator", "control", "measurement"},
+    "": {
+        "name",
+        "simulation",
+        "trajectory",
+        "vehicle_motion",
+        "vehicle_bag",
+        "arm",
+        "actuator",
+        "control",
+        "measurement",
+    },
+    "vehicle_bag": {f.name for f in fields(VehicleBagSpec)},
     "simulation": {"duration", "control_period", "torque_period"},
     "trajectory": {"gx", "gz", "y0", "speed", "ramp_time", "orientation_rpy"},
     "arm": {f.name for f in fields(ArmDescription)},
@@ -312,10 +372,12 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
     except (TypeError, ValueError) as error:
         raise ScenarioError(f"vehicle_motion: {error}") from None
 
+    folder = base_dir if base_dir is not None else config_dir()
+    bag_spec = _vehicle_bag(data, folder) if "vehicle_bag" in data else None
+
     urdf_name = arm.get("urdf", "puma3.urdf")
     if not isinstance(urdf_name, str):
         raise ScenarioError(f"arm.urdf: expected a file name, got {urdf_name!r}")
-    folder = base_dir if base_dir is not None else config_dir()
     urdf_path = Path(urdf_name) if Path(urdf_name).is_absolute() else folder / urdf_name
     if not urdf_path.is_file():
         raise ScenarioError(f"arm.urdf: no such file {urdf_path}")
@@ -376,6 +438,30 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
         if "proportional_gain" in control
         else 10.0,
         measurement=measurement_model,
+        vehicle_bag=bag_spec,
+    )
+
+
+def _vehicle_bag(data: Mapping[str, Any], folder: Path) -> VehicleBagSpec:
+    """The ``vehicle_bag`` section (refused beside a ``vehicle_motion`` section)."""
+    if "vehicle_motion" in data:
+        raise ScenarioError("vehicle_bag: give either vehicle_motion or vehicle_bag, not both")
+    section = _section(data, "vehicle_bag")
+    bag = section.get("bag")
+    if not isinstance(bag, str) or not bag:
+        raise ScenarioError(f"vehicle_bag.bag: expected a bag path, got {bag!r}")
+    path = "vehicle_bag"
+    for key in ("pose_topic", "imu_topic", "world_convention", "body_convention"):
+        if key in section and not isinstance(section[key], str):
+            raise ScenarioError(f"vehicle_bag.{key}: expected a name, got {section[key]!r}")
+    return VehicleBagSpec(
+        bag=Path(bag) if Path(bag).is_absolute() else folder / bag,
+        pose_topic=str(section.get("pose_topic", "")),
+        imu_topic=str(section.get("imu_topic", "")),
+        world_convention=str(section.get("world_convention", "enu")),
+        body_convention=str(section.get("body_convention", "flu")),
+        start=_number(section, path, "start", minimum=0.0) if "start" in section else DEFAULT_BAG_START,
+        duration=_number(section, path, "duration", positive=True) if "duration" in section else None,
     )
 
 

@@ -76,10 +76,11 @@ from uvm_correction.core.drives.control import (
 from uvm_correction.core.program.trajectory import TrajectorySamples
 from uvm_correction.core.rotation import matrix_from_quaternion, rotation_matrix
 from uvm_correction.core.runners.metrics import ErrorSummary, point_deviation, summarize
-from uvm_correction.core.runners.scenario import Scenario, measurement_rng
+from uvm_correction.core.runners.scenario import Scenario, ScenarioError, measurement_rng
 from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.vehicle.motion import VehicleSamples
-from uvm_correction.core.vehicle.sensor_model import NS_PER_S, sensor_streams
+from uvm_correction.core.vehicle.motion import VehicleMotion, VehicleSamples
+from uvm_correction.core.vehicle.recorded import RecordedMotion
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S, SensorStreams, sensor_streams
 
 FloatArray = np.ndarray
 ProgressCallback = Callable[[int, int], None]
@@ -164,10 +165,34 @@ def load_arm(scenario: Scenario) -> SerialArm:
     return arm_from_description(scenario.arm_description())
 
 
+def checked_motion(scenario: Scenario) -> VehicleMotion | RecordedMotion:
+    """The scenario's vehicle motion; ScenarioError for a ``vehicle_bag`` whose bag was not read."""
+    if scenario.vehicle_bag is not None and scenario.recording is None:
+        raise ScenarioError(
+            f"vehicle_bag: {scenario.vehicle_bag.bag} was not read "
+            "(uvm_correction.bags.vehicle_bag.with_recording attaches it)"
+        )
+    return scenario.vehicle_motion
+
+
+def navigation_streams(scenario: Scenario, start: float, end: float, gravity: float) -> SensorStreams:
+    """What the estimator is fed: a recorded dive's own messages, or the sensor model's samples of the
+    motion law in ``[start, end]`` [s]."""
+    if scenario.recording is not None:
+        return scenario.recording.navigation
+    motion = checked_motion(scenario)
+    assert isinstance(motion, VehicleMotion), "a recorded motion comes with its recording"
+    return sensor_streams(scenario.measurement.sensor_parameters(), motion, start, end, gravity)
+
+
 def measured_vehicle(scenario: Scenario, times: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(Pc, R) as the navigation system and gyros report them at ``times``."""
+    """(Pc, R) as the navigation system and gyros report them at ``times``: the motion sampled
+    ``latency`` late plus white noise, or for a recorded dive the newest recorded samples as delivered."""
+    if scenario.recording is not None:
+        position, quaternion = scenario.recording.direct(times)
+        return position, matrix_from_quaternion(quaternion)
     measurement = scenario.measurement
-    sensed = scenario.vehicle_motion.sample(times - measurement.latency)
+    sensed = checked_motion(scenario).sample(times - measurement.latency)
     position, angles = sensed.position.copy(), sensed.angles.copy()
     rng = measurement_rng(scenario)
     if measurement.position_noise > 0.0:
@@ -192,7 +217,13 @@ def estimated_vehicle(
     smoothed output at the tick is read. The result depends only on the measurement model,
     the motion, ``times`` and gravity, and is kept for the next run of the same (read only).
     """
-    key = (scenario.measurement, scenario.vehicle_motion, gravity, np.asarray(times).tobytes())
+    key = (
+        scenario.measurement,
+        scenario.vehicle_motion,
+        scenario.recording,
+        gravity,
+        np.asarray(times).tobytes(),
+    )
     if key not in _ESTIMATES:
         if len(_ESTIMATES) >= 4:
             del _ESTIMATES[next(iter(_ESTIMATES))]
@@ -204,7 +235,7 @@ def _estimate(scenario: Scenario, times: FloatArray, gravity: float) -> _Estimat
     measurement = scenario.measurement
     params = measurement.sensor_parameters()
     start, end = float(times[0]) - WARM_UP, float(times[-1])
-    streams = sensor_streams(params, scenario.vehicle_motion, start, end, gravity)
+    streams = navigation_streams(scenario, start, end, gravity)
     changes = {} if measurement.blend_time is None else {"blend_time": measurement.blend_time}
     estimator = VehicleEstimator(EstimatorConfig.for_sensors(params, gravity=gravity, **changes))
     deliveries = streams.deliveries()
@@ -262,7 +293,7 @@ def _inputs(scenario: Scenario, corrected: bool, arm: SerialArm, fast: bool) -> 
     times = (np.arange(-lead_ticks, run_ticks + 1)) * period
     trajectory = scenario.trajectory()
     program = trajectory.sample_by_arc_length(times) if fast else trajectory.sample(times)
-    truth = scenario.vehicle_motion.sample(times)
+    truth = checked_motion(scenario).sample(times)
     true_rotation = truth.rotation()
     vehicle = None
     measured_rotation = None
