@@ -311,7 +311,18 @@ def read_vehicle_bag(
         rates={topic: _rate(stamps, window) for topic, stamps in in_window},
         stated_position_std=float(np.sqrt(np.median(pose.position_variance[near]))),
         stated_attitude_std=float(np.sqrt(np.median(attitude_variance[near_attitude]))),
+        noise_source=_noise_source(pose_stream, imu_stream if spec.imu_topic else None),
     )
+
+
+def _noise_source(pose: _Stream, imu: _Stream | None) -> tuple[str, str]:
+    """Whether the messages state their noise (a covariance > 0) or the scenario's defaults stand in."""
+    rows = np.array(pose.rows, dtype=float)
+    position = bool(len(rows)) and bool(np.all(rows[:, 7:10] > 0.0))
+    attitude_rows = np.array(imu.rows, dtype=float)[:, 10:13] if imu is not None else rows[:, 10:13]
+    attitude = bool(len(attitude_rows)) and bool(np.all(attitude_rows > 0.0))
+    said = {True: "the messages' covariances", False: "no covariance in the messages: the scenario's"}
+    return said[position], said[attitude]
 
 
 def _rate(stamps: np.ndarray, window: _Window) -> float:

@@ -138,6 +138,28 @@ def plot_vehicle_estimate(
     return _save(figure, path)
 
 
+def plot_vehicle_spectrum(
+    frequency: ArrayLike, position: ArrayLike, attitude: ArrayLike, path: Path, *, title: str
+) -> Path:
+    """Power spectral densities of the vehicle's position (x, y, z) and attitude (trim, yaw, roll)."""
+    f = np.asarray(frequency, dtype=float)
+    figure, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
+    for axis, density, names, unit, scale in (
+        (axes[0], position, ("x", "y", "z"), "mm^2/Hz", MM * MM),
+        (axes[1], attitude, ("trim", "yaw", "roll"), "mrad^2/Hz", 1e6),
+    ):
+        values = np.asarray(density, dtype=float) * scale
+        for index, name in enumerate(names):
+            axis.semilogy(f[1:], np.maximum(values[1:, index], 1e-12), lw=1.0, label=name)
+        axis.set_ylabel(f"PSD [{unit}]")
+        axis.legend(loc="upper right", fontsize=8)
+        axis.grid(alpha=0.3, which="both")
+    axes[1].set_xlabel("frequency [Hz]")
+    axes[1].set_xlim(0.0, min(float(f[-1]), 5.0) if len(f) else 5.0)
+    figure.suptitle(title)
+    return _save(figure, path)
+
+
 def _save(figure: Figure, path: Path) -> Path:
     """Write ``figure`` to ``path`` (its folder made if needed) and free it."""
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,13 @@ Fig. 6 style plots as PNG. Examples::
     offline_sim --scenario config/paper_scenario.yaml --output results/offline
     offline_sim --no-plots --sensors dvl_ins --seed 2   # a config/sensors preset instead
     offline_sim --scenario config/bravo7_scenario.yaml --no-plots --json results/bravo7.json
+    offline_sim --vehicle-bag dive.db3 --pose-topic /odometry/filtered --world-convention ned \
+        --body-convention frd --start 30 --duration 20     # the vehicle of a recorded dive
+
+With a recorded vehicle (``--vehicle-bag``, or a scenario's ``vehicle_bag:`` section;
+docs/recorded_dive.md) the report adds the vehicle's excursion, velocity and spectrum over the
+window, what the bag reading skipped, the stated sensor noise and the first limit of the arm that
+binds (the envelope's names, at ``--tolerance``).
 
 ``--json FILE`` writes the table's figures as a list of runs, each with ``label``,
 ``corrected``, ``control_law``, ``eps_max_m``, ``eps_rms_m`` (to P(t)) and, in pose
@@ -25,17 +32,29 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from uvm_correction.bags.vehicle_bag import with_recording
 from uvm_correction.core.arm.description import ArmDescriptionError
 from uvm_correction.core.arm.serial_arm import SerialArm
-from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
+from uvm_correction.core.runners.envelope import CellRunner
+from uvm_correction.core.runners.scenario import (
+    DEFAULT_BAG_START,
+    MeasurementModel,
+    Scenario,
+    ScenarioError,
+    VehicleBagSpec,
+    load_scenario,
+)
 from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS
 from uvm_correction.core.vehicle.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
+from uvm_correction.reporting.dive import dive_lines, motion_spectrum
 from uvm_correction.reporting.plots import (
     plot_deviation_comparison,
     plot_joints,
     plot_run,
     plot_vehicle_estimate,
+    plot_vehicle_spectrum,
 )
 
 RUNS = (
@@ -62,7 +81,57 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=None, help="the sensors' seed (default: the scenario's)")
     parser.add_argument("--json", type=Path, default=None, help="also write the runs' figures to this file")
+    dive = parser.add_argument_group("a recorded vehicle (instead of the scenario's vehicle_motion)")
+    dive.add_argument(
+        "--vehicle-bag", type=Path, default=None, help="bag: rosbag2 folder (sqlite3, MCAP) or ROS 1 .bag"
+    )
+    dive.add_argument(
+        "--pose-topic", default=None, help="nav_msgs/Odometry, PoseStamped or PoseWithCovarianceStamped"
+    )
+    dive.add_argument(
+        "--imu-topic", default=None, help="sensor_msgs/Imu for the attitude (default: the pose topic's)"
+    )
+    dive.add_argument(
+        "--world-convention", choices=WORLD_CONVENTIONS, default=None, help="enu (default) or ned"
+    )
+    dive.add_argument(
+        "--body-convention", choices=BODY_CONVENTIONS, default=None, help="flu (default) or frd"
+    )
+    dive.add_argument(
+        "--start",
+        type=float,
+        default=None,
+        help=f"[s] the program's t = 0 after the bag's first message (default {DEFAULT_BAG_START:g})",
+    )
+    dive.add_argument(
+        "--duration", type=float, default=None, help="[s] the run's length (default: the scenario's)"
+    )
+    dive.add_argument(
+        "--tolerance", type=float, default=0.001, help="[m] eps_max the arm must hold for no limit to bind"
+    )
     return parser.parse_args(argv)
+
+
+def bag_spec_for(args: argparse.Namespace, scenario: Scenario) -> VehicleBagSpec | None:
+    """The scenario's ``vehicle_bag`` with the command line's choices applied (None: a motion law)."""
+    spec = scenario.vehicle_bag
+    given = {
+        key: getattr(args, key)
+        for key in ("pose_topic", "imu_topic", "world_convention", "body_convention", "start", "duration")
+        if getattr(args, key) is not None
+    }
+    if args.vehicle_bag is not None:
+        if spec is None and "pose_topic" not in given:
+            raise ScenarioError("--vehicle-bag needs --pose-topic (the topic of the vehicle's pose)")
+        base = spec if spec is not None else VehicleBagSpec(args.vehicle_bag, given["pose_topic"])
+        return dataclasses.replace(base, bag=args.vehicle_bag, **given)
+    if spec is None:
+        if given:
+            raise ScenarioError(
+                f"--{next(iter(given)).replace('_', '-')} needs --vehicle-bag (or a scenario's vehicle_bag)"
+            )
+        return None
+    return dataclasses.replace(spec, **given)
 
 
 def scenario_for(args: argparse.Namespace) -> Scenario:
@@ -79,7 +148,8 @@ def scenario_for(args: argparse.Namespace) -> Scenario:
             measurement.sensor_parameters()
     except SensorParameterError as error:
         raise ScenarioError(str(error)) from None
-    return scenario.with_changes(measurement=measurement)
+    spec = bag_spec_for(args, scenario)
+    return with_recording(scenario.with_changes(measurement=measurement, vehicle_bag=spec))
 
 
 def estimate_lines(results: dict[str, RunResult]) -> list[str]:
@@ -136,7 +206,7 @@ def rate_lines(arm: SerialArm, results: dict[str, RunResult]) -> list[str]:
     return lines
 
 
-def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
+def run_all(args: argparse.Namespace) -> tuple[Scenario, SerialArm, dict[str, RunResult]]:
     scenario = scenario_for(args)
     try:
         arm = load_arm(scenario)
@@ -155,7 +225,22 @@ def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
             results[label] = simulate(
                 scenario.with_changes(control_law=law), corrected=corrected, arm=arm, progress=advance
             )
-    return arm, results
+    return scenario, arm, results
+
+
+def binding_line(scenario: Scenario, tolerance: float) -> str:
+    """The first limit of the arm that binds on the scenario's own vehicle (the envelope's names)."""
+    try:
+        cell = CellRunner(scenario, tolerance).run(1.0, 1.0)
+    except ValueError as error:
+        raise ScenarioError(f"--tolerance: {error}") from None
+    eps = f"corrected eps_max {cell.eps_max_m * 1e3:.3f} mm against {tolerance * 1e3:g} mm"
+    if cell.holds:
+        return f"  arm limits (envelope): the correction keeps up, none binds ({eps})"
+    when = ""
+    if cell.first_limit_time_s is not None and cell.binding_limit == cell.first_limit:
+        when = f" from t = {cell.first_limit_time_s:.3f} s"
+    return f"  arm limits (envelope): binding: {cell.binding_limit}{when} ({eps})"
 
 
 def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, output: Path) -> list[Path]:
@@ -198,7 +283,12 @@ def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, out
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        arm, results = run_all(args)
+        scenario, arm, results = run_all(args)
+        dive = (
+            None if scenario.recording is None else dive_lines(scenario.recording, (0.0, scenario.duration))
+        )
+        if dive is not None:
+            dive.append(binding_line(scenario, args.tolerance))
     except ScenarioError as error:
         print(f"offline_sim: {error}", file=sys.stderr)
         return 2
@@ -221,11 +311,22 @@ def main(argv: list[str] | None = None) -> int:
     estimates = estimate_lines(results)
     if estimates:
         print("\n" + "\n".join(estimates))
+    if dive is not None:
+        print("\n" + "\n".join(dive))
     simulated = sum(float(r.times[-1] - r.times[0]) for r in results.values())
     wall = sum(r.wall_time for r in results.values())
     print(f"\nsimulated {simulated:.1f} s in {wall:.2f} s wall ({simulated / wall:.0f}x real time)")
     if not args.no_plots:
         written = _plots(results, labels, arm, args.output)
+        if scenario.recording is not None:
+            spectrum = motion_spectrum(scenario.recording, (0.0, scenario.duration))
+            title = "The recorded vehicle's motion: where its energy is"
+            path = args.output / "vehicle_spectrum.png"
+            written.append(
+                plot_vehicle_spectrum(
+                    spectrum.frequency, spectrum.position, spectrum.attitude, path, title=title
+                )
+            )
         print("plots: " + ", ".join(str(p) for p in written))
     return 0
 

@@ -239,6 +239,7 @@ class RecordedVehicle:
     rates: dict[str, float] = field(default_factory=dict)  # topic: mean rate [Hz] over the window
     stated_position_std: float = 0.0  # [m] the median of the fixes' stated std (per axis)
     stated_attitude_std: float = 0.0  # [rad] the same of the attitude samples
+    noise_source: tuple[str, str] = ("", "")  # where the stated position and attitude noise come from
 
     def direct(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(Pc, quaternion) the correction reads without an estimator: at each time the newest fix
