@@ -38,10 +38,13 @@ from uvm_correction.core.runners.simulator import LEAD_IN
 from uvm_correction.core.vehicle.frame_convention import FrameConvention
 from uvm_correction.core.vehicle.recorded import (
     ImuRecord,
+    Measurements,
     PoseRecord,
     RecordedVehicle,
     navigation_streams,
     recorded_motion,
+    world_acceleration,
+    world_velocity,
 )
 from uvm_correction.core.vehicle.sensor_model import EXACT_VARIANCE, GRAVITY, NS_PER_S
 
@@ -288,13 +291,13 @@ def read_vehicle_bag(
     low, high = (window.first * NS_PER_S - margin, window.last * NS_PER_S + margin)
     near = (pose.stamps_ns >= low) & (pose.stamps_ns <= high)
     near_attitude = (attitude_stamps >= low) & (attitude_stamps <= high)
+    velocity = world_velocity(pose) if _twist_stated(pose_stream) else None
+    acceleration = None if imu is None else world_acceleration(imu, gravity)
     motion = recorded_motion(
-        pose.stamps_ns[near],
-        pose.position[near],
-        pose.position_variance[near],
-        attitude_stamps[near_attitude],
-        attitude[near_attitude],
-        attitude_variance[near_attitude],
+        _near((pose.stamps_ns, pose.position, pose.position_variance), low, high),
+        (attitude_stamps[near_attitude], attitude[near_attitude], attitude_variance[near_attitude]),
+        None if velocity is None else _near(velocity, low, high),
+        None if acceleration is None else _near(acceleration, low, high),
     )
     until = round((duration + 1.0) * NS_PER_S)
     navigation = navigation_streams(_until(pose, until), None if imu is None else _until(imu, until), gravity)
@@ -323,6 +326,21 @@ def _noise_source(pose: _Stream, imu: _Stream | None) -> tuple[str, str]:
     attitude = bool(len(attitude_rows)) and bool(np.all(attitude_rows > 0.0))
     said = {True: "the messages' covariances", False: "no covariance in the messages: the scenario's"}
     return said[position], said[attitude]
+
+
+def _near(measurements: Measurements, low: float, high: float) -> Measurements:
+    """The measurements stamped within [low, high] [ns]."""
+    stamps, values, variances = measurements
+    keep = (stamps >= low) & (stamps <= high)
+    return stamps[keep], values[keep], variances[keep]
+
+
+def _twist_stated(stream: _Stream) -> bool:
+    """An Odometry stream whose twist states its linear velocity's variance (> 0) in every message:
+    a twist without one may be a placeholder (zeros), so the smoother does not take it."""
+    if stream.msgtype != ODOMETRY or not stream.rows:
+        return False
+    return bool(np.all(np.array(stream.rows, dtype=float)[:, 19:22] > 0.0))
 
 
 def _rate(stamps: np.ndarray, window: _Window) -> float:

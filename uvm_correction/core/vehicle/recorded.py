@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.rotation import (
     angles_from_quaternion,
+    matrix_from_quaternion,
     quaternion_log,
     quaternion_product,
     quaternion_rotate,
@@ -41,7 +42,7 @@ from uvm_correction.core.vehicle.sensor_model import (
     PositionFix,
     SensorStreams,
 )
-from uvm_correction.core.vehicle.smoother import SmoothedSeries, smooth
+from uvm_correction.core.vehicle.smoother import ACCELERATION, RATE, VALUE, SmoothedSeries, smooth
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -111,19 +112,60 @@ def unwrapped_angles(quaternion: FloatArray) -> FloatArray:
     return np.stack([alpha, np.unwrap(beta), np.unwrap(gamma)], axis=1)
 
 
+Measurements = tuple[IntArray, FloatArray, FloatArray]
+"""(stamps [ns] (N,), values (N, 3), variances (N, 3)) of one kind of measurement of the 3 coordinates."""
+
+
+def _merged(
+    value: Measurements, others: dict[int, Measurements]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(times [s] (M,), values and variances (M, 3, 3)) of the values and the other kinds (RATE,
+    ACCELERATION) measured from the first value's time on, NaN where a kind is not measured."""
+    first = int(value[0][0])
+    kept = {kind: m for kind, m in others.items()}
+    kept[VALUE] = value
+    stamps = np.unique(np.concatenate([m[0][m[0] >= first] for m in kept.values()]))
+    values = np.full((len(stamps), 3, 3), np.nan)
+    variances = np.full((len(stamps), 3, 3), np.nan)
+    for kind, (at, v, r) in kept.items():
+        keep = at >= first
+        rows = np.searchsorted(stamps, at[keep])
+        values[rows, :, kind], variances[rows, :, kind] = v[keep], r[keep]
+    return stamps / NS_PER_S, values, variances
+
+
 def recorded_motion(
-    position_stamps_ns: IntArray,
-    position: FloatArray,
-    position_variance: FloatArray,
-    attitude_stamps_ns: IntArray,
-    quaternion: FloatArray,
-    orientation_variance: FloatArray,
+    position: Measurements,
+    attitude: tuple[IntArray, FloatArray, FloatArray],
+    velocity: Measurements | None = None,
+    acceleration: Measurements | None = None,
 ) -> RecordedMotion:
-    """The smoothed motion from the recorded positions and orientations (each in stamp order)."""
-    position_series = smooth(np.asarray(position_stamps_ns) / NS_PER_S, position, position_variance)
-    attitude = unwrapped_angles(quaternion)
-    attitude_series = smooth(np.asarray(attitude_stamps_ns) / NS_PER_S, attitude, orientation_variance)
+    """The smoothed motion from the recorded positions (world), orientations (stamps, quaternions
+    (N, 4), variances per body axis) and, where the recording has them, world velocities (a stated
+    twist) and world accelerations (an IMU's, ``R f + g``); each in stamp order."""
+    others = {kind: m for kind, m in ((RATE, velocity), (ACCELERATION, acceleration)) if m is not None}
+    position_series = smooth(*_merged(position, others))
+    stamps, quaternion, variance = attitude
+    attitude_series = smooth(np.asarray(stamps) / NS_PER_S, unwrapped_angles(quaternion), variance)
     return RecordedMotion(position_series, attitude_series)
+
+
+def world_acceleration(imu: ImuRecord, gravity: float = GRAVITY) -> Measurements:
+    """The IMU's acceleration of C in the world frame, ``R f - g e_z``, and its variance per axis."""
+    rotation = matrix_from_quaternion(imu.quaternion)
+    acceleration = np.einsum("nij,nj->ni", rotation, imu.specific_force) - np.array([0.0, 0.0, gravity])
+    variance = np.repeat(np.max(imu.force_variance, axis=1, keepdims=True), 3, axis=1)
+    return imu.stamps_ns, acceleration, variance
+
+
+def world_velocity(pose: PoseRecord) -> Measurements | None:
+    """The twist's velocity of C in the world frame and its variance per axis (None without a twist)."""
+    if pose.linear_velocity is None or pose.linear_velocity_variance is None:
+        return None
+    rotation = matrix_from_quaternion(pose.quaternion)
+    velocity = np.einsum("nij,nj->ni", rotation, pose.linear_velocity)
+    variance = np.repeat(np.max(pose.linear_velocity_variance, axis=1, keepdims=True), 3, axis=1)
+    return pose.stamps_ns, velocity, variance
 
 
 def _row(values: FloatArray, k: int) -> tuple[float, float, float]:

@@ -1,10 +1,13 @@
 """A non-causal smoother of recorded coordinates: each one's value, rate and acceleration at any time.
 
 Model, per scalar coordinate (a position axis [m] or an attitude angle [rad]): white jerk of
-power spectral density ``q``, state ``(x, x', x'')``, measured with the variance each sample
-states. A Kalman filter forward and a Rauch-Tung-Striebel pass backward give the state at every
-sample given all of them (the best estimate of what the vehicle did, in the model's sense);
-between two samples the smoothed mean is the quintic that matches both states (the conditional
+power spectral density ``q``, state ``(x, x', x'', b)``; at each sample time any of the value
+``x``, the rate ``x'`` and the acceleration as an accelerometer gives it, ``x'' + b``, may be
+measured, each with the variance it states (``b`` is the accelerometer's bias, a slow random
+walk that the values pin down: an IMU's acceleration is trusted for its shape, not its offset).
+A Kalman filter forward and a Rauch-Tung-Striebel pass backward give the state at every sample
+given all of them (the best estimate of what the vehicle did, in the model's sense); between two
+samples the smoothed mean is the quintic that matches both ends' (x, x', x'') (the conditional
 mean of a white-jerk process given its two ends), so the value is C2 and the acceleration
 continuous.
 
@@ -30,22 +33,30 @@ PRIOR_RATE_STD = 1.0
 """[unit/s] the first sample's rate prior (diffuse against hover rates of cm/s)."""
 PRIOR_ACCELERATION_STD = 10.0
 """[unit/s^2] its acceleration prior."""
+PRIOR_BIAS_STD = 0.1
+"""[unit/s^2] the accelerometer bias prior (a MEMS turn-on bias is ~0.01 m/s^2)."""
+BIAS_WALK = 1e-3
+"""[unit/s^2/sqrt(s)] the bias's random walk (a MEMS bias instability's order, a little above it)."""
+
+VALUE, RATE, ACCELERATION = 0, 1, 2
+"""The kinds of measurement (the last axis of :func:`smooth`'s values)."""
+_H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0]])
 
 
 def _transition(tau: FloatArray) -> FloatArray:
-    """(K, 3, 3) state transitions over the steps ``tau`` [s]."""
-    f = np.zeros((len(tau), 3, 3))
-    f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = 1.0
+    """(K, 4, 4) state transitions over the steps ``tau`` [s]."""
+    f = np.zeros((len(tau), 4, 4))
+    f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = f[:, 3, 3] = 1.0
     f[:, 0, 1] = f[:, 1, 2] = tau
     f[:, 0, 2] = 0.5 * tau * tau
     return f
 
 
 def _process_shape(tau: FloatArray) -> FloatArray:
-    """(K, 3, 3) the process noise of white jerk of unit density over ``tau``."""
+    """(K, 4, 4) the process noise of white jerk of unit density over ``tau`` (the bias's is apart)."""
     t1, t2, t3 = tau, tau**2, tau**3
     t4, t5 = t2 * t2, t2 * t3
-    q = np.empty((len(tau), 3, 3))
+    q = np.zeros((len(tau), 4, 4))
     q[:, 0, 0], q[:, 0, 1], q[:, 0, 2] = t5 / 20.0, t4 / 8.0, t3 / 6.0
     q[:, 1, 1], q[:, 1, 2], q[:, 2, 2] = t3 / 3.0, t2 / 2.0, t1
     q[:, 1, 0], q[:, 2, 0], q[:, 2, 1] = q[:, 0, 1], q[:, 0, 2], q[:, 1, 2]
@@ -55,21 +66,25 @@ def _process_shape(tau: FloatArray) -> FloatArray:
 def _filter(
     times: FloatArray, values: FloatArray, variances: FloatArray, psd: FloatArray, keep: bool
 ) -> tuple[FloatArray, list[FloatArray], list[FloatArray], list[FloatArray], list[FloatArray]]:
-    """The forward filter over C channels: values (N, C), variances (N, C), psd (C,).
+    """The forward filter over C channels: values and variances (N, C, 3) (NaN: not measured; the
+    first sample measures every value), psd (C,).
 
     Returns the log-likelihood per channel and, with ``keep``, the priors and posteriors
-    (means (C, 3) and covariances (C, 3, 3)) of every sample, for the backward pass.
+    (means (C, 4) and covariances (C, 4, 4)) of every sample, for the backward pass.
     """
-    count, channels = values.shape
+    count, channels, _ = values.shape
     tau = np.diff(times)
     transitions = _transition(tau)
     shapes = _process_shape(tau)
-    x = np.zeros((channels, 3))
-    x[:, 0] = values[0]
-    p = np.zeros((channels, 3, 3))
-    p[:, 0, 0] = variances[0]
+    walks = BIAS_WALK**2 * tau
+    x = np.zeros((channels, 4))
+    x[:, 0] = values[0, :, VALUE]
+    p = np.zeros((channels, 4, 4))
+    p[:, 0, 0] = variances[0, :, VALUE]
     p[:, 1, 1] = PRIOR_RATE_STD**2
     p[:, 2, 2] = PRIOR_ACCELERATION_STD**2
+    p[:, 3, 3] = PRIOR_BIAS_STD**2
+    x, p, _ = _update(x, p, values[0], variances[0], first=True)
     likelihood = np.zeros(channels)
     priors_x: list[FloatArray] = []
     priors_p: list[FloatArray] = []
@@ -79,20 +94,39 @@ def _filter(
         f = transitions[k - 1]
         x = x @ f.T
         p = f @ p @ f.T + psd[:, None, None] * shapes[k - 1]
+        p[:, 3, 3] += walks[k - 1]
         if keep:
             priors_x.append(x.copy())
             priors_p.append(p.copy())
-        s = p[:, 0, 0] + variances[k]
-        innovation = values[k] - x[:, 0]
-        likelihood -= 0.5 * (np.log(s) + innovation * innovation / s)
-        gain = p[:, :, 0] / s[:, None]
-        x = x + gain * innovation[:, None]
-        p = p - gain[:, :, None] * p[:, None, 0, :]
-        p = 0.5 * (p + np.swapaxes(p, 1, 2))
+        x, p, step = _update(x, p, values[k], variances[k])
+        likelihood += step
         if keep:
             posts_x.append(x.copy())
             posts_p.append(p.copy())
     return likelihood, priors_x, priors_p, posts_x, posts_p
+
+
+def _update(
+    x: FloatArray, p: FloatArray, values: FloatArray, variances: FloatArray, first: bool = False
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Scalar updates of (C, 4) means and (C, 4, 4) covariances by the (C, 3) measurements present;
+    the log-likelihood of each channel's innovations. ``first``: the value only sets the prior."""
+    likelihood = np.zeros(len(x))
+    for kind in (RATE, ACCELERATION) if first else (VALUE, RATE, ACCELERATION):
+        z = values[:, kind]
+        present = np.isfinite(z)
+        if not present.any():
+            continue
+        h = _H[kind]
+        ph = p @ h
+        s = np.where(present, ph @ h + np.where(present, variances[:, kind], 1.0), 1.0)
+        innovation = np.where(present, z - x @ h, 0.0)
+        gain = np.where(present[:, None], ph / s[:, None], 0.0)
+        x = x + gain * innovation[:, None]
+        p = p - gain[:, :, None] * ph[:, None, :]
+        p = 0.5 * (p + np.swapaxes(p, 1, 2))
+        likelihood -= np.where(present, 0.5 * (np.log(s) + innovation * innovation / s), 0.0)
+    return x, p, likelihood
 
 
 def _rts(
@@ -102,7 +136,7 @@ def _rts(
     posts_x: list[FloatArray],
     posts_p: list[FloatArray],
 ) -> FloatArray:
-    """(N, C, 3) smoothed states by the Rauch-Tung-Striebel recursion."""
+    """(N, C, 4) smoothed states by the Rauch-Tung-Striebel recursion."""
     count = len(posts_x)
     transitions = _transition(np.diff(times))
     smoothed = np.empty((count, *posts_x[0].shape))
@@ -120,10 +154,11 @@ def _rts(
 
 @dataclass(frozen=True, eq=False)
 class SmoothedSeries:
-    """Coordinates smoothed at their sample times: ``states`` (N, C, 3) = value, rate, acceleration."""
+    """Coordinates smoothed at their sample times: ``states`` (N, C, 4) = value, rate, acceleration,
+    accelerometer bias."""
 
     times: FloatArray  # (N,) [s], increasing
-    states: FloatArray  # (N, C, 3)
+    states: FloatArray  # (N, C, 4)
     jerk_psd: FloatArray  # (C,) the density chosen per coordinate
 
     def evaluate(self, query: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -152,17 +187,23 @@ class SmoothedSeries:
 
 
 def smooth(times: FloatArray, values: FloatArray, variances: FloatArray) -> SmoothedSeries:
-    """Smooth C coordinates sampled at ``times`` (N,) [s], strictly increasing, N >= 2:
-    ``values`` and their stated ``variances`` (N, C), each variance > 0."""
+    """Smooth C coordinates measured at ``times`` (N,) [s], strictly increasing, N >= 2: ``values``
+    and their stated ``variances`` (N, C) of the values alone, or (N, C, 3) of the value, the rate and
+    the accelerometer's acceleration, NaN where not measured; the first time measures every value.
+    Each variance of a measurement is > 0."""
     t = np.asarray(times, dtype=float)
     y = np.asarray(values, dtype=float)
     r = np.asarray(variances, dtype=float)
+    if y.ndim == 2:
+        y = np.concatenate([y[..., None], np.full((*y.shape, 2), np.nan)], axis=2)
+        r = np.concatenate([r[..., None], np.full((*r.shape, 2), np.nan)], axis=2)
     if t.ndim != 1 or len(t) < 2 or not np.all(np.diff(t) > 0.0):
         raise ValueError("smooth: times must be 1-D, strictly increasing, at least 2")
-    if y.shape != (len(t), y.shape[1] if y.ndim == 2 else -1) or r.shape != y.shape:
-        raise ValueError(f"smooth: values and variances must be ({len(t)}, C), got {y.shape}, {r.shape}")
-    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(r)) and np.all(r > 0.0)):
-        raise ValueError("smooth: values must be finite and variances finite and > 0")
+    if y.ndim != 3 or y.shape[0] != len(t) or y.shape[2] != 3 or r.shape != y.shape:
+        raise ValueError(f"smooth: values and variances must be ({len(t)}, C[, 3]), got {y.shape}, {r.shape}")
+    measured = np.isfinite(y)
+    if not (np.all(measured[0, :, VALUE]) and np.all(np.isfinite(r[measured])) and np.all(r[measured] > 0.0)):
+        raise ValueError("smooth: the first time must measure every value; stated variances finite and > 0")
     channels = y.shape[1]
     grid = JERK_PSD_GRID
     tried = np.repeat(y, len(grid), axis=1), np.repeat(r, len(grid), axis=1)
