@@ -47,6 +47,7 @@ class DiveBag:
     nan_at: tuple[int, ...] = ()  # indices of odometry messages whose position is NaN
     backwards_at: tuple[int, ...] = ()  # indices of messages stamped 0.5 s before the previous
     extra_topics: dict[str, str] = field(default_factory=dict)  # topic: msgtype, one empty message each
+    pose_stamped: bool = False  # the pose as geometry_msgs/PoseStamped on /pose instead of Odometry on /odom
 
 
 def _to_ned(p: np.ndarray) -> np.ndarray:
@@ -123,7 +124,11 @@ def _messages(dive: DiveBag, ros1: bool) -> list[tuple[int, str, str, Any]]:
         odom = t_["nav_msgs/msg/Odometry"](
             header=header(written, world), child_frame_id=body, pose=pose, twist=twist
         )
-        out.append((stamp, "/odom", "nav_msgs/msg/Odometry", odom))
+        if dive.pose_stamped:
+            stamped = t_["geometry_msgs/msg/PoseStamped"](header=header(written, world), pose=pose.pose)
+            out.append((stamp, "/pose", "geometry_msgs/msg/PoseStamped", stamped))
+        else:
+            out.append((stamp, "/odom", "nav_msgs/msg/Odometry", odom))
     if dive.imu_rate > 0.0:
         imu_period = 1.0 / dive.imu_rate
         imu_times = np.arange(round(-dive.start / imu_period), round(dive.end / imu_period) + 1) * imu_period
