@@ -12,6 +12,10 @@ chosen). Prints a table, writes ``--json`` (a list, one object per cell: ``ampli
     envelope --sea jonswap --significant-motion 0.14 --significant-angle 0.15 --peak-period 3.1
     envelope --engine dask                        # the same cells on a local Dask cluster
     envelope --engine dask --dask-address tcp://scheduler:8786   # on an existing cluster
+    envelope --vehicle-bag dive.db3 --pose-topic /odom      # one cell: the recorded dive's vehicle
+
+A recorded vehicle (``offline_sim``'s ``--vehicle-bag`` options, or a scenario's ``vehicle_bag``)
+is taken as it was: its one cell, scales 1.
 """
 
 from __future__ import annotations
@@ -40,15 +44,27 @@ def _scales(text: str) -> list[float]:
     return values
 
 
+DEFAULT_AMPLITUDE_SCALES = [0.5, 1.0, 2.0, 4.0]
+DEFAULT_FREQUENCY_SCALES = [0.5, 1.0, 2.0]
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="envelope", description=__doc__.splitlines()[0])
     parser.add_argument(
         "--scenario", default=None, help="scenario YAML (default: config/paper_scenario.yaml)"
     )
     parser.add_argument(
-        "--amplitude-scales", type=_scales, default=[0.5, 1.0, 2.0, 4.0], help="e.g. 0.5,1,2,4"
+        "--amplitude-scales",
+        type=_scales,
+        default=None,
+        help="e.g. 0.5,1,2,4 (default; 1 for a recorded vehicle)",
     )
-    parser.add_argument("--frequency-scales", type=_scales, default=[0.5, 1.0, 2.0], help="e.g. 0.5,1,2")
+    parser.add_argument(
+        "--frequency-scales",
+        type=_scales,
+        default=None,
+        help="e.g. 0.5,1,2 (default; 1 for a recorded vehicle)",
+    )
     parser.add_argument(
         "--tolerance", type=float, default=0.001, help="[m] eps_max at or below which it holds"
     )
@@ -77,13 +93,30 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--no-plots", action="store_true", help="no heat map")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    offline_sim.add_vehicle_bag_arguments(parser)
     return parser.parse_args(argv)
+
+
+def grid_for(args: argparse.Namespace, scenario: Scenario) -> tuple[list[float], list[float]]:
+    """The amplitude and frequency scales: the command line's, or the defaults (1 and 1 for a
+    recorded vehicle, which is taken as it was)."""
+    if scenario.recording is None:
+        return (
+            args.amplitude_scales or DEFAULT_AMPLITUDE_SCALES,
+            args.frequency_scales or DEFAULT_FREQUENCY_SCALES,
+        )
+    for name in ("amplitude_scales", "frequency_scales"):
+        if getattr(args, name) not in (None, [1.0]):
+            raise ScenarioError(f"--{name.replace('_', '-')}: a recorded vehicle is taken as it was: 1 only")
+    return [1.0], [1.0]
 
 
 def scenario_for(args: argparse.Namespace) -> Scenario:
     """The scenario file with the command line's sensors (as offline_sim's) and sea applied."""
     scenario = offline_sim.scenario_for(args)
     if args.sea == "jonswap":
+        if scenario.recording is not None:
+            raise ScenarioError("--sea jonswap: the vehicle is a recorded one already")
         try:
             motion = jonswap_motion(
                 args.significant_motion,
@@ -166,9 +199,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"envelope: --workers must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
     workers = args.workers if args.workers is not None else default_workers()
-    total = len(args.amplitude_scales) * len(args.frequency_scales)
     try:
         scenario = scenario_for(args)
+        amplitude_scales, frequency_scales = grid_for(args, scenario)
+        total = len(amplitude_scales) * len(frequency_scales)
         with tqdm(total=total, desc="cells", unit="cell", disable=args.quiet, file=sys.stderr) as bar:
 
             def advance(done: int, _total: int) -> None:
@@ -178,8 +212,8 @@ def main(argv: list[str] | None = None) -> int:
             started = time.perf_counter()
             cells = sweep(
                 scenario,
-                args.amplitude_scales,
-                args.frequency_scales,
+                amplitude_scales,
+                frequency_scales,
                 args.tolerance,
                 workers=workers,
                 engine=args.engine,

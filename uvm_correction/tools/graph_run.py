@@ -351,10 +351,12 @@ REPLAY_SUBSCRIBERS = ("recorder", "cmt", "arm_plant")
 """The nodes that subscribe to replayed topics: the replay starts once each of them does."""
 
 
-def _wait_for_recorder(watch: GraphWatch, nodes: Sequence[NodeProcess], timeout: float) -> None:
+def _wait_for_recorder(
+    watch: GraphWatch, nodes: Sequence[NodeProcess], timeout: float, topics: Sequence[str] = REPLAYED_TOPICS
+) -> None:
     """Until the recorder and the live stages spin and the recorder subscribes to every topic of the live
-    stages (the replayed ones come later: their publisher is the replay)."""
-    replayed = {t.strip("/") for t in REPLAYED_TOPICS}
+    stages (the replayed ``topics`` come later: their publisher is the replay)."""
+    replayed = {t.strip("/") for t in topics}
 
     def pending() -> list[str]:
         missing = [f"{n} not spinning" for n in watch.not_spinning(("recorder", *LIVE_STAGES))]
@@ -375,27 +377,43 @@ def replay_once(
     bag_path: Path,
     log_dir: Path,
     ready_timeout: float = READY_TIMEOUT,
+    topics: Sequence[str] = REPLAYED_TOPICS,
+    corrected: bool | None = None,
 ) -> dict[str, int]:
-    """Replay a recorded run's inputs into live CMT, IPK and plant nodes on sim time; record the result."""
+    """Replay a recorded run's inputs into live CMT, IPK and plant nodes on sim time; record the result.
+
+    ``topics``: the played topics (a recorded dive's, :mod:`uvm_correction.bags.dive_playback`: then the
+    recorder records them beside the pipeline's outputs); ``corrected``: cmt's ``correction_enabled``
+    (None: the params file's)."""
+    from uvm_correction.nodes.recorder import PIPELINE_TOPICS
     from uvm_correction.ros.readiness import GraphWatch
 
     if bag_path.exists():
         raise GraphRunError(f"bag {bag_path} exists already; choose another output folder")
     sim_time = {"use_sim_time": "true"}
+    recording = {"output": str(bag_path), **sim_time}
+    if tuple(topics) != REPLAYED_TOPICS:
+        inputs = {t.strip("/") for t in REPLAYED_TOPICS}
+        outputs = [t for t in PIPELINE_TOPICS if t not in inputs]
+        drawn = [MARKERS] if plant_draws(params_file, {}) else []
+        recording["topics"] = "[" + ", ".join([*outputs, *(t.strip("/") for t in topics), *drawn]) + "]"
+    stage_overrides: dict[str, dict[str, str]] = {stage: dict(sim_time) for stage in LIVE_STAGES}
+    if corrected is not None:
+        stage_overrides["cmt"]["correction_enabled"] = "true" if corrected else "false"
     watch = GraphWatch()
-    nodes = [start_node("recorder", params_file, {"output": str(bag_path), **sim_time}, log_dir)]
+    nodes = [start_node("recorder", params_file, recording, log_dir)]
     replay: NodeProcess | None = None
     try:
-        nodes += [start_node(stage, params_file, sim_time, log_dir) for stage in LIVE_STAGES]
-        _wait_for_recorder(watch, nodes, ready_timeout)
-        topics = "[" + ", ".join(REPLAYED_TOPICS) + "]"
+        nodes += [start_node(stage, params_file, stage_overrides[stage], log_dir) for stage in LIVE_STAGES]
+        _wait_for_recorder(watch, nodes, ready_timeout, topics)
+        played = "[" + ", ".join(topics) + "]"
         subscribers = "[" + ", ".join(REPLAY_SUBSCRIBERS) + "]"
         replay = start_node(
             "replay",
             params_file,
             {
                 "bag": str(source_bag),
-                "topics": topics,
+                "topics": played,
                 "clock_frequency": "500.0",
                 "wait_for": subscribers,
                 "wait_timeout": f"{ready_timeout:g}",
@@ -447,7 +465,108 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="instead of simulating: replay this bag's sensor, program and truth streams into live cmt, ipk "
         "and arm_plant (sim time), record, and report against the original",
     )
+    dive = parser.add_argument_group(
+        "a recorded dive (docs/recorded_dive.md): the vehicle of a bag of your own, played into live cmt, "
+        "ipk and arm_plant on sim time, with and without correction"
+    )
+    dive.add_argument(
+        "--vehicle-bag", type=Path, default=None, help="rosbag2 folder (sqlite3, MCAP) or ROS 1 .bag"
+    )
+    dive.add_argument("--pose-topic", default=None, help="nav_msgs/Odometry, or PoseStamped with --imu-topic")
+    dive.add_argument(
+        "--imu-topic", default=None, help="sensor_msgs/Imu for the attitude (default: the pose's)"
+    )
+    dive.add_argument("--world-convention", choices=("enu", "ned"), default=None, help="enu (default) or ned")
+    dive.add_argument("--body-convention", choices=("flu", "frd"), default=None, help="flu (default) or frd")
+    dive.add_argument(
+        "--start",
+        type=float,
+        default=None,
+        help="[s] the program's t = 0 after the bag's first message (default 6)",
+    )
+    dive.add_argument(
+        "--tolerance", type=float, default=0.001, help="[m] eps_max the arm must hold for no limit to bind"
+    )
     return parser.parse_args(argv)
+
+
+def dive_main(args: argparse.Namespace, out: Path) -> int:
+    """``--vehicle-bag BAG``: the recorded dive played through live cmt, ipk and arm_plant with and
+    without correction, both recorded, then the report and the dive's lines (excursion, spectrum, noise,
+    binding limit)."""
+    from uvm_correction.bags.dive_playback import playback_params, write_playback_bag
+    from uvm_correction.core.runners.scenario import ScenarioError, load_scenario
+    from uvm_correction.reporting.dive import dive_lines, motion_spectrum
+    from uvm_correction.reporting.plots import plot_vehicle_spectrum
+    from uvm_correction.tools.offline_sim import binding_line, scenario_with_bag
+
+    try:
+        scenario = scenario_with_bag(load_scenario(args.scenario), args)
+        assert scenario.vehicle_bag is not None and scenario.recording is not None
+        playback = write_playback_bag(scenario, out / "dive_input")
+        spec = scenario.vehicle_bag
+        params = playback_params(
+            args.params_file,
+            playback,
+            (spec.world_convention, spec.body_convention),
+            out / "dive_params.yaml",
+        )
+    except ScenarioError as error:
+        print(f"graph_run: {error}", file=sys.stderr)
+        return 2
+    copied = ", ".join(f"{topic} {n}" for topic, n in playback.navigation.items())
+    print(
+        f"recorded dive {spec.bag} -> {playback.bag} (navigation copied: {copied}; cmt vehicle_input "
+        f"{playback.vehicle_input}, frames {playback.world_frame} / {playback.body_frame}) -> {params}",
+        flush=True,
+    )
+    bags = {"corrected": out / "dive_corrected", "uncorrected": out / "dive_uncorrected"}
+    try:
+        for label, bag in bags.items():
+            print(f"playing the dive {label} ({scenario.duration:g} s program) -> {bag}", flush=True)
+            replay_once(
+                source_bag=playback.bag,
+                params_file=params,
+                bag_path=bag,
+                log_dir=out / "logs" / label,
+                ready_timeout=args.ready_timeout,
+                topics=playback.topics,
+                corrected=label == "corrected",
+            )
+    except GraphRunError as error:
+        print(f"graph_run: {error}", file=sys.stderr)
+        return 1
+    report = [str(find_executable("report"))]
+    for label, bag in bags.items():
+        report += [f"--{label}", str(bag)]
+    report += [
+        "--output",
+        str(out / "plots"),
+        "--duration",
+        f"{scenario.duration:g}",
+        "--params-file",
+        str(params),
+    ]
+    if args.scenario:
+        report += ["--scenario", args.scenario]
+    code = subprocess.call(report)
+    lines = dive_lines(scenario.recording, (0.0, scenario.duration))
+    try:
+        lines.append(binding_line(scenario, args.tolerance))
+    except ScenarioError as error:
+        print(f"graph_run: {error}", file=sys.stderr)
+        return 2
+    print("\n" + "\n".join(lines))
+    spectrum = motion_spectrum(scenario.recording, (0.0, scenario.duration))
+    plot = plot_vehicle_spectrum(
+        spectrum.frequency,
+        spectrum.position,
+        spectrum.attitude,
+        out / "plots" / "vehicle_spectrum.png",
+        title="The recorded vehicle's motion: where its energy is",
+    )
+    print(f"plots: {plot}\nbags: {bags['corrected']} {bags['uncorrected']}\nlogs: {out / 'logs'}")
+    return code
 
 
 def replay_main(args: argparse.Namespace, out: Path) -> int:
@@ -484,6 +603,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.output / stamp
     if args.replay is not None:
         return replay_main(args, out)
+    if args.vehicle_bag is not None:
+        return dive_main(args, out)
     bags = {"corrected": out / "paper_corrected", "uncorrected": out / "paper_uncorrected"}
     try:
         for label, bag in bags.items():

@@ -81,15 +81,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--seed", type=int, default=None, help="the sensors' seed (default: the scenario's)")
     parser.add_argument("--json", type=Path, default=None, help="also write the runs' figures to this file")
+    add_vehicle_bag_arguments(parser)
+    parser.add_argument(
+        "--tolerance", type=float, default=0.001, help="[m] eps_max the arm must hold for no limit to bind"
+    )
+    return parser.parse_args(argv)
+
+
+def add_vehicle_bag_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of a recorded vehicle (``offline_sim`` and ``envelope``)."""
     dive = parser.add_argument_group("a recorded vehicle (instead of the scenario's vehicle_motion)")
     dive.add_argument(
-        "--vehicle-bag", type=Path, default=None, help="bag: rosbag2 folder (sqlite3, MCAP) or ROS 1 .bag"
+        "--vehicle-bag", type=Path, default=None, help="rosbag2 folder (sqlite3, MCAP) or ROS 1 .bag"
     )
     dive.add_argument(
         "--pose-topic", default=None, help="nav_msgs/Odometry, PoseStamped or PoseWithCovarianceStamped"
     )
     dive.add_argument(
-        "--imu-topic", default=None, help="sensor_msgs/Imu for the attitude (default: the pose topic's)"
+        "--imu-topic", default=None, help="sensor_msgs/Imu for the attitude (default: the pose's)"
     )
     dive.add_argument(
         "--world-convention", choices=WORLD_CONVENTIONS, default=None, help="enu (default) or ned"
@@ -106,10 +115,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     dive.add_argument(
         "--duration", type=float, default=None, help="[s] the run's length (default: the scenario's)"
     )
-    dive.add_argument(
-        "--tolerance", type=float, default=0.001, help="[m] eps_max the arm must hold for no limit to bind"
-    )
-    return parser.parse_args(argv)
 
 
 def bag_spec_for(args: argparse.Namespace, scenario: Scenario) -> VehicleBagSpec | None:
@@ -148,8 +153,13 @@ def scenario_for(args: argparse.Namespace) -> Scenario:
             measurement.sensor_parameters()
     except SensorParameterError as error:
         raise ScenarioError(str(error)) from None
-    spec = bag_spec_for(args, scenario)
-    return with_recording(scenario.with_changes(measurement=measurement, vehicle_bag=spec))
+    return scenario_with_bag(scenario.with_changes(measurement=measurement), args)
+
+
+def scenario_with_bag(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with the command line's recorded vehicle (``--vehicle-bag`` & co.) read and
+    attached (offline_sim, envelope, graph_run)."""
+    return with_recording(scenario.with_changes(vehicle_bag=bag_spec_for(args, scenario)))
 
 
 def estimate_lines(results: dict[str, RunResult]) -> list[str]:
