@@ -379,12 +379,14 @@ def replay_once(
     ready_timeout: float = READY_TIMEOUT,
     topics: Sequence[str] = REPLAYED_TOPICS,
     corrected: bool | None = None,
+    rate: float = 1.0,
 ) -> dict[str, int]:
     """Replay a recorded run's inputs into live CMT, IPK and plant nodes on sim time; record the result.
 
     ``topics``: the played topics (a recorded dive's, :mod:`uvm_correction.bags.dive_playback`: then the
     recorder records them beside the pipeline's outputs); ``corrected``: cmt's ``correction_enabled``
-    (None: the params file's)."""
+    (None: the params file's); ``rate``: the playback's speed (sim time runs at this rate of the wall
+    clock: below 1 every node has more wall time per simulated second)."""
     from uvm_correction.nodes.recorder import PIPELINE_TOPICS
     from uvm_correction.ros.readiness import GraphWatch
 
@@ -414,6 +416,7 @@ def replay_once(
             {
                 "bag": str(source_bag),
                 "topics": played,
+                "rate": f"{rate:g}",
                 "clock_frequency": "500.0",
                 "wait_for": subscribers,
                 "wait_timeout": f"{ready_timeout:g}",
@@ -485,6 +488,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="[s] the program's t = 0 after the bag's first message (default 6)",
     )
     dive.add_argument(
+        "--playback-rate",
+        type=float,
+        default=1.0,
+        help="speed of the dive's playback (sim time): below 1 gives every node more wall time per simulated "
+        "second (a loaded machine)",
+    )
+    dive.add_argument(
         "--tolerance", type=float, default=0.001, help="[m] eps_max the arm must hold for no limit to bind"
     )
     return parser.parse_args(argv)
@@ -523,7 +533,11 @@ def dive_main(args: argparse.Namespace, out: Path) -> int:
     bags = {"corrected": out / "dive_corrected", "uncorrected": out / "dive_uncorrected"}
     try:
         for label, bag in bags.items():
-            print(f"playing the dive {label} ({scenario.duration:g} s program) -> {bag}", flush=True)
+            print(
+                f"playing the dive {label} ({scenario.duration:g} s program, playback rate "
+                f"{args.playback_rate:g}) -> {bag}",
+                flush=True,
+            )
             replay_once(
                 source_bag=playback.bag,
                 params_file=params,
@@ -532,6 +546,7 @@ def dive_main(args: argparse.Namespace, out: Path) -> int:
                 ready_timeout=args.ready_timeout,
                 topics=playback.topics,
                 corrected=label == "corrected",
+                rate=args.playback_rate,
             )
     except GraphRunError as error:
         print(f"graph_run: {error}", file=sys.stderr)
