@@ -176,3 +176,20 @@ def load_scenario_from(folder: Path, data: dict[str, object]) -> Scenario:
     file = folder / "changed.yaml"
     file.write_text(yaml.safe_dump(data))
     return load_scenario(file)
+
+
+def test_envelope_takes_a_recorded_vehicle_as_one_cell(
+    bags: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uvm_correction.tools.envelope import main as envelope_main
+
+    dive = ["--vehicle-bag", str(bags["sqlite3"]), "--pose-topic", "/odom", "--world-convention", "ned"]
+    dive += ["--body-convention", "frd", "--quiet", "--no-plots", "--workers", "1"]
+    assert envelope_main(dive) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | 1 | 0.0204 | 0.0108 | yes | none | none |" in out  # offline_sim's corrected run: 0.0204
+    assert "1 cells of scenario 'paper'" in out
+    assert envelope_main([*dive, "--amplitude-scales", "1,2"]) == 2
+    assert "--amplitude-scales: a recorded vehicle is taken as it was: 1 only" in capsys.readouterr().err
+    assert envelope_main([*dive, "--sea", "jonswap"]) == 2
+    assert "--sea jonswap: the vehicle is a recorded one already" in capsys.readouterr().err
