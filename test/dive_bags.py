@@ -189,3 +189,9 @@ def write_dive_bag(path: Path, storage: str, dive: DiveBag) -> Path:
                 connections[topic] = writer.add_connection(topic, msgtype, typestore=ROS1 if ros1 else ROS2)
             writer.write(connections[topic], log_ns, serialize(msg, msgtype))
     return path
+
+
+if __name__ == "__main__":  # the worked example's bag (docs/recorded_dive.md): python test/dive_bags.py OUT
+    import sys
+
+    print(write_dive_bag(Path(sys.argv[1]), "sqlite3", DiveBag()))

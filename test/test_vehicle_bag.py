@@ -4,6 +4,7 @@ the reading says about bad bags."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -193,3 +194,17 @@ def test_envelope_takes_a_recorded_vehicle_as_one_cell(
     assert "--amplitude-scales: a recorded vehicle is taken as it was: 1 only" in capsys.readouterr().err
     assert envelope_main([*dive, "--sea", "jonswap"]) == 2
     assert "--sea jonswap: the vehicle is a recorded one already" in capsys.readouterr().err
+
+
+def test_the_report_says_the_noise_the_fixes_show(scenario: Scenario, tmp_path: Path) -> None:
+    from uvm_correction.reporting.dive import dive_lines
+
+    dive = DiveBag(rate=10.0, imu_rate=100.0, position_noise=0.002, seed=2)
+    bag = write_dive_bag(tmp_path / "noisy", "sqlite3", dive)
+    recording = recorded(scenario, bag, imu_topic="/mavros/imu/data").recording
+    assert recording is not None
+    lines = "\n".join(dive_lines(recording, (0.0, 10.0)))
+    assert "stated sensor noise: position 2.000 mm (the messages' covariances)" in lines
+    shown = re.search(r"the fixes scatter about the smoothed poses by x (\S+), y (\S+), z (\S+) mm", lines)
+    assert shown is not None
+    assert all(1.6 <= float(v) <= 2.5 for v in shown.groups())  # 2.118, 2.101, 2.022 mm of 2 mm stated

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uvm_correction.core.vehicle.recorded import RecordedVehicle
+from uvm_correction.core.vehicle.sensor_model import NS_PER_S
 
 FloatArray = NDArray[np.float64]
 
@@ -86,6 +87,7 @@ def dive_lines(recording: RecordedVehicle, window: tuple[float, float]) -> list[
         )
         or "none"
     )
+    shown = _fix_scatter(recording, window)
     return [
         f"recorded vehicle: {recording.source}",
         f"  streams over the window: {streams}; skipped: {skipped}; gaps: {gaps}",
@@ -102,4 +104,22 @@ def dive_lines(recording: RecordedVehicle, window: tuple[float, float]) -> list[
         f"  stated sensor noise: position {recording.stated_position_std * 1e3:.3f} mm "
         f"({recording.noise_source[0]}), attitude {recording.stated_attitude_std * 1e3:.3f} mrad "
         f"({recording.noise_source[1]})",
+        "  learned from the dive: the fixes scatter about the smoothed poses by "
+        + (
+            "x {:.3f}, y {:.3f}, z {:.3f} mm RMS (their noise as the dive shows it; the smoother follows "
+            "them part of the way, which pulls it down)".format(*(shown * 1e3))
+            if shown is not None
+            else "(fewer than two fixes in the window)"
+        ),
     ]
+
+
+def _fix_scatter(recording: RecordedVehicle, window: tuple[float, float]) -> FloatArray | None:
+    """[m] per axis, the RMS of the fixes stamped in ``window`` about the smoothed motion at their
+    stamps (None with fewer than two)."""
+    fixes = [f for f in recording.navigation.nav if window[0] <= f.stamp_ns / NS_PER_S <= window[1]]
+    if len(fixes) < 2:
+        return None
+    times = np.array([f.stamp_ns / NS_PER_S for f in fixes])
+    residual = np.array([f.position for f in fixes]) - recording.motion.sample(times).position
+    return np.asarray(np.sqrt(np.mean(residual**2, axis=0)))
