@@ -17,6 +17,15 @@ same statuses: it fails after ``--ready-timeout`` seconds with a message naming
 the node that is not ready, and records until ``t0 + duration``. A replay
 likewise starts only once the recorder and the live stages subscribe to the
 replayed topics.
+
+``--vehicle-bag BAG --pose-topic TOPIC`` (``--imu-topic``, ``--world-convention``,
+``--body-convention``, ``--start``, as ``offline_sim`` has them; docs/recorded_dive.md): a dive
+recorded on the user's own vehicle instead of the simulated one. Its navigation, the truth from
+its smoothed poses and the scenario's program are written to one bag
+(:mod:`uvm_correction.bags.dive_playback`) and replayed on sim time into live ``cmt``, ``ipk`` and
+``arm_plant`` (``--playback-rate``), with and without correction; both runs are recorded and
+reported, followed by the dive's excursion, spectrum, noise and binding limit. A bag that cannot
+give the vehicle exits 2 with a message naming the bag, the topic and what is wrong.
 """
 
 from __future__ import annotations
@@ -48,6 +57,8 @@ MARKERS = "viz/markers"
 """Recorded whenever a node of the run draws (arm_plant with ``markers_rate`` > 0, or ``viz``)."""
 WAITED_FOR = ("recorder", "nav_gyro_sim", "cmt", "ipk", "arm_plant")
 """The nodes fps waits for (their status says ready) before the program starts."""
+PROGRAM_DURATION = 10.0
+"""[s] the program's length by default (the paper's)."""
 READY_TIMEOUT = 90.0
 """[s] default longest wait for the chain to be ready (a slow, loaded machine takes ~10 s)."""
 HOLD_AFTER = 0.5
@@ -467,7 +478,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="graph_run", description=__doc__.splitlines()[0])
     parser.add_argument("--params-file", type=Path, default=config_file("paper_graph.yaml"))
     parser.add_argument("--output", type=Path, default=Path("results/graph"), help="bags, logs and plots")
-    parser.add_argument("--duration", type=float, default=10.0, help="program length [s]")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help=f"program length [s] (default {PROGRAM_DURATION:g}; a recorded dive: its scenario's)",
+    )
     parser.add_argument("--scenario", default=None, help="scenario YAML for the report's path curve")
     parser.add_argument(
         "--sensors",
@@ -642,10 +658,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     out = args.output / stamp
-    if args.replay is not None:
-        return replay_main(args, out)
     if args.vehicle_bag is not None:
         return dive_main(args, out)
+    if args.duration is None:
+        args.duration = PROGRAM_DURATION
+    if args.replay is not None:
+        return replay_main(args, out)
     bags = {"corrected": out / "paper_corrected", "uncorrected": out / "paper_uncorrected"}
     try:
         for label, bag in bags.items():
