@@ -134,3 +134,11 @@ def test_graph_run_exits_2_on_a_bag_that_cannot_give_the_vehicle(
     assert code == 2
     err = capsys.readouterr().err
     assert f"graph_run: vehicle bag {sources['sqlite3']}: " in err and said in err
+
+
+def test_graph_run_exits_2_on_a_playback_rate_replay_cannot_take(
+    sources: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--vehicle-bag", str(sources["sqlite3"]), "--pose-topic", "/odom", "--playback-rate", "0"]
+    assert graph_run_main([*args, "--output", str(tmp_path)]) == 2
+    assert "graph_run: --playback-rate must be in [0.001, 1000], got 0.0" in capsys.readouterr().err

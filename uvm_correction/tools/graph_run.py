@@ -552,6 +552,11 @@ def dive_main(args: argparse.Namespace, out: Path) -> int:
     from uvm_correction.reporting.plots import plot_vehicle_spectrum
     from uvm_correction.tools.offline_sim import binding_line, scenario_with_bag
 
+    if not 1e-3 <= args.playback_rate <= 1000.0:  # replay's own bounds of its rate
+        print(
+            f"graph_run: --playback-rate must be in [0.001, 1000], got {args.playback_rate}", file=sys.stderr
+        )
+        return 2
     try:
         scenario = scenario_with_bag(load_scenario(args.scenario), args)
         assert scenario.vehicle_bag is not None and scenario.recording is not None
