@@ -16,8 +16,8 @@ import faulthandler, signal, sys, time
 faulthandler.register(signal.SIGUSR1, all_threads=True)
 if sys.argv[1] == "stubborn":
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-print("ready", flush=True)
 def waiting_in_a_stubborn_teardown():
+    print("ready", flush=True)
     while True:
         time.sleep(0.05)
 try:
@@ -41,7 +41,10 @@ def test_a_polite_process_gives_its_code_and_a_stubborn_one_is_killed_with_its_s
     stubborn = start_process("stubborn", [sys.executable, "-c", _CHILD, "stubborn"], tmp_path)
     for node in (polite, stubborn):
         _wait_until_ready(node.log_path)
-    codes = stop_nodes([polite, stubborn], timeout=3.0)
+    # The polite one is given a time-out it cannot miss on a busy machine; the stubborn one
+    # never exits, so its short one only shortens the test.
+    codes = stop_nodes([polite], timeout=60.0)
+    codes.update(stop_nodes([stubborn], timeout=3.0))
     assert codes == {"polite": 0, "stubborn": -signal.SIGKILL}
     assert "waiting_in_a_stubborn_teardown" in stubborn.log_path.read_text()
     failed = exit_failures(codes, timeout=3.0)

@@ -175,18 +175,20 @@ def start_process(
     return NodeProcess(name, process, log_path)
 
 
-STACKS_GRACE = 2.0
-"""[s] how long a process that missed its stop deadline gets to write its threads' stacks
+STACKS_GRACE = 10.0
+"""[s] longest wait for a process that missed its stop deadline to write its threads' stacks
 (SIGUSR1, :func:`uvm_correction.ros.runtime.run_nodes`) before it is killed."""
+STACKS_MARK = b"most recent call first"
+"""What :mod:`faulthandler` writes in the header of every thread's stack."""
 
 
 def stop_nodes(nodes: Sequence[NodeProcess], timeout: float = 10.0) -> dict[str, int]:
     """SIGINT every process and wait for all of them; the exit codes.
 
     A process still running ``timeout`` s after the SIGINT gets SIGUSR1 (the nodes then print
-    every thread's stack to their log: where the shutdown hangs), then SIGKILL after
-    :data:`STACKS_GRACE` s; its code is then ``-SIGKILL`` even if it ended in the grace time (an
-    exit that late is a hang to a launcher)."""
+    every thread's stack to their log: where the shutdown hangs) and SIGKILL once the stacks are
+    in the log (at most :data:`STACKS_GRACE` s later); its code is then ``-SIGKILL`` even if it
+    ended meanwhile (an exit that late is a hang to a launcher)."""
     for node in nodes:
         if node.process.poll() is None:
             node.process.send_signal(signal.SIGINT)
@@ -196,13 +198,26 @@ def stop_nodes(nodes: Sequence[NodeProcess], timeout: float = 10.0) -> dict[str,
         try:
             codes[node.name] = node.process.wait(max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            node.process.send_signal(signal.SIGUSR1)
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                node.process.wait(STACKS_GRACE)
+            _log_stacks(node)
             node.process.kill()
             node.process.wait()
             codes[node.name] = -signal.SIGKILL
     return codes
+
+
+def _log_stacks(node: NodeProcess) -> None:
+    """SIGUSR1 to ``node``; back when its log holds a stack written after it, or it has ended, or
+    :data:`STACKS_GRACE` s have passed."""
+    start = node.log_path.stat().st_size if node.log_path.exists() else 0
+    node.process.send_signal(signal.SIGUSR1)
+    give_up = time.monotonic() + STACKS_GRACE
+    while time.monotonic() < give_up and node.process.poll() is None:
+        with node.log_path.open("rb") as log:
+            log.seek(start)
+            if STACKS_MARK in log.read():
+                return
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            node.process.wait(0.05)
 
 
 def exit_failures(codes: dict[str, int], timeout: float = 10.0) -> dict[str, str]:
