@@ -3,7 +3,6 @@ drift, and the scenario's ``measurement`` keys (presets, overrides, refusals).""
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, Sce
 from uvm_correction.core.runners.simulator import RunResult, simulate
 from uvm_correction.core.vehicle.sensor_model import SensorParameters, load_sensor_preset
 from uvm_correction.paths import config_file
-from uvm_correction.tools.offline_sim import estimate_lines, scenario_for
+from uvm_correction.tools.offline_sim import estimate_lines, parse_args, scenario_for
 
 MM = 1e-3
 
@@ -159,7 +158,7 @@ def test_a_preset_with_an_unknown_key_names_the_file_and_the_key(tmp_path: Path)
 def test_offline_sim_takes_a_preset_and_a_seed_and_reports_the_estimate(
     scenario: Scenario, arm: ArmModel
 ) -> None:
-    args = argparse.Namespace(scenario=None, sensors="usbl", seed=4)
+    args = parse_args(["--sensors", "usbl", "--seed", "4"])
     chosen = scenario_for(args)
     assert chosen.measurement.sensor_parameters() == replace(load_sensor_preset("usbl"), seed=4)
     assert chosen.measurement.estimator
