@@ -41,7 +41,7 @@ def field_docs(kind: type) -> dict[str, str]:
     for item, after in zip(body, [*body[1:], None], strict=True):
         named = isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name)
         if named and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant):
-            docs[item.target.id] = " ".join(str(after.value.value).split())  # type: ignore[union-attr]
+            docs[item.target.id] = " ".join(str(after.value.value).split())
     return docs
 
 
