@@ -59,6 +59,18 @@ the estimator have ``motion_lead`` seconds to take up the drift. The 2 s default
 start's jerk small: a jerk of x over the lead grows as 1 / lead^3, and an estimator that
 predicts 0.1 s ahead across t = 0 (latency 0.1 s) missed by 1.1 mm with a 1 s lead.
 The status is ``ready: yes`` once the clock runs and ``nav/pose`` and ``gyro/imu`` have subscribers.
+
+Truth source (``truth_source``)
+    ``motion`` (default): the motion law above, and this node publishes ``truth/*``.
+    ``topics``: the vehicle is simulated elsewhere (``arm_plant`` with ``engine: mujoco`` and
+    ``vehicle: free`` publishes ``truth/vehicle_pose`` and ``truth/imu``); this node subscribes to
+    them (SENSOR QoS, ``world_frame`` / ``body_frame``, in the paper's body axes), brings them to
+    each sample's stamp (interpolated, or extrapolated from the newest two up to
+    ``truth_max_extrapolation``) and passes them through the same sensor model. It publishes no
+    truth of its own, and nothing before the first truth arrives; a truth message with a wrong
+    frame, a NaN or a bad quaternion is dropped with a throttled warning naming topic and field,
+    and a stamp with no truth near enough is skipped (the status says WARN and why). The
+    motion-law parameters, ``start_time`` and ``follow_program_start`` are then unused.
 """
 
 from __future__ import annotations
@@ -79,7 +91,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 
+from uvm_correction.core.drives.plant import PointHistory, PoseHistory
 from uvm_correction.core.rotation import (
+    angles_from_quaternion,
     angular_velocity_body,
     quaternion_from_angles,
     quaternion_product,
@@ -97,8 +111,14 @@ from uvm_correction.paths import config_dir
 from uvm_correction.ros.conversions import (
     IDENTITY_QUATERNION,
     NS_PER_S,
+    FieldProblem,
+    frame_problem,
+    imu_from_msg,
     imu_to_msg,
+    non_finite_problem,
     odometry_to_msg,
+    orientation_check,
+    pose_from_msg,
     pose_to_msg,
     time_origin_ns,
 )
@@ -112,6 +132,12 @@ FloatArray = NDArray[np.float64]
 
 EXACT_VARIANCE = 1e-12
 """Diagonal variance published for a noise-free quantity (all zeros would mean "unknown")."""
+
+TRUTH_SOURCES = ("motion", "topics")
+"""``truth_source``: this node's motion law, or the truth/* topics of a simulated vehicle (module text)."""
+TRUTH_POSE_TOPIC, TRUTH_IMU_TOPIC = "truth/vehicle_pose", "truth/imu"
+TRUTH_WARN_THROTTLE = 1.0
+"""[s] least interval between two warnings about the truth topics."""
 
 BODY_AXES = ("paper", "flu")
 """``body_axes``: the paper's right-forward-up body frame, or REP 103's forward-left-up."""
@@ -166,6 +192,23 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         "[Hz] truth/vehicle_pose and truth/imu publication rate",
         minimum=0.1,
         maximum=2000.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "truth_source",
+        "motion",
+        "where the true vehicle state comes from: motion (this node's motion law; it publishes truth/*) "
+        "or topics (truth/vehicle_pose and truth/imu of a simulated vehicle, e.g. arm_plant's free "
+        "vehicle, sampled through the sensor model) [-]",
+        choices=TRUTH_SOURCES,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "truth_max_extrapolation",
+        0.05,
+        "[s] truth_source topics: a sample stamped further past the newest truth is skipped",
+        minimum=1e-3,
+        maximum=1.0,
         read_only=True,
     ),
     ParameterSpec(
@@ -421,14 +464,18 @@ class NavGyroSim(Node):
         self._due: list[tuple[int, int, Callable[[], None], str]] = []
         """Samples whose delivery time (jitter) is still ahead: (delivery, order, publish, topic)."""
         self._order = itertools.count()
-        self._follow_start = p.bool("follow_program_start") and self._start_time <= 0.0
+        self.truth_source = p.str("truth_source")
+        from_topics = self.truth_source == "topics"
+        self._follow_start = p.bool("follow_program_start") and self._start_time <= 0.0 and not from_topics
         self._motion_lead = p.float("motion_lead")
         self.time_origin_ns: int | None = None
         if self._follow_start:
             self.create_subscription(Header, PROGRAM_START_TOPIC, self._on_program_start, LATCHED_QOS)
         else:
             self.time_origin_ns = time_origin_ns(self._start_time, self.get_clock().now().nanoseconds)
-        self.counts = {"nav/pose": 0, "gyro/imu": 0, "truth/vehicle_pose": 0, "truth/imu": 0}
+        self.counts = {"nav/pose": 0, "gyro/imu": 0}
+        if not from_topics:
+            self.counts.update({TRUTH_POSE_TOPIC: 0, TRUTH_IMU_TOPIC: 0})
         self._flu = p.str("body_axes") == "flu"
         self._odom_pub = None
         if p.bool("publish_odometry"):
@@ -438,8 +485,15 @@ class NavGyroSim(Node):
 
         self._nav_pub = self.create_publisher(PoseStamped, "nav/pose", SENSOR_QOS)
         self._gyro_pub = self.create_publisher(Imu, "gyro/imu", SENSOR_QOS)
-        self._truth_pose_pub = self.create_publisher(PoseStamped, "truth/vehicle_pose", SENSOR_QOS)
-        self._truth_imu_pub = self.create_publisher(Imu, "truth/imu", SENSOR_QOS)
+        self._truth_pose_pub: Any = None
+        self._truth_imu_pub: Any = None
+        self._truth_problem = ""
+        """Why the newest sample could not be made from the truth topics ("" while it could)."""
+        if from_topics:
+            self._subscribe_truth(p.float("truth_max_extrapolation"))
+        else:
+            self._truth_pose_pub = self.create_publisher(PoseStamped, TRUTH_POSE_TOPIC, SENSOR_QOS)
+            self._truth_imu_pub = self.create_publisher(Imu, TRUTH_IMU_TOPIC, SENSOR_QOS)
         self.status = StatusReporter(self, self._status_values)
         self._rates = {
             "nav_rate": self.sensors.nav_rate,
@@ -448,13 +502,99 @@ class NavGyroSim(Node):
         }
         self.create_timer(1.0 / self._rates["nav_rate"], self._on_nav_timer)
         self.create_timer(1.0 / self._rates["gyro_rate"], self._on_gyro_timer)
-        self.create_timer(1.0 / self._rates["truth_rate"], self._on_truth_timer)
+        if not from_topics:
+            self.create_timer(1.0 / self._rates["truth_rate"], self._on_truth_timer)
         self.get_logger().info(
             f"publishing {self._nav_pub.topic_name} at {self._rates['nav_rate']:g} Hz, "
             f"{self._gyro_pub.topic_name} at {self._rates['gyro_rate']:g} Hz, truth at "
             f"{self._rates['truth_rate']:g} Hz; latency {self.sensors.nav_delay:g} / "
-            f"{self.sensors.gyro_delay:g} s; sensor preset {p.str('sensor_preset') or 'none'}"
+            f"{self.sensors.gyro_delay:g} s; sensor preset {p.str('sensor_preset') or 'none'}; "
+            f"truth from {'the truth topics' if from_topics else 'the motion law'}"
         )
+
+    # -- truth from topics (truth_source: topics) ---------------------------------------------
+
+    def _subscribe_truth(self, max_extrapolation: float) -> None:
+        self._truth_max_extrapolation = max_extrapolation
+        self._truth_pose = PoseHistory(size=16, max_extrapolation=max_extrapolation)
+        self._truth_rates = PointHistory(size=16, max_extrapolation=max_extrapolation)
+        self._truth_force = PointHistory(size=16, max_extrapolation=max_extrapolation)
+        self._truth_epoch_ns: int | None = None
+        self.truth_refused = 0
+        self._truth_pose_sub = self.create_subscription(
+            PoseStamped, TRUTH_POSE_TOPIC, self._on_truth_pose, SENSOR_QOS
+        )
+        self._truth_imu_sub = self.create_subscription(Imu, TRUTH_IMU_TOPIC, self._on_truth_imu, SENSOR_QOS)
+
+    def _truth_seconds(self, stamp_ns: int) -> float:
+        """Seconds since the first truth stamp (small numbers keep the interpolation's resolution)."""
+        if self._truth_epoch_ns is None:
+            self._truth_epoch_ns = int(stamp_ns)
+        return (int(stamp_ns) - self._truth_epoch_ns) / NS_PER_S
+
+    def _refuse_truth(self, topic: str, problem: FieldProblem) -> None:
+        self.truth_refused += 1
+        self.get_logger().warning(
+            f"rejected {problem.text(topic)}", throttle_duration_sec=TRUTH_WARN_THROTTLE
+        )
+
+    def _truth_admitted(self, topic: str, msg: Any, frame: str) -> bool:
+        problem = frame_problem(msg.header.frame_id, frame) or non_finite_problem(msg)
+        if problem is not None:
+            self._refuse_truth(topic, problem)
+            return False
+        return True
+
+    def _on_truth_pose(self, msg: PoseStamped) -> None:
+        topic = self._truth_pose_sub.topic_name
+        if not self._truth_admitted(topic, msg, self.world_frame):
+            return
+        pose = pose_from_msg(msg)
+        check = orientation_check(pose.quaternion, "pose.orientation")
+        if check.quaternion is None:
+            assert check.problem is not None
+            self._refuse_truth(topic, check.problem)
+            return
+        self._truth_pose.add(self._truth_seconds(pose.stamp_ns), pose.position, check.quaternion)
+
+    def _on_truth_imu(self, msg: Imu) -> None:
+        topic = self._truth_imu_sub.topic_name
+        if not self._truth_admitted(topic, msg, self.body_frame):
+            return
+        imu = imu_from_msg(msg)
+        t = self._truth_seconds(imu.stamp_ns)
+        self._truth_rates.add(t, imu.angular_velocity)
+        self._truth_force.add(t, imu.linear_acceleration)
+
+    def _topic_reading(self, stamp_ns: int) -> ExactReading | None:
+        """The truth topics brought to a stamp, in this node's body axes (None: no truth near it)."""
+        t = self._truth_seconds(stamp_ns)
+        bound = self._truth_max_extrapolation
+        for name, history in (
+            (self._truth_pose_sub.topic_name, self._truth_pose),
+            (self._truth_imu_sub.topic_name, self._truth_rates),
+        ):
+            if not len(history):
+                self._truth_problem = f"waiting for {name}"
+                return None
+            if t < history.earliest_time:  # before the first truth: never read backwards
+                self._truth_problem = f"waiting for {name} (none yet at or before the stamp)"
+                return None
+            if t - history.latest_time > bound:
+                self._truth_problem = f"{name} stale (none within truth_max_extrapolation of the stamp)"
+                return None
+        self._truth_problem = ""
+        position, quaternion = self._truth_pose.at(t)
+        angles = np.array([float(a) for a in angles_from_quaternion(quaternion)])
+        reading = ExactReading(
+            position=position,
+            angles=angles,
+            quaternion=quaternion,
+            rates=self._truth_rates.at(t),
+            force=self._truth_force.at(t),
+            velocity=self._truth_pose.velocity(t),
+        )
+        return flu_reading(reading) if self._flu else reading
 
     # -- time ---------------------------------------------------------------------------------
 
@@ -478,7 +618,8 @@ class NavGyroSim(Node):
         before = self._position(now)
         moved = self.time_origin_ns is not None
         self.time_origin_ns = origin
-        jump = float(np.linalg.norm(self._position(now) - before))
+        after = self._position(now)
+        jump = 0.0 if before is None or after is None else float(np.linalg.norm(after - before))
         if moved or jump > 1e-3:
             self.get_logger().warning(
                 f"program start {origin / NS_PER_S:.6f} s heard late or moved: the vehicle's position "
@@ -496,26 +637,35 @@ class NavGyroSim(Node):
         stamp = now - delay_ns
         return stamp if stamp > 0 else None
 
-    def _reading(self, stamp_ns: int) -> ExactReading:
-        """The exact readings at a stamp. The last one is kept: under sim time the timers that fire
-        on one clock tick ask for the same stamp (nav and gyro, and truth too without latency)."""
+    def _reading(self, stamp_ns: int) -> ExactReading | None:
+        """The exact readings at a stamp (None: no truth near it, truth_source topics). The last one is
+        kept: under sim time the timers that fire on one clock tick ask for the same stamp (nav and
+        gyro, and truth too without latency)."""
         t = self.scenario_time(stamp_ns)
         last = self._last_reading
         if last is not None and last[0] == (stamp_ns, t):
             return last[1]
+        if self._truth_pose_pub is None:  # truth_source topics
+            topic_reading = self._topic_reading(stamp_ns)
+            if topic_reading is not None:
+                self._last_reading = ((stamp_ns, t), topic_reading)
+            return topic_reading
         reading = exact_reading(self.motion, t, self._gravity, lead=self._lead)
         if self._flu:
             reading = flu_reading(reading)
         self._last_reading = ((stamp_ns, t), reading)
         return reading
 
-    def _position(self, stamp_ns: int) -> FloatArray:
+    def _position(self, stamp_ns: int) -> FloatArray | None:
         """Pc at a stamp: from the kept reading if it is of that stamp, else from the motion law
-        alone (the rest of a reading would cost as much again)."""
+        alone (the rest of a reading would cost as much again); None: no truth near it."""
         t = self.scenario_time(stamp_ns)
         last = self._last_reading
         if last is not None and last[0] == (stamp_ns, t):
             return last[1].position
+        if self._truth_pose_pub is None:  # truth_source topics
+            reading = self._reading(stamp_ns)
+            return None if reading is None else reading.position
         return started_sample(self.motion, t, self._lead).position[0]
 
     # -- publication --------------------------------------------------------------------------
@@ -541,7 +691,11 @@ class NavGyroSim(Node):
         stamp = self._stamp(self._nav_delay_ns)
         if stamp is None:
             return
-        x, y, z = self._position(stamp).tolist()
+        position = self._position(stamp)
+        if position is None:
+            self.status.update(DiagnosticStatus.WARN, self._truth_problem)
+            return
+        x, y, z = position.tolist()
         fix = self._sensor_model.nav(stamp, (x, y, z))
 
         def publish() -> None:
@@ -559,6 +713,7 @@ class NavGyroSim(Node):
         self, stamp: int, position: tuple[float, float, float], variance: tuple[float, float, float]
     ) -> Callable[[], None]:
         exact = self._reading(stamp)
+        assert exact is not None  # the nav sample of this stamp was made from it
         q = exact.quaternion.tolist()
         vx, vy, vz = exact.velocity.tolist()
         velocity_body = quaternion_rotate_inverse((q[0], q[1], q[2], q[3]), (vx, vy, vz))
@@ -588,6 +743,9 @@ class NavGyroSim(Node):
         if stamp is None:
             return
         exact = self._reading(stamp)
+        if exact is None:
+            self.status.update(DiagnosticStatus.WARN, self._truth_problem)
+            return
         q = exact.quaternion.tolist()
         w = exact.rates.tolist()
         f = exact.force.tolist()
@@ -620,6 +778,7 @@ class NavGyroSim(Node):
             _, _, due, due_topic = heapq.heappop(self._due)
             self._publish(due, due_topic)
         exact = self._reading(stamp)
+        assert exact is not None  # truth_source motion
 
         def publish() -> None:
             pose = pose_to_msg(stamp, self.world_frame, exact.position, exact.quaternion)
@@ -633,6 +792,7 @@ class NavGyroSim(Node):
                 self._exact_cov,
                 self._exact_cov,
             )
+            assert self._truth_pose_pub is not None and self._truth_imu_pub is not None
             self._truth_pose_pub.publish(pose)
             self.counts["truth/vehicle_pose"] += 1
             self._truth_imu_pub.publish(imu)
@@ -650,6 +810,9 @@ class NavGyroSim(Node):
             f"{sensors.acceleration_noise:g} m/s^2"
         )
         values["position fix"] = sensors.position_fix
+        values["truth source"] = self.truth_source
+        if self._truth_pose_pub is None:
+            values["truth messages refused"] = str(self.truth_refused)
         now = self.get_clock().now().nanoseconds
         if self.time_origin_ns is not None:
             values["t"] = f"{(now - self.time_origin_ns) / NS_PER_S:.3f} s"
@@ -659,7 +822,7 @@ class NavGyroSim(Node):
     def _not_ready(self, now_ns: int) -> str | None:
         """Why the chain should not start yet (None: ready)."""
         if now_ns <= 0 or sum(self.counts.values()) == 0:
-            return "not publishing yet"
+            return self._truth_problem or "not publishing yet"
         unmatched = [p.topic_name for p in (self._nav_pub, self._gyro_pub) if p.get_subscription_count() == 0]
         if unmatched and self._odom_pub is not None and self._odom_pub.get_subscription_count() > 0:
             return None  # the vehicle state goes out on odom
@@ -667,12 +830,9 @@ class NavGyroSim(Node):
 
     def destroy_node(self) -> None:
         """Log the published totals (the last status may be up to a period old), then destroy the node."""
-        publishers = {
-            "nav/pose": self._nav_pub,
-            "gyro/imu": self._gyro_pub,
-            "truth/vehicle_pose": self._truth_pose_pub,
-            "truth/imu": self._truth_imu_pub,
-        }
+        publishers = {"nav/pose": self._nav_pub, "gyro/imu": self._gyro_pub}
+        if self._truth_pose_pub is not None:
+            publishers.update({TRUTH_POSE_TOPIC: self._truth_pose_pub, TRUTH_IMU_TOPIC: self._truth_imu_pub})
         if self._odom_pub is not None:
             publishers["odom"] = self._odom_pub
         log_published_at_shutdown(self, [(publishers[k], v) for k, v in self.counts.items()])
