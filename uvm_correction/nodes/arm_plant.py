@@ -138,6 +138,35 @@ Initial state: ``initial_positions`` or, if empty, the first accepted command
 (at rest); nothing is published on ``joint_states`` before. Never NaN: the
 message builders refuse non-finite values.
 
+Physics engine (``engine: mujoco``, issue 21; the builtin plant above is the default and unchanged)
+    The arm is loaded from the same ``urdf`` / ``base_link`` / ``tip_link`` / ``joints`` / mount
+    parameters by MuJoCo's parser, mounted on a vehicle body in water
+    (:class:`~uvm_correction.core.world.mujoco_world.MujocoWorld`, its parameters ``world.*``
+    mirroring the scenario's ``world:`` section), and stepped at ``period`` inside the same
+    fixed grid (:class:`~uvm_correction.core.drives.engine_plant.EngineArmPlant`: the commands,
+    hold, horizon and catch-up as above). ``drive: paper``: the CS's voltage as the paper
+    motor's torque, its rotor inertia and back-EMF the engine's joint armature and damping;
+    ``drive: servo``: the arm's firmware servo (``servo.*``: command rate, bandwidth, the
+    URDF's velocity and effort limits, or ``servo.torque_limits``), gains from each joint's
+    inertia in the engine at ``initial_positions`` (else at the joints' zero, clipped).
+    ``joint_states`` carry the engine's q, q' and the drive's torques; ``arm/effector_pose``
+    is the engine's effector (its own kinematics, in the body frame, placed by the truth pose).
+    The engine's effector against this package's FK is checked at every publication: the
+    worst gap is the status value ``engine FK gap [m]``, logged at start and WARN above
+    :data:`FK_GAP_LIMIT`.
+
+    ``vehicle: prescribed``: before each step the vehicle body is put on ``truth/vehicle_pose``
+    (with ``truth/imu``'s rates and specific force) brought to the step's time; stale truth
+    leaves it still at its last pose. ``vehicle: free``: Fossen's vehicle in the sea with
+    station keeping; the node does not subscribe to ``truth/*`` but publishes them (SENSOR QoS,
+    at each published state, stamped with the grid time) for ``nav_gyro_sim``'s
+    ``truth_source: topics``, and needs ``initial_positions`` (the world steps from the start,
+    before any command, so that the navigation and thus the commands can begin). Thrust at a
+    limit for longer than ``world.station_keeping.saturation_warning`` is WARN ``degraded``;
+    a world the engine cannot build (a URDF MuJoCo cannot load, a link without inertia, a
+    mount inside the hull, a bad world value) is a start-up error naming the input, and an
+    engine step that fails is ERROR ``engine stopped`` with nothing further published.
+
 Runtime parameters: ``command_timeout``, ``max_extrapolation`` and
 ``max_stamp_future`` may be changed while running; an invalid value is refused
 and the old one kept. The others are read-only.
@@ -169,6 +198,7 @@ from uvm_correction.core.drives.actuator import (
     actuators_per_joint,
 )
 from uvm_correction.core.drives.control import Controller, FeedforwardControl, ProportionalControl
+from uvm_correction.core.drives.engine_plant import EngineArmPlant, PaperMotorDrive
 from uvm_correction.core.drives.plant import (
     ArmPlant,
     HoldReason,
@@ -177,14 +207,16 @@ from uvm_correction.core.drives.plant import (
     PointHistory,
     PoseHistory,
 )
+from uvm_correction.core.drives.servo import JointServo, ServoLimits, joint_inertia
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
 from uvm_correction.core.vehicle.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
-from uvm_correction.ros.arm_params import ARM_PARAMETERS, node_arm
+from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_description, node_arm
 from uvm_correction.ros.conversions import (
     NS_PER_S,
     FieldProblem,
     frame_problem,
     imu_from_msg,
+    imu_to_msg,
     joint_state_to_msg,
     non_finite_problem,
     ns_to_stamp,
@@ -200,6 +232,7 @@ from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
 from uvm_correction.ros.readiness import READY_KEY, ready_text
 from uvm_correction.ros.runtime import node_main
 from uvm_correction.ros.status import StatusReporter
+from uvm_correction.ros.world_params import WORLD_PARAMETERS, per_joint_values, servo_parameters, world_config
 
 FloatArray = NDArray[np.float64]
 
@@ -221,6 +254,10 @@ MARKERS_CPU_KEY = "markers CPU [s]"
 """Status value: CPU time spent drawing the markers since the start."""
 MARKERS_PREFIX = "markers."
 """Prefix of the drawing's parameters (the ``viz`` node's names without it)."""
+FK_GAP_LIMIT = 1e-9
+"""[m] the engine's effector may differ from this package's FK by this much (issue 21's target)."""
+EXACT_VARIANCE = 1e-12
+"""Diagonal variance of the free vehicle's truth/imu (all zeros would mean "unknown")."""
 AGE_TOLERANCE = 1e-6
 """[s] rounding allowed when an age is compared with max_extrapolation (grid and stamp arithmetic)."""
 
@@ -373,6 +410,7 @@ PARAMETERS = (
         read_only=True,
     ),
     *scene_parameters(MARKERS_PREFIX),
+    *WORLD_PARAMETERS,
     ParameterSpec.world_frame("frame id of world-frame topics [-]"),
     ParameterSpec.body_frame("frame id of body-frame topics [-]"),
 )
@@ -454,8 +492,7 @@ class ArmPlantNode(Node):
                 f"parameter 'command_delay' = {p['command_delay']}: must be less than "
                 f"command_timeout = {command_timeout} s"
             )
-        self.plant = ArmPlant(
-            controller,
+        plant_options: dict[str, Any] = dict(
             period=period,
             actuator=self.joint_actuators,
             limits=self.limits,
@@ -467,6 +504,23 @@ class ArmPlantNode(Node):
             estimator_degree=degree,
             command_delay=p.float("command_delay"),
         )
+        self.engine = p.str("engine")
+        self.vehicle = p.str("vehicle")
+        self.drive = p.str("drive") if self.engine == "mujoco" else "paper"
+        self.world: Any = None
+        """The :class:`~uvm_correction.core.world.mujoco_world.MujocoWorld` (engine mujoco), else None."""
+        self.fk_gap = 0.0
+        """[m] the worst |engine's effector - this package's FK| so far (engine mujoco)."""
+        self._engine_error = ""
+        self.plant: ArmPlant
+        if self.engine == "mujoco":
+            self.world, drive = self._engine_world(p, period, initial)
+            before_step = self._prescribe_vehicle if self.vehicle == "prescribed" else None
+            self.plant = EngineArmPlant(
+                controller, self.world, drive, before_step=before_step, **plant_options
+            )
+        else:
+            self.plant = ArmPlant(controller, **plant_options)
         self.max_catch_up_steps = max(1, round(MAX_CATCH_UP / period))
         self.command_wait = p.float("command_wait")
         self.behind = 0.0
@@ -504,14 +558,29 @@ class ArmPlantNode(Node):
         self._deviation_pub = self.create_publisher(Vector3Stamped, "arm/deviation", STATE_QOS)
         max_future = p.float("max_stamp_future")
         self.inputs: dict[str, InputStream] = {}
+        self._truth_pubs: tuple[Any, Any] | None = None
+        if self.world is not None and self.vehicle == "free":
+            # The engine's vehicle is the truth: published for nav_gyro_sim, not subscribed to.
+            self._truth_pubs = (
+                self.create_publisher(PoseStamped, TRUTH_POSE, SENSOR_QOS),
+                self.create_publisher(Imu, TRUTH_IMU, SENSOR_QOS),
+            )
+            self.counts["truth published"] = 0
+            for topic, publisher in zip((TRUTH_POSE, TRUTH_IMU), self._truth_pubs, strict=True):
+                self.inputs[topic] = InputStream(
+                    publisher.topic_name, StampCheck(publisher.topic_name, max_future)
+                )
         for topic, kind, callback, qos in (
             (COMMAND, JointState, self._on_command, COMMAND_QOS),
             (TRUTH_POSE, PoseStamped, self._on_truth_pose, SENSOR_QOS),
             (TRUTH_IMU, Imu, self._on_truth_imu, SENSOR_QOS),
             (TARGET, PoseStamped, self._on_desired, SENSOR_QOS),
         ):
+            if topic in self.inputs:
+                continue
             name = self.create_subscription(kind, topic, callback, qos).topic_name
             self.inputs[topic] = InputStream(name, StampCheck(name, max_future))
+        self.inputs = {topic: self.inputs[topic] for topic in INPUTS}
         self.status = StatusReporter(self, self._status_values)
         self.status.update(DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}")
         self.timer_period = max(period, 1.0 / p.float("publish_rate"))
@@ -521,6 +590,123 @@ class ArmPlantNode(Node):
             f"{self.control_law} CS, h = {period * 1e3:g} ms, "
             f"publishing every {self.timer_period * 1e3:g} ms; joints {self.joint_names}"
         )
+        if self.world is not None:
+            self.fk_gap = self.world.fk_gap(self.arm)
+            self.get_logger().info(
+                f"engine mujoco: {self.vehicle} vehicle, {self.drive} drive; the engine's effector against "
+                f"this package's FK at the start: {self.fk_gap:.3g} m"
+            )
+
+    # -- physics engine (engine: mujoco) --------------------------------------------------------
+
+    def _engine_world(
+        self, p: ParameterValues, period: float, initial: list[float]
+    ) -> tuple[Any, PaperMotorDrive | JointServo]:
+        """The MuJoCo world of the parameters and the drive on its joints (module text); a world the
+        engine cannot build is a ParameterError naming the input."""
+        from uvm_correction.core.world.config import JointDrive
+        from uvm_correction.core.world.mujoco_world import MujocoWorld
+
+        if self.vehicle == "free" and not initial:
+            raise ParameterError(
+                "parameter 'initial_positions' = []: vehicle free needs the arm's start pose (the world "
+                "runs, and publishes the vehicle's truth, before the first command)"
+            )
+        motor = PaperMotorDrive(self.joint_actuators)
+        joint_drive = JointDrive()
+        if self.drive == "paper":
+            joint_drive = JointDrive(
+                armature=tuple(motor.joint_armature.tolist()), damping=tuple(motor.joint_damping.tolist())
+            )
+        config = world_config(p, arm_description(p), timestep=period, drive=joint_drive)
+        try:
+            world = MujocoWorld(config)
+        except ValueError as exc:
+            raise ParameterError(f"engine mujoco: the world cannot be built: {exc}") from None
+        start = np.clip(
+            np.array(initial or np.zeros(len(self.joint_names))), self.limits.lower, self.limits.upper
+        )
+        world.reset(start)
+        if self.drive == "paper":
+            return world, motor
+        return world, self._servo(p, world, period)
+
+    def _servo(self, p: ParameterValues, world: Any, period: float) -> JointServo:
+        import mujoco
+
+        urdf = self.arm.limits
+        effort = np.asarray(urdf.effort, dtype=float)
+        if not p.floats("servo.torque_limits") and not np.all(effort > 0.0):
+            raise ParameterError(
+                f"parameter 'servo.torque_limits' = []: the URDF gives no effort limit for "
+                f"{[n for n, e in zip(self.joint_names, effort.tolist(), strict=True) if not e > 0.0]}"
+            )
+        torque = per_joint_values(p, "servo.torque_limits", effort.tolist())
+        model = world.model
+        mass_matrix = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, world.data, mass_matrix)
+        dofs = world.built.dof_index
+        try:
+            inertia = joint_inertia(mass_matrix[np.ix_(dofs, dofs)])
+        except ValueError as exc:
+            raise ParameterError(
+                f"parameter 'urdf': the servo's gains need each joint's inertia: {exc}"
+            ) from None
+        limits = ServoLimits(urdf.lower, urdf.upper, urdf.velocity, np.array(torque))
+        return JointServo(servo_parameters(p), limits, inertia, timestep=period)
+
+    def _prescribe_vehicle(self, t: float) -> None:
+        """Before an engine step at ``t``: the vehicle body on the truth brought to ``t`` (module text)."""
+        if not len(self.truth):
+            return
+        if not self._covers(self.truth, t):
+            position, quaternion = self.truth.at(self.truth.latest_time)
+            self.world.set_vehicle_state(
+                position, matrix_from_quaternion(quaternion), np.zeros(3), np.zeros(3)
+            )
+            return
+        position, quaternion = self.truth.at(t)
+        rotation = matrix_from_quaternion(quaternion)
+        velocity_body = rotation.T @ self.truth.velocity(t)
+        if self._covers(self.body_rates, t):
+            gravity = np.array([0.0, 0.0, -self.water.gravity])
+            self.world.set_vehicle_state(
+                position,
+                rotation,
+                velocity_body,
+                self.body_rates.at(t),
+                acceleration=rotation @ self.specific_force.at(t) + gravity,
+                angular_acceleration=self.body_rates.rate(t),
+            )
+        else:
+            self.world.set_vehicle_state(position, rotation, velocity_body, np.zeros(3))
+
+    def _record_free_vehicle(self, t: float) -> None:
+        """The engine's vehicle at grid time ``t`` into the truth histories and out on truth/*."""
+        assert self._truth_pubs is not None
+        position, rotation = self.world.vehicle_pose()
+        _, angular_velocity = self.world.vehicle_twist()
+        force = self.world.vehicle_specific_force_body()
+        quaternion = rotation_to_quaternion(rotation)
+        self.truth.add(t, position, quaternion)
+        self.body_rates.add(t, angular_velocity)
+        self.specific_force.add(t, force)
+        stamp_ns = self._stamp_ns(t)
+        covariance = np.eye(3).reshape(-1) * EXACT_VARIANCE
+        self._truth_pubs[0].publish(pose_to_msg(stamp_ns, self.world_frame, position, quaternion))
+        self._truth_pubs[1].publish(
+            imu_to_msg(
+                stamp_ns,
+                self.body_frame,
+                quaternion,
+                angular_velocity,
+                force,
+                covariance,
+                covariance,
+                covariance,
+            )
+        )
+        self.counts["truth published"] += 1
 
     def _marker_output(self, p: ParameterValues) -> MarkerOutput | None:
         """The markers' publishers and their timer at ``markers_rate`` (None: 0, or an arm that cannot be
@@ -751,6 +937,19 @@ class ArmPlantNode(Node):
     # -- integration and output ---------------------------------------------------------------
 
     def _on_timer(self) -> None:
+        if self.world is None:
+            self._advance_and_publish()
+            return
+        if self._engine_error:
+            return
+        try:
+            self._advance_and_publish()
+        except ValueError as exc:  # the engine's state or an input went non-finite
+            self._engine_error = str(exc)
+            self.get_logger().error(f"engine stopped: {exc}")
+            self.status.update(DiagnosticStatus.ERROR, f"engine stopped: {exc}")
+
+    def _advance_and_publish(self) -> None:
         now_ns = self._clock_ns()
         if now_ns <= 0:  # simulated time before the first /clock
             return
@@ -780,6 +979,19 @@ class ArmPlantNode(Node):
         self.plant.advance_to(horizon, max_steps=self.max_catch_up_steps)
         self._publish_new_state()
         self._update_status()
+
+    def _engine_efforts(self) -> FloatArray:
+        assert isinstance(self.plant, EngineArmPlant)
+        return self.plant.torque.copy()
+
+    def _engine_effector(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The engine's effector in the body frame, checked against this package's FK (module text)."""
+        effector_body, tool_rotation = self.world.effector_pose_body()
+        own, _ = self.arm.forward_pose(q)
+        gap = float(np.linalg.norm(effector_body - own))
+        if not gap <= self.fk_gap:
+            self.fk_gap = gap if math.isfinite(gap) else math.inf
+        return np.asarray(effector_body, dtype=float), np.asarray(tool_rotation, dtype=float)
 
     def _publish_new_state(self) -> None:
         if self.plant.initialized and self.plant.time != self._published_time:  # each state once
@@ -834,6 +1046,8 @@ class ArmPlantNode(Node):
         state = self.plant.state()
         t = state.time
         stamp_ns = self._stamp_ns(t)
+        if self._truth_pubs is not None:
+            self._record_free_vehicle(t)
         self.fresh[TRUTH_POSE] = self._covers(self.truth, t)
         self.fresh[TRUTH_IMU] = self._covers(self.body_rates, t)
         self.fresh[TARGET] = self._covers(self.desired, t)
@@ -843,7 +1057,7 @@ class ArmPlantNode(Node):
             rotation = matrix_from_quaternion(quaternion)
         else:
             position, rotation = np.zeros(3), np.eye(3)
-        efforts = self._efforts(state, rotation)
+        efforts = self._efforts(state, rotation) if self.world is None else self._engine_efforts()
         try:
             self._joint_pub.publish(
                 joint_state_to_msg(stamp_ns, self.joint_names, state.position, state.velocity, efforts)
@@ -852,7 +1066,10 @@ class ArmPlantNode(Node):
             self._drawn = None
             if not self.fresh[TRUTH_POSE]:
                 return
-            effector_body, tool_rotation = self.arm.forward_pose(state.position)
+            if self.world is None:
+                effector_body, tool_rotation = self.arm.forward_pose(state.position)
+            else:
+                effector_body, tool_rotation = self._engine_effector(state.position)
             effector_rotation = rotation @ tool_rotation
             effector = uncorrect(effector_body, position, rotation)
             self._pose_pub.publish(
@@ -904,11 +1121,21 @@ class ArmPlantNode(Node):
             out.append(f"{name[TRUTH_IMU]} {state}: joint torques for a still base")
         recent = time.monotonic() - REJECTION_MEMORY
         out += [f"refusing bad input on {s.name}" for s in self.inputs.values() if s.last_rejected > recent]
+        if self.world is not None:
+            if self.fk_gap > FK_GAP_LIMIT:
+                out.append(f"the engine's effector is off this package's FK by more than {FK_GAP_LIMIT:g} m")
+            limit = self.world.config.station_keeping.saturation_warning
+            if self.vehicle == "free" and self.world.thrust_saturated_for() > limit:
+                out.append(
+                    f"thrust saturated for more than {limit:g} s: station keeping cannot hold the set pose"
+                )
         return out
 
     def _update_status(self) -> None:
         plant = self.plant
-        if not plant.initialized:
+        if self._engine_error:
+            level, message = DiagnosticStatus.ERROR, f"engine stopped: {self._engine_error}"
+        elif not plant.initialized:
             level, message = DiagnosticStatus.WARN, f"waiting for {self.inputs[COMMAND].name}"
         elif self._effort_error:
             level, message = DiagnosticStatus.ERROR, "joint torques not computed"
@@ -931,6 +1158,15 @@ class ArmPlantNode(Node):
         values["accepted commands"] = str(plant.accepted)
         values["hold reason"] = plant.hold_reason.name.lower()
         values["control law"] = self.control_law
+        values["engine"] = self.engine
+        if self.world is not None:
+            values["vehicle"] = self.vehicle
+            values["drive"] = self.drive
+            values["engine FK gap [m]"] = f"{self.fk_gap:.3g}"
+            if self.vehicle == "free":
+                values["thrust saturated for [s]"] = f"{self.world.thrust_saturated_for():.3f}"
+                position, _ = self.world.vehicle_pose()
+                values["vehicle position [m]"] = " ".join(f"{v:.4f}" for v in position.tolist())
         values["steps"] = str(plant.steps)
         values["skipped steps"] = str(plant.skipped_steps)
         values["limit events"] = str(plant.limit_events)

@@ -79,6 +79,17 @@ def arm_values_in_file(path: Path, node: str) -> tuple[dict[str, object], dict[s
 
 def arm_from_parameters(parameters: Mapping[str, object]) -> SerialArm:
     """The arm of validated ``ARM_PARAMETERS`` values; a description that does not fit is a ParameterError."""
+    description = arm_description(parameters)
+    try:
+        return arm_from_description(description)
+    except (ArmDescriptionError, OSError, RuntimeError) as exc:
+        raise ParameterError(
+            f"parameter 'urdf' = {str(description.urdf)!r}: cannot load the arm: {exc}"
+        ) from None
+
+
+def arm_description(parameters: Mapping[str, object]) -> ArmDescription:
+    """The :class:`ArmDescription` of validated ``ARM_PARAMETERS`` values (the file not read yet)."""
     values = ParameterValues(parameters)
     for name in ("mount_position", "mount_rpy"):
         if len(values.floats(name)) != 3:
@@ -88,7 +99,7 @@ def arm_from_parameters(parameters: Mapping[str, object]) -> SerialArm:
     if urdf and not path.is_absolute() and config_file(urdf).is_file():
         path = config_file(urdf)
     mount, rpy = values.floats("mount_position"), values.floats("mount_rpy")
-    description = ArmDescription(
+    return ArmDescription(
         urdf=path,
         mount_position=(mount[0], mount[1], mount[2]),
         mount_rpy=(rpy[0], rpy[1], rpy[2]),
@@ -98,10 +109,6 @@ def arm_from_parameters(parameters: Mapping[str, object]) -> SerialArm:
         velocity_limits=tuple(values.floats("velocity_limits")),
         target_mode=values.str("target_mode"),
     )
-    try:
-        return arm_from_description(description)
-    except (ArmDescriptionError, OSError, RuntimeError) as exc:
-        raise ParameterError(f"parameter 'urdf' = {str(path)!r}: cannot load the arm: {exc}") from None
 
 
 def load_arm(urdf: str, mount_position: list[float]) -> SerialArm:
