@@ -146,8 +146,8 @@ Physics engine (``engine: mujoco``, issue 21; the builtin plant above is the def
     fixed grid (:class:`~uvm_correction.core.drives.engine_plant.EngineArmPlant`: the commands,
     hold, horizon and catch-up as above). ``drive: paper``: the CS's voltage as the paper
     motor's torque, its rotor inertia and back-EMF the engine's joint armature and damping;
-    ``drive: servo``: the arm's firmware servo (``servo.*``: command rate, bandwidth, the
-    URDF's velocity and effort limits, or ``servo.torque_limits``), gains from each joint's
+    ``drive: servo``: the arm's firmware servo (``world.servo_*``: command rate, bandwidth, the
+    URDF's velocity and effort limits, or ``world.servo_torque_limits``), gains from each joint's
     inertia in the engine at ``initial_positions`` (else at the joints' zero, clipped).
     ``joint_states`` carry the engine's q, q' and the drive's torques; ``arm/effector_pose``
     is the engine's effector (its own kinematics, in the body frame, placed by the truth pose).
@@ -636,12 +636,12 @@ class ArmPlantNode(Node):
 
         urdf = self.arm.limits
         effort = np.asarray(urdf.effort, dtype=float)
-        if not p.floats("servo.torque_limits") and not np.all(effort > 0.0):
+        if not p.floats("world.servo_torque_limits") and not np.all(effort > 0.0):
             raise ParameterError(
-                f"parameter 'servo.torque_limits' = []: the URDF gives no effort limit for "
+                f"parameter 'world.servo_torque_limits' = []: the URDF gives no effort limit for "
                 f"{[n for n, e in zip(self.joint_names, effort.tolist(), strict=True) if not e > 0.0]}"
             )
-        torque = per_joint_values(p, "servo.torque_limits", effort.tolist())
+        torque = per_joint_values(p, "world.servo_torque_limits", effort.tolist())
         model = world.model
         mass_matrix = np.zeros((model.nv, model.nv))
         mujoco.mj_fullM(model, world.data, mass_matrix)

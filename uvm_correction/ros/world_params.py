@@ -2,9 +2,10 @@
 
 The names mirror the scenario's ``world:`` section (:class:`~uvm_correction.core.world.config.WorldConfig`
 and its parts): ``world.<key>`` for the world's own scalars, ``world.sea.<key>``,
-``world.station_keeping.<key>``, ``world.vehicle_model.<key>``; the drive's servo under
-``servo.<key>``. Defaults are the dataclasses' own (the BlueROV2 Heavy, calm water, station
-keeping on), so a node and a scenario that leave a key out mean the same world. Vectors given
+``world.station_keeping.<key>``, ``world.vehicle_model.<key>``; the drive's servo as
+``world.servo_<key>`` (``servo_rate`` and ``servo_bandwidth`` are the scenario's keys too; mode,
+interpolation and torque limits are the node's own). Defaults are the dataclasses' own (the
+BlueROV2 Heavy, calm water, station keeping on), so a node and a scenario that leave a key out mean the same world. Vectors given
 per motion are in Fossen's (surge, sway, heave, roll, pitch, yaw) order, as the sources give
 them; ``world.station_keeping.set_position`` / ``set_rpy`` empty = where the vehicle starts.
 """
@@ -25,6 +26,7 @@ from uvm_correction.core.drives.servo import (
 )
 from uvm_correction.core.world.config import (
     ENGINES,
+    INTEGRATORS,
     SPECTRA,
     VEHICLE_KINDS,
     JointDrive,
@@ -70,6 +72,7 @@ _VEHICLE_MODEL: dict[str, tuple[str, float | None, float | None]] = {
     ),
 }
 _WORLD: dict[str, tuple[str, float | None, float | None]] = {
+    "integrator": ("[-] the free vehicle's integrator: rk4 (momentum kept) or implicitfast", None, None),
     "water_density": ("[kg/m^3] 0 = no water (no buoyancy, no fluid forces)", 0.0, 2000.0),
     "water_viscosity": ("[Pa s] the water's viscosity", 0.0, 1.0),
     "fluid_forces": (
@@ -97,7 +100,9 @@ def _spec(name: str, default: object, text: str, low: float | None, high: float 
             name, [float(v) for v in default], text, minimum=low, maximum=high, read_only=True
         )
     if isinstance(default, str):
-        choices = SPECTRA if name.endswith("spectrum") else None
+        choices = (
+            SPECTRA if name.endswith("spectrum") else INTEGRATORS if name.endswith("integrator") else None
+        )
         return ParameterSpec(name, default, text, choices=choices, read_only=True)
     if isinstance(default, bool):
         return ParameterSpec(name, default, text, read_only=True)
@@ -139,12 +144,12 @@ WORLD_PARAMETERS: tuple[ParameterSpec, ...] = (
         "drive",
         "paper",
         "engine mujoco: paper (the CS and W(s) motor as joint torque) or servo (the arm's firmware position "
-        "servo taking the commands at servo.command_rate) [-]",
+        "servo taking the commands at world.servo_rate) [-]",
         choices=DRIVES,
         read_only=True,
     ),
     ParameterSpec(
-        "servo.command_rate",
+        "world.servo_rate",
         ALPHA_COMMAND_RATE,
         "[Hz] rate at which the servo takes the newest command (100 Alpha-class, 400-500 Bravo-class)",
         minimum=1.0,
@@ -152,7 +157,7 @@ WORLD_PARAMETERS: tuple[ParameterSpec, ...] = (
         read_only=True,
     ),
     ParameterSpec(
-        "servo.bandwidth",
+        "world.servo_bandwidth",
         DEFAULT_BANDWIDTH,
         "[rad/s] the servo loop's triple pole; gains from each joint's inertia",
         minimum=0.1,
@@ -160,17 +165,21 @@ WORLD_PARAMETERS: tuple[ParameterSpec, ...] = (
         read_only=True,
     ),
     ParameterSpec(
-        "servo.mode", "position", "position or velocity commands [-]", choices=SERVO_MODES, read_only=True
+        "world.servo_mode",
+        "position",
+        "position or velocity commands [-]",
+        choices=SERVO_MODES,
+        read_only=True,
     ),
     ParameterSpec(
-        "servo.interpolation",
+        "world.servo_interpolation",
         "extrapolate",
         "hold (staircase of the samples) or extrapolate (first-order hold of the samples) [-]",
         choices=INTERPOLATIONS,
         read_only=True,
     ),
     ParameterSpec(
-        "servo.torque_limits",
+        "world.servo_torque_limits",
         [],
         "[N m] the servo's torque limit, 1 value or 1 per joint; empty = the URDF's effort limits",
         minimum=0.0,
@@ -184,10 +193,10 @@ WORLD_PARAMETERS: tuple[ParameterSpec, ...] = (
 
 def servo_parameters(values: ParameterValues) -> ServoParameters:
     return ServoParameters(
-        command_rate=values.float("servo.command_rate"),
-        mode=values.str("servo.mode"),  # type: ignore[arg-type]
-        interpolation=values.str("servo.interpolation"),  # type: ignore[arg-type]
-        bandwidth=values.float("servo.bandwidth"),
+        command_rate=values.float("world.servo_rate"),
+        mode=values.str("world.servo_mode"),  # type: ignore[arg-type]
+        interpolation=values.str("world.servo_interpolation"),  # type: ignore[arg-type]
+        bandwidth=values.float("world.servo_bandwidth"),
     )
 
 
@@ -235,6 +244,7 @@ def world_config(
             arm=arm,
             vehicle=values.str("vehicle"),
             timestep=timestep,
+            integrator=values.str("world.integrator"),
             water_density=values.float("world.water_density"),
             water_viscosity=values.float("world.water_viscosity"),
             fluid_forces=values.bool("world.fluid_forces"),
