@@ -5,9 +5,10 @@ and its parts): ``world.<key>`` for the world's own scalars, ``world.sea.<key>``
 ``world.station_keeping.<key>``, ``world.vehicle_model.<key>``; the drive's servo as
 ``world.servo_<key>`` (``servo_rate`` and ``servo_bandwidth`` are the scenario's keys too; mode,
 interpolation and torque limits are the node's own). Defaults are the dataclasses' own (the
-BlueROV2 Heavy, calm water, station keeping on), so a node and a scenario that leave a key out mean the same world. Vectors given
-per motion are in Fossen's (surge, sway, heave, roll, pitch, yaw) order, as the sources give
-them; ``world.station_keeping.set_position`` / ``set_rpy`` empty = where the vehicle starts.
+BlueROV2 Heavy, calm water, station keeping on), so a node and a scenario that leave a key out
+mean the same world. Vectors given per motion are in Fossen's (surge, sway, heave, roll, pitch,
+yaw) order, as the sources give them; ``world.station_keeping.set_position`` / ``set_rpy`` empty
+= where the vehicle starts.
 """
 
 from __future__ import annotations
