@@ -30,6 +30,7 @@ from test_node_arm_plant import (
 
 from uvm_correction.core.arm.closed_form import default_urdf_path
 from uvm_correction.core.correction.transform import uncorrect
+from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.nodes.arm_plant import COMMAND, TARGET, ArmPlantNode
 from uvm_correction.ros.conversions import pose_from_msg
 from uvm_correction.ros.params import ParameterError
@@ -154,3 +155,29 @@ def test_a_world_the_engine_cannot_build_names_the_input(tmp_path: Path) -> None
         massless.write_text(text[:start] + text[end:])
         with pytest.raises(ParameterError, match="has no inertia"):
             ArmPlantNode(context=ctx, parameter_overrides=_params(engine="mujoco", urdf=str(massless)))
+
+
+def test_the_nodes_fast_vehicle_placement_is_set_vehicle_state() -> None:
+    from uvm_correction.core.arm.description import ArmDescription
+    from uvm_correction.core.rotation import quaternion_from_angles
+    from uvm_correction.core.world.config import WorldConfig
+    from uvm_correction.core.world.mujoco_world import MujocoWorld
+    from uvm_correction.nodes.arm_plant import place_prescribed_vehicle
+
+    description = ArmDescription(default_urdf_path(), mount_position=(0.1, -0.2, 0.6))
+    checked, fast = MujocoWorld(WorldConfig(arm=description)), MujocoWorld(WorldConfig(arm=description))
+    q0 = np.array([0.1, 1.9, -2.2])
+    for world in (checked, fast):
+        world.reset(q0)
+    for k in range(50):
+        t = k * 1e-3
+        quaternion = quaternion_from_angles(0.05 * t, 0.1 + 0.2 * t, -0.03)
+        rotation = matrix_from_quaternion(quaternion)
+        p, v = np.array([0.01 * t, -0.02 * t, 0.3 * t * t]), np.array([0.01, -0.02, 0.6 * t])
+        w, a, dw = np.array([0.05, 0.2, 0.0]), np.array([0.0, 0.0, 0.6]), np.array([0.01, 0.0, 0.02])
+        checked.set_vehicle_state(p, rotation, rotation.T @ v, w, acceleration=a, angular_acceleration=dw)
+        place_prescribed_vehicle(fast, p, quaternion, v, w, a, dw)
+        for world in (checked, fast):
+            world.step([1.0, -2.0, 0.5])
+    assert np.abs(checked.joint_positions() - fast.joint_positions()).max() < 1e-12  # measured 0
+    assert np.abs(checked.vehicle_pose()[0] - fast.vehicle_pose()[0]).max() < 1e-12

@@ -416,6 +416,33 @@ PARAMETERS = (
 )
 
 
+def place_prescribed_vehicle(
+    world: Any,
+    position: FloatArray,
+    quaternion: FloatArray,
+    velocity_world: FloatArray,
+    angular_velocity_body: FloatArray,
+    acceleration_world: FloatArray,
+    angular_acceleration_body: FloatArray,
+) -> None:
+    """What ``MujocoWorld.set_vehicle_state`` does with given accelerations, without its input checks.
+
+    Called before every 1 ms engine step with values from this node's truth histories, which
+    hold only finite samples and unit quaternions (checked on arrival): the checks (a rotation
+    matrix's orthogonality, six vectors) cost 120 us of the step's CPU, four times the engine's
+    own step. ``test_node_arm_plant_engine.py`` holds it to ``set_vehicle_state``'s effect.
+    """
+    x, y, z, w = quaternion.tolist()
+    world._prescribed = (  # the world's own state for the next step, as set_vehicle_state sets it
+        position,
+        np.array([w, x, y, z]),  # MuJoCo's order
+        velocity_world,
+        angular_velocity_body,
+        acceleration_world,
+        angular_acceleration_body,
+    )
+
+
 def rotation_to_quaternion(rotation: FloatArray) -> FloatArray:
     """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix."""
     coeffs = np.array(pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs(), dtype=float)
@@ -532,6 +559,7 @@ class ArmPlantNode(Node):
         self.specific_force = PointHistory(max_extrapolation=self.max_extrapolation)
         self.desired = PointHistory(max_extrapolation=self.max_extrapolation)
         self.water = WaterProperties()
+        self._gravity = np.array([0.0, 0.0, -self.water.gravity])
         self.warnings = FaultLog(self.get_logger().warning, throttle=WARN_THROTTLE, keep=200)
         self._epoch_ns: int | None = None
         self._last_clock_ns: int | None = None
@@ -659,27 +687,27 @@ class ArmPlantNode(Node):
         """Before an engine step at ``t``: the vehicle body on the truth brought to ``t`` (module text)."""
         if not len(self.truth):
             return
+        zero = np.zeros(3)
         if not self._covers(self.truth, t):
             position, quaternion = self.truth.at(self.truth.latest_time)
-            self.world.set_vehicle_state(
-                position, matrix_from_quaternion(quaternion), np.zeros(3), np.zeros(3)
-            )
+            place_prescribed_vehicle(self.world, position, quaternion, zero, zero, zero, zero)
             return
         position, quaternion = self.truth.at(t)
-        rotation = matrix_from_quaternion(quaternion)
-        velocity_body = rotation.T @ self.truth.velocity(t)
-        if self._covers(self.body_rates, t):
-            gravity = np.array([0.0, 0.0, -self.water.gravity])
-            self.world.set_vehicle_state(
-                position,
-                rotation,
-                velocity_body,
-                self.body_rates.at(t),
-                acceleration=rotation @ self.specific_force.at(t) + gravity,
-                angular_acceleration=self.body_rates.rate(t),
+        if not self._covers(self.body_rates, t):
+            place_prescribed_vehicle(
+                self.world, position, quaternion, self.truth.velocity(t), zero, zero, zero
             )
-        else:
-            self.world.set_vehicle_state(position, rotation, velocity_body, np.zeros(3))
+            return
+        rotation = matrix_from_quaternion(quaternion)
+        place_prescribed_vehicle(
+            self.world,
+            position,
+            quaternion,
+            self.truth.velocity(t),
+            self.body_rates.at(t),
+            rotation @ self.specific_force.at(t) + self._gravity,
+            self.body_rates.rate(t),
+        )
 
     def _record_free_vehicle(self, t: float) -> None:
         """The engine's vehicle at grid time ``t`` into the truth histories and out on truth/*."""
