@@ -29,6 +29,7 @@ from uvm_correction.core.arm.description import ArmDescriptionError
 from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, ScenarioError, load_scenario
 from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.runners.world_run import WorldFigures, simulate_on_world
 from uvm_correction.core.vehicle.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
 from uvm_correction.reporting.plots import (
@@ -44,6 +45,19 @@ RUNS = (
     ("corrected, proportional CS", True, "proportional"),
     ("uncorrected, proportional CS", False, "proportional"),
 )
+SERVO_RUNS = (
+    ("corrected, servo drive", True, "feedforward"),
+    ("uncorrected, servo drive", False, "feedforward"),
+)
+"""A scenario on the engine with the arm's firmware servo: no host CS to compare, two runs."""
+
+
+def runs_for(scenario: Scenario) -> tuple[tuple[str, bool, str], ...]:
+    """The runs of ``scenario``: (label, corrected, control law), corrected first in each pair."""
+    world = scenario.world
+    if world is not None and world.engine == "mujoco" and world.drive == "servo":
+        return SERVO_RUNS
+    return RUNS
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -145,17 +159,30 @@ def run_all(args: argparse.Namespace) -> tuple[SerialArm, dict[str, RunResult]]:
     for warning in arm.warnings:
         print(f"offline_sim: warning: {warning}", file=sys.stderr)
     results: dict[str, RunResult] = {}
-    for label, corrected, law in RUNS:
+    for label, corrected, law in runs_for(scenario):
         with tqdm(total=100, desc=label, unit="%", disable=args.quiet, leave=False, file=sys.stderr) as bar:
 
             def advance(done: int, total: int, bar: tqdm = bar) -> None:
                 bar.n = round(100 * done / total)
                 bar.refresh()
 
-            results[label] = simulate(
-                scenario.with_changes(control_law=law), corrected=corrected, arm=arm, progress=advance
-            )
+            run = scenario.with_changes(control_law=law)
+            if scenario.world is not None and scenario.world.engine == "mujoco":
+                results[label], figures = simulate_on_world(run, corrected=corrected, arm=arm)
+                print(world_line(label, figures))
+            else:
+                results[label] = simulate(run, corrected=corrected, arm=arm, progress=advance)
     return arm, results
+
+
+def world_line(label: str, figures: WorldFigures) -> str:
+    """One run's engine figures: FK check, the vehicle's excursion and tilt, thrust saturation, speed."""
+    return (
+        f"world {label}: engine effector vs FK {figures.fk_gap_max:.2g} m; vehicle excursion "
+        f"{figures.vehicle_excursion_max * 1e3:.1f} mm, tilt {figures.vehicle_tilt_max:.4f} rad; "
+        f"thrust saturated {figures.thrust_saturated_max:.2f} s at most; "
+        f"{figures.real_time_factor:.1f}x real time"
+    )
 
 
 def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, output: Path) -> list[Path]:
@@ -211,8 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         for label, r in results.items()
     ]
-    labels = [label for label, _, _ in RUNS]
-    print(format_table(rows, [(labels[1], labels[0]), (labels[3], labels[2])]))
+    labels = list(results)
+    print(format_table(rows, [(labels[i + 1], labels[i]) for i in range(0, len(labels), 2)]))
     print("\n" + "\n".join(rate_lines(arm, results)))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
