@@ -26,9 +26,9 @@ Drives
     fed, at every step, the newest command whose stamp (plus ``command_delay``) the step has
     reached: what a real arm has received by then, arrival taken at the stamp so the run
     depends on the command stream only. The servo samples it at its own command rate. The
-    plant's reference (estimator, limiter, hold) still runs alongside, for the hold state and
-    the status's tracking error; a held plant gives the servo no new command, so it holds
-    the last one, as an arm's firmware does.
+    plant's hold rules stand (no fresh command within ``command_timeout``: holding), but not its
+    reference estimator: the state's reference is the servo's setpoint. A held plant gives the
+    servo no new command, so it holds the last one, as an arm's firmware does.
 
 Outputs: :meth:`~ArmPlant.state` as the builtin plant's (``acceleration``: the engine's joint
 velocity change over the last step over h; ``voltage``: the paper drive's, zeros with the
@@ -45,8 +45,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from uvm_correction.core.drives.actuator import ActuatorParameters, joint_array
-from uvm_correction.core.drives.control import Controller
-from uvm_correction.core.drives.plant import ArmPlant, PlantLimits
+from uvm_correction.core.drives.control import Controller, Reference
+from uvm_correction.core.drives.plant import ArmPlant, HoldReason, PlantLimits
 from uvm_correction.core.drives.servo import JointServo
 
 FloatArray = NDArray[np.float64]
@@ -121,6 +121,7 @@ class EngineArmPlant(ArmPlant):
         self.engine_resets = 0
         """Times the engine was reset (the first state, a restart, a stall passed over)."""
         self._servo_command: FloatArray | None = None
+        self._no_voltage = np.zeros(joints)
         super().__init__(
             controller,
             period=period,
@@ -161,13 +162,21 @@ class EngineArmPlant(ArmPlant):
         # The joints come to rest where they are: the engine starts again from there, at rest.
         self._reset_engine(self._q)
 
-    def _newest_due_command(self, now: float) -> None:
-        """The newest queued command the step at ``now`` has reached (what the arm has received)."""
+    def _take_due_commands(self, now: float) -> None:
+        """The servo's share of :meth:`ArmPlant._current_reference`: the queued commands the step at
+        ``now`` has reached (the newest is what the arm has received) and the hold state, without
+        the reference estimator's fit, which the servo does not use (40 us a step saved)."""
         due = now - self.command_delay
-        for stamp, q in self._queue:
-            if stamp > due:
-                break
+        while self._queue and self._queue[0][0] <= due:
+            stamp, q = self._queue.popleft()
             self._servo_command = q
+            self._applied_stamp = stamp
+        if math.isfinite(self._applied_stamp) and due <= self._applied_stamp + self.command_timeout:
+            self._held = None
+            self.hold_reason = HoldReason.NONE
+        elif self._held is None or self.hold_reason is HoldReason.STALL:
+            assert self._q is not None
+            self._hold(self._q, HoldReason.TIMEOUT)
 
     def _step(self) -> None:
         """One grid step: the drive's torques, one engine step, the joints' state read back."""
@@ -175,11 +184,12 @@ class EngineArmPlant(ArmPlant):
         now = self.time
         h = self.period
         if isinstance(self.drive, JointServo):
-            self._newest_due_command(now)
-            reference = self._current_reference(now)
+            self._take_due_commands(now)
             command = None if self.holding else self._servo_command
             torque = self.drive.torque(now, self._q, self._qd, command)
-            applied = np.zeros(self.joints)
+            applied = self._no_voltage
+            setpoint = self.drive.setpoint
+            reference = Reference.hold(self._q if setpoint is None else setpoint)
         else:
             reference = self._current_reference(now)
             voltages = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)

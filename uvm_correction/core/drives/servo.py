@@ -212,6 +212,8 @@ class JointServo:
         self._limiter = ReferenceLimiter(
             limits.lower, limits.upper, limits.velocity, self.acceleration_limit, self.timestep
         )
+        self._zeros = np.zeros(self.joints)
+        self._zeros.setflags(write=False)
         self.rejected = 0
         """Command samples dropped (not finite, wrong shape)."""
         self.saturated: NDArray[np.bool_] = np.zeros(self.joints, dtype=bool)
@@ -291,20 +293,20 @@ class JointServo:
 
     def _move_setpoint(self, time: float, position: FloatArray) -> None:
         assert self._setpoint is not None
+        zeros = self._zeros
         if self.params.mode == "velocity":
             rate = (
-                np.zeros(self.joints)
+                zeros
                 if self._sample is None
-                else np.clip(self._sample, -self._vmax, self._vmax)
+                else np.minimum(np.maximum(self._sample, -self._vmax), self._vmax)
             )
             self._velocity_target = self._clip_position(self._velocity_target + rate * self.timestep)
-            reference = Reference(self._velocity_target, rate, np.zeros(self.joints))
+            target = self._velocity_target
         else:
-            rate = self._sample_rate if self.params.interpolation == "extrapolate" else np.zeros(self.joints)
-            reference = Reference(
-                self._clip_position(self._target(time, position)), rate, np.zeros(self.joints)
-            )
-        limited = self._limiter.limit(reference)
+            rate = self._sample_rate if self.params.interpolation == "extrapolate" else zeros
+            target = self._clip_position(self._target(time, position))
+        # The module's own finite (n,) arrays: the limiter's per-tick path without Reference's checks.
+        limited = self._limiter.limit(Reference._unchecked(target, rate, zeros))
         self._setpoint = limited.position
         self._setpoint_rate = limited.velocity
         self._setpoint_acceleration = limited.acceleration
