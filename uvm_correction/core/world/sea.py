@@ -69,8 +69,7 @@ class Sea:
         self.wavenumber = self.omega**2 / gravity if gravity > 0.0 else np.zeros(count)
         self.phase = np.random.default_rng(state.seed).uniform(0.0, 2.0 * math.pi, count)
         self.direction = np.array([math.cos(state.heading), math.sin(state.heading)])
-        speed = self.amplitude * self.omega
-        self._speeds = np.stack((speed, speed, speed * self.omega, speed * self.omega))
+        self._speed = self.amplitude * self.omega
 
     def significant_height(self) -> float:
         """Hs of the components as drawn: ``4 sqrt(variance of the elevation)``."""
@@ -82,12 +81,14 @@ class Sea:
             return self.current.copy(), np.zeros(3)
         depth = max(self.surface_z - float(point[2]), 0.0)
         along = self.direction[0] * float(point[0]) + self.direction[1] * float(point[1])
-        theta = self.omega * time - self.wavenumber * along + self.phase
-        decay = np.exp(-self.wavenumber * depth)
-        cos, sin = np.cos(theta), np.sin(theta)
-        # [sum u cos, sum u sin, sum u w sin, sum u w cos] in one product (u = a w exp(-k d))
-        horizontal, vertical, d_h, d_v = (self._speeds * np.stack((cos, sin, sin, cos))) @ decay
+        # exp(i theta): u cos(theta) is its real part and u sin(theta) its imaginary part; d/dt
+        # brings i omega. Two sums give the four (one complex exp instead of cos, sin apart).
+        phasor = np.exp(1j * (self.omega * time - self.wavenumber * along + self.phase))
+        weight = self._speed * np.exp(-self.wavenumber * depth)
+        s0 = complex(weight @ phasor)
+        s1 = complex((weight * self.omega) @ phasor)
+        horizontal, vertical, d_h, d_v = s0.real, s0.imag, -s1.imag, s1.real
         e = self.direction
         velocity = self.current + np.array([horizontal * e[0], horizontal * e[1], vertical])
-        acceleration = np.array([-d_h * e[0], -d_h * e[1], d_v])
+        acceleration = np.array([d_h * e[0], d_h * e[1], d_v])
         return velocity, acceleration

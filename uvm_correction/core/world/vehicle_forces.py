@@ -73,7 +73,7 @@ class ThrusterSet:
         thrust = self.allocation @ wanted
         clipped = np.minimum(np.maximum(thrust, self.lower), self.upper)
         self.thrust = clipped
-        return self.matrix @ clipped, not np.array_equal(clipped, thrust)
+        return self.matrix @ clipped, bool((clipped != thrust).any())
 
 
 class StationKeeper:
