@@ -208,3 +208,26 @@ def test_the_free_vehicle_holds_station_in_calm_water() -> None:
     # the thrusters' trim is preset to the weight and buoyancy at rest: measured < 1e-6 m
     assert np.abs(position).max() < 1e-4
     assert world.thrust_saturated_for() == 0.0
+
+
+def test_thrust_held_at_its_limit_is_timed() -> None:
+    """Thrusters too weak for the current: saturation_for grows past the warning's second."""
+    import dataclasses
+
+    from uvm_correction.core.world.config import SeaState, VehicleModel
+
+    weak = VehicleModel()
+    weak = dataclasses.replace(
+        weak,
+        thrusters=tuple(dataclasses.replace(t, forward_limit=0.2, reverse_limit=0.2) for t in weak.thrusters),
+    )
+    world = MujocoWorld(
+        WorldConfig(arm=ALPHA, vehicle="free", vehicle_model=weak, sea=SeaState(current=(0.5, 0.0, 0.0)))
+    )
+    world.reset([math.pi, 0.5, -0.5, 0.0])
+    while world.time < 1.5:
+        world.step(np.zeros(4))
+    # 0.2 N per thruster against the trim of the 0.5 m/s current's drag: clipped from the start
+    assert world.thrust_saturated_for() > 1.0
+    assert np.abs(world.thrust()).max() == pytest.approx(0.2)
+    assert np.all(np.isfinite(world.vehicle_pose()[0]))
