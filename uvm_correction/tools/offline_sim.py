@@ -250,12 +250,12 @@ def run_all(args: argparse.Namespace) -> tuple[Scenario, SerialArm, dict[str, Ru
             if scenario.world is not None and scenario.world.engine == "mujoco":
                 results[label], figures = simulate_on_world(run, corrected=corrected, arm=arm)
                 print(world_line(label, figures))
-                warning = scenario.world.station_keeping.saturation_warning
-                if figures.thrust_saturated_max > warning:
+                limit_s = scenario.world.station_keeping.saturation_warning
+                if figures.thrust_saturated_max > limit_s:
                     print(
                         f"offline_sim: WARN {label}: a thruster stayed at its limit for "
                         f"{figures.thrust_saturated_max:.2f} s (world.station_keeping.saturation_warning "
-                        f"{warning:g} s): the station keeping cannot hold the set pose",
+                        f"{limit_s:g} s): the station keeping cannot hold the set pose",
                         file=sys.stderr,
                     )
             else:
