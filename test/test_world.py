@@ -194,8 +194,8 @@ def test_momentum_is_kept_while_the_arm_swings_the_free_vehicle() -> None:
     swing = float(np.abs(world.joint_positions() - [math.pi, 0.5, -0.5, 0.0]).max())
     # measured 7.4e-10 m with rk4 at 1 ms (first-order integrators: 1e-5 m); target 1e-6 m
     assert drift < 1e-6
-    assert swing > 0.5  # measured 1.2 rad at the elbow
-    assert tilt > 1e-3  # measured 0.02 rad: the arm turns the vehicle
+    assert swing > 0.4  # measured 1.14 rad
+    assert tilt > 0.045  # measured 0.136 rad: the arm turns the vehicle
 
 
 def test_the_free_vehicle_holds_station_in_calm_water() -> None:
@@ -205,8 +205,8 @@ def test_the_free_vehicle_holds_station_in_calm_water() -> None:
     while world.time < 1.0:
         world.step(np.zeros(4))
     position, _ = world.vehicle_pose()
-    # the thrusters' trim is preset to the weight and buoyancy at rest: measured < 1e-6 m
-    assert np.abs(position).max() < 1e-4
+    # the thrusters' trim is preset to the weight and buoyancy at rest: measured 1.7e-17 m
+    assert np.abs(position).max() < 1e-12
     assert world.thrust_saturated_for() == 0.0
 
 
