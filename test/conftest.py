@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -26,6 +27,28 @@ use_local_dds(domain=default_domain(), log_dir=str(TEST_ROS_LOG_DIR))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 ROOT = Path(__file__).resolve().parents[1]
+
+SERIAL_GROUP = "dds_and_processes"
+"""The xdist group of the tests that start DDS or processes (``scripts/test.sh`` runs ``-n 2 --dist
+loadgroup``): they run on one worker, one after the other, since their figures are timed and two
+graphs at once would measure each other; the plain-core tests fill the other core meanwhile, as
+the busy process beside a run that every timed bound allows for."""
+_STARTS_DDS_OR_PROCESSES = re.compile(
+    r"\b(rclpy|subprocess|install_prefix|ros_helpers|cmt_harness|graph_run|run_graph|run_corrected"
+    r"|start_process|dive_bags|doubles|dask)\b"
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Every test of a module that names rclpy, a process, a graph helper or a Dask cluster joins
+    :data:`SERIAL_GROUP`."""
+    starts: dict[Path, bool] = {}
+    for item in items:
+        path = item.path
+        if path not in starts:
+            starts[path] = bool(_STARTS_DDS_OR_PROCESSES.search(path.read_text()))
+        if starts[path]:
+            item.add_marker(pytest.mark.xdist_group(SERIAL_GROUP))
 
 
 @pytest.fixture(scope="module")
