@@ -5,6 +5,11 @@ default QoS of a joint_state_broadcaster) at its update rate with every joint it
 knows: its controller's joints (prefixed names) and a jaw joint that no controller
 here commands. Like the broadcaster, it fills an interface a joint lacks (effort)
 with NaN.
+
+What the controller's commands meet (:class:`ServoJoints`): the arm's firmware servo
+(:mod:`uvm_correction.core.drives.servo`), which takes the newest command the controller
+manager has written at its update rate, on joints of a stated inertia integrated at 1 ms,
+as the real arms' joints are driven (issue 21).
 """
 
 from __future__ import annotations
@@ -17,12 +22,15 @@ import sys
 import threading
 from collections.abc import Sequence
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import uninstall_signal_handlers
 from sensor_msgs.msg import JointState
+
+from uvm_correction.core.drives.servo import JointServo, ServoLimits, ServoParameters
 
 SYSTEM_DEFAULT_QOS = QoSProfile(depth=10)
 """Reliable, volatile, keep last 10: what rclcpp's SystemDefaultsQoS gives a controller on Fast DDS."""
@@ -32,6 +40,46 @@ SPIN_PERIOD = 0.05
 
 UPDATE_RATE = 100.0
 """[Hz] the controller manager's rate on the Reach arms."""
+
+SERVO_STEP = 1e-3
+"""[s] the joints' integration step (the servo's inner loop)."""
+JOINT_INERTIA = 0.01
+"""[kg m^2] each joint's inertia as its servo sees it: the order of a Reach-class link's about its axis."""
+TORQUE_LIMIT = 9.0
+"""[N m] each joint's torque limit (the Alpha 5 class URDF's effort)."""
+MAX_CATCH_UP = 1.0
+"""[s] of joint motion one update integrates at most (a stalled process skips the rest)."""
+
+
+class ServoJoints:
+    """Rigid joints on the arm's firmware servo, which samples the newest command at ``rate``.
+
+    ``mode`` position or velocity (the controller's command interface); ``velocity_limit`` [rad/s]
+    the servo's speed limit. :meth:`advance` moves the joints to a time [s] in 1 ms steps.
+    """
+
+    def __init__(self, q0: Sequence[float], *, mode: str, velocity_limit: float, rate: float) -> None:
+        n = len(q0)
+        unbounded = np.full(n, math.inf)
+        self.servo = JointServo(
+            ServoParameters(command_rate=rate, mode=mode),  # type: ignore[arg-type]
+            ServoLimits(-unbounded, unbounded, np.full(n, velocity_limit), np.full(n, TORQUE_LIMIT)),
+            np.full(n, JOINT_INERTIA),
+            timestep=SERVO_STEP,
+        )
+        self.q = np.array(q0, dtype=float)
+        self.qd = np.zeros(n)
+        self.time: float | None = None
+
+    def advance(self, time: float, command: Sequence[float] | None) -> None:
+        if self.time is None or time - self.time > MAX_CATCH_UP:
+            self.time = time  # the first update, or a stall passed over
+            return
+        while self.time + 0.5 * SERVO_STEP <= time:
+            torque = self.servo.torque(self.time, self.q, self.qd, command)
+            self.qd = self.qd + SERVO_STEP * torque / JOINT_INERTIA
+            self.q = self.q + SERVO_STEP * self.qd
+            self.time += SERVO_STEP
 
 
 class ControllerDouble(Node):

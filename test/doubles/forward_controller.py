@@ -3,9 +3,12 @@
 Subscribes ``<name>/commands`` (``std_msgs/Float64MultiArray``, reliable system default
 QoS) in the order of its ``joints``; refuses a command of the wrong length with an
 error line, as the real controller does, and holds the last command for ever (no
-time-out). Each joint follows a position command with a first-order lag of
-``lag`` [s] and at most its velocity limit; a velocity command is integrated
-within the same limit. Run it alone::
+time-out). The command goes to the arm's firmware servo (:class:`doubles.common.ServoJoints`,
+position or velocity mode as the interface), which takes the newest at the 100 Hz update,
+within the joints' velocity limit: what the integration examples run. With ``servo`` False
+(ipk's in-process tests, which check ipk's own stream against exact joints) each joint
+instead follows a position command with a first-order lag of ``lag`` [s] and at most its
+velocity limit, and integrates a velocity command within the same limit. Run it alone::
 
     python test/doubles/forward_controller.py --name forward_position_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
@@ -23,10 +26,10 @@ from std_msgs.msg import Float64MultiArray
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from doubles.common import SYSTEM_DEFAULT_QOS, ControllerDouble, arguments, spin
+from doubles.common import SYSTEM_DEFAULT_QOS, UPDATE_RATE, ControllerDouble, ServoJoints, arguments, spin
 
 LAG = 0.005
-"""[s] time constant of each joint's position loop."""
+"""[s] time constant of each joint's position loop without the servo."""
 VELOCITY_LIMIT = 2.0
 """[rad/s] each joint's velocity limit."""
 
@@ -40,6 +43,7 @@ class ForwardControllerDouble(ControllerDouble):
         joints: Sequence[str],
         *,
         interface: str = "position",
+        servo: bool = True,
         lag: float = LAG,
         velocity_limit: float = VELOCITY_LIMIT,
         **kwargs: object,
@@ -48,8 +52,14 @@ class ForwardControllerDouble(ControllerDouble):
         if interface not in ("position", "velocity"):
             raise ValueError(f"interface must be position or velocity, got {interface!r}")
         self.interface = interface
-        self.lag = lag
         self.velocity_limit = velocity_limit
+        self.lag = lag
+        self.servo = (
+            ServoJoints(self.q, mode=interface, velocity_limit=velocity_limit, rate=UPDATE_RATE)
+            if servo
+            else None
+        )
+        self._epoch_ns: int | None = None
         self.commands: list[list[float]] = []
         """Every accepted command, in arrival order."""
         self.command: list[float] | None = None
@@ -69,6 +79,12 @@ class ForwardControllerDouble(ControllerDouble):
         self.command = data
 
     def step(self, dt: float, now_ns: int) -> None:
+        if self.servo is not None:
+            if self._epoch_ns is None:
+                self._epoch_ns = now_ns
+            self.servo.advance((now_ns - self._epoch_ns) * 1e-9, self.command)
+            self.q, self.qd = self.servo.q.tolist(), self.servo.qd.tolist()
+            return
         if self.command is None or dt <= 0.0:
             return
         limit = self.velocity_limit

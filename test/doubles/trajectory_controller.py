@@ -6,7 +6,9 @@ controller's ``joints``, and every point has one position per name; else it is
 refused with an error line. A zero header stamp starts it on receipt, another stamp
 at that time. A new trajectory replaces the current one: the joints go from where
 they are, linearly, to each point, reaching it at its ``time_from_start``, and stay
-at the last point (no command time-out). Run it alone::
+at the last point (no command time-out). The trajectory's position at each 100 Hz update
+is the command of the arm's firmware servo (:class:`doubles.common.ServoJoints`), which
+moves the joints. Run it alone::
 
     python test/doubles/trajectory_controller.py --name joint_trajectory_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
@@ -23,7 +25,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from doubles.common import SYSTEM_DEFAULT_QOS, ControllerDouble, arguments, spin
+from doubles.common import SYSTEM_DEFAULT_QOS, UPDATE_RATE, ControllerDouble, ServoJoints, arguments, spin
+
+VELOCITY_LIMIT = 2.0
+"""[rad/s] the servo's speed limit of each joint."""
 
 
 class TrajectoryControllerDouble(ControllerDouble):
@@ -36,6 +41,8 @@ class TrajectoryControllerDouble(ControllerDouble):
         self._segments: list[tuple[int, list[float]]] = []  # (reach at [ns], positions in joint order)
         self._start_q = list(self.q)
         self._start_ns = 0
+        self.servo = ServoJoints(self.q, mode="position", velocity_limit=VELOCITY_LIMIT, rate=UPDATE_RATE)
+        self._epoch_ns: int | None = None
         self.subscription = self.create_subscription(
             JointTrajectory, f"{name}/joint_trajectory", self._on_trajectory, SYSTEM_DEFAULT_QOS
         )
@@ -77,10 +84,11 @@ class TrajectoryControllerDouble(ControllerDouble):
         return list(self._segments[-1][1]) if self._segments else list(self.q)
 
     def step(self, dt: float, now_ns: int) -> None:
-        previous = list(self.q)
-        self.q = self._position_at(now_ns)
-        if dt > 0.0:
-            self.qd = [(b - a) / dt for a, b in zip(previous, self.q, strict=True)]
+        if self._epoch_ns is None:
+            self._epoch_ns = now_ns
+        command = self._position_at(now_ns) if self._segments else None
+        self.servo.advance((now_ns - self._epoch_ns) * 1e-9, command)
+        self.q, self.qd = self.servo.q.tolist(), self.servo.qd.tolist()
 
 
 def main(argv: Sequence[str] | None = None) -> None:
