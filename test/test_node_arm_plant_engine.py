@@ -181,3 +181,21 @@ def test_the_nodes_fast_vehicle_placement_is_set_vehicle_state() -> None:
             world.step([1.0, -2.0, 0.5])
     assert np.abs(checked.joint_positions() - fast.joint_positions()).max() < 1e-12  # measured 0
     assert np.abs(checked.vehicle_pose()[0] - fast.vehicle_pose()[0]).max() < 1e-12
+
+
+def test_thrust_saturated_longer_than_the_warning_is_a_warn_status() -> None:
+    # A 2 m/s current: the BlueROV2 Heavy's thrusters (51.5 N forward each) cannot hold station.
+    overrides = _params(
+        engine="mujoco",
+        vehicle="free",
+        drive="servo",
+        initial_positions=[0.3, 0.4, -0.9],
+        **{"world.sea.current": [2.0, 0.0, 0.0], "world.station_keeping.saturation_warning": 0.1},
+    )
+    with free_vehicle_graph(overrides) as g:
+        g.advance(0.5, skip=("truth/vehicle_pose", "truth/imu"))
+        status = g.last_status()
+        values = {v.key: v.value for v in status.values}
+        assert float(values["thrust saturated for [s]"]) > 0.1
+        assert "thrust saturated for more than 0.1 s" in status.message
+        assert np.isfinite(g.node.world.vehicle_pose()[0]).all()
