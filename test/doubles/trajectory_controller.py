@@ -6,9 +6,13 @@ controller's ``joints``, and every point has one position per name; else it is
 refused with an error line. A zero header stamp starts it on receipt, another stamp
 at that time. A new trajectory replaces the current one: the joints go from where
 they are, linearly, to each point, reaching it at its ``time_from_start``, and stay
-at the last point (no command time-out). The trajectory's position at each 100 Hz update
-is the command of the arm's firmware servo (:class:`doubles.common.ServoJoints`), which
-moves the joints. Run it alone::
+at the last point (no command time-out): the joints are set on the trajectory. With ``servo``
+True, the trajectory's position at each 100 Hz update is instead the command of the arm's
+firmware servo (:class:`doubles.common.ServoJoints`), which moves the joints; not the
+default: through it the mavros/JTC integration example measured 25 mm eps_max (median 2.9 mm)
+on a machine at load average 5 to 7, against 0.9 to 1.3 mm with the joints on the trajectory
+(the 100 Hz samples of a trajectory restarted at every command alias in the servo's
+first-order hold). Run it alone::
 
     python test/doubles/trajectory_controller.py --name joint_trajectory_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
@@ -34,14 +38,18 @@ VELOCITY_LIMIT = 2.0
 class TrajectoryControllerDouble(ControllerDouble):
     """The joints interpolate to the points of the newest accepted trajectory (module text)."""
 
-    def __init__(self, name: str, joints: Sequence[str], **kwargs: object) -> None:
+    def __init__(self, name: str, joints: Sequence[str], *, servo: bool = False, **kwargs: object) -> None:
         super().__init__(f"{name}_double", joints, **kwargs)  # type: ignore[arg-type]
         self.trajectories: list[JointTrajectory] = []
         """Every accepted trajectory, in arrival order."""
         self._segments: list[tuple[int, list[float]]] = []  # (reach at [ns], positions in joint order)
         self._start_q = list(self.q)
         self._start_ns = 0
-        self.servo = ServoJoints(self.q, mode="position", velocity_limit=VELOCITY_LIMIT, rate=UPDATE_RATE)
+        self.servo = (
+            ServoJoints(self.q, mode="position", velocity_limit=VELOCITY_LIMIT, rate=UPDATE_RATE)
+            if servo
+            else None
+        )
         self._epoch_ns: int | None = None
         self.subscription = self.create_subscription(
             JointTrajectory, f"{name}/joint_trajectory", self._on_trajectory, SYSTEM_DEFAULT_QOS
@@ -84,6 +92,12 @@ class TrajectoryControllerDouble(ControllerDouble):
         return list(self._segments[-1][1]) if self._segments else list(self.q)
 
     def step(self, dt: float, now_ns: int) -> None:
+        if self.servo is None:
+            previous = list(self.q)
+            self.q = self._position_at(now_ns)
+            if dt > 0.0:
+                self.qd = [(b - a) / dt for a, b in zip(previous, self.q, strict=True)]
+            return
         if self._epoch_ns is None:
             self._epoch_ns = now_ns
         command = self._position_at(now_ns) if self._segments else None
