@@ -223,7 +223,6 @@ def test_stale_targets_give_one_forward_hold_at_the_measured_position_then_a_res
             initial=Q0[order],
             jaw_joint=JAW,
             velocity_limit=0.05,
-            servo=False,  # exact joints: ipk's hold is checked against them, not a servo's settling
             **kw,
         )
 

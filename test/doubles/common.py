@@ -6,10 +6,10 @@ knows: its controller's joints (prefixed names) and a jaw joint that no controll
 here commands. Like the broadcaster, it fills an interface a joint lacks (effort)
 with NaN.
 
-What the controller's commands meet (:class:`ServoJoints`): the arm's firmware servo
-(:mod:`uvm_correction.core.drives.servo`), which takes the newest command the controller
-manager has written at its update rate, on joints of a stated inertia integrated at 1 ms,
-as the real arms' joints are driven (issue 21).
+What the controller's commands can meet instead of the doubles' own joints (``--servo``,
+:class:`ServoJoints`): the arm's firmware servo (:mod:`uvm_correction.core.drives.servo`),
+which takes the newest command the controller manager has written at its update rate, on
+joints of a stated inertia integrated at 1 ms, as the real arms' joints are driven (issue 21).
 """
 
 from __future__ import annotations
@@ -140,6 +140,7 @@ def arguments(description: str, argv: Sequence[str] | None) -> tuple[argparse.Na
     parser.add_argument("--initial", nargs="*", type=float, default=None, help="initial positions [rad]")
     parser.add_argument("--jaw", default="", help="an extra joint published in joint_states")
     parser.add_argument("--interface", choices=("position", "velocity"), default="position")
+    parser.add_argument("--servo", action="store_true", help="the joints on the arm's firmware servo")
     options, rest = parser.parse_known_args(argv)
     return options, [sys.argv[0], *rest]
 

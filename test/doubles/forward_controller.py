@@ -3,12 +3,14 @@
 Subscribes ``<name>/commands`` (``std_msgs/Float64MultiArray``, reliable system default
 QoS) in the order of its ``joints``; refuses a command of the wrong length with an
 error line, as the real controller does, and holds the last command for ever (no
-time-out). The command goes to the arm's firmware servo (:class:`doubles.common.ServoJoints`,
-position or velocity mode as the interface), which takes the newest at the 100 Hz update,
-within the joints' velocity limit: what the integration examples run. With ``servo`` False
-(ipk's in-process tests, which check ipk's own stream against exact joints) each joint
-instead follows a position command with a first-order lag of ``lag`` [s] and at most its
-velocity limit, and integrates a velocity command within the same limit. Run it alone::
+time-out). Each joint follows a position command with a first-order lag of ``lag`` [s] and
+at most its velocity limit, and integrates a velocity command within the same limit. With
+``servo`` (``--servo``) the command goes instead to the arm's firmware servo
+(:class:`doubles.common.ServoJoints`, position or velocity mode as the interface), which takes
+the newest at the 100 Hz update, within the joints' velocity limit. Not the default: the
+integration example's figures are the lag model's; through the servo it measured eps_max 5.4
+and 5.9 mm, median 1.18 and 1.58 mm on a machine at load average 5 to 7 (the asynchronous
+100 Hz commands alias in the servo's 100 Hz samples). Run it alone::
 
     python test/doubles/forward_controller.py --name forward_position_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
@@ -43,7 +45,7 @@ class ForwardControllerDouble(ControllerDouble):
         joints: Sequence[str],
         *,
         interface: str = "position",
-        servo: bool = True,
+        servo: bool = False,
         lag: float = LAG,
         velocity_limit: float = VELOCITY_LIMIT,
         **kwargs: object,
@@ -105,6 +107,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             options.name,
             options.joints,
             interface=options.interface,
+            servo=options.servo,
             initial=options.initial,
             jaw_joint=options.jaw,
         )

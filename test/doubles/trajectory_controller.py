@@ -110,7 +110,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     rclpy.init(args=ros_args)
     spin(
         TrajectoryControllerDouble(
-            options.name, options.joints, initial=options.initial, jaw_joint=options.jaw
+            options.name, options.joints, initial=options.initial, jaw_joint=options.jaw, servo=options.servo
         )
     )
 
