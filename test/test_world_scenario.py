@@ -31,6 +31,7 @@ def test_the_shipped_world_scenarios_load() -> None:
         ({"sea": {"height": 1.0}}, "world.sea.height"),
         ({"sea": {"significant_height": -1.0}}, "sea.significant_height"),
         ({"vehicle": "towed"}, "world.vehicle"),
+        ({"load_feedforward": "guess"}, "world.load_feedforward"),
         ({"colour": "red"}, "world.colour"),
     ],
 )

@@ -6,6 +6,9 @@ Keys (every one optional; unknown keys are refused, naming them)::
       engine: mujoco              # builtin (the decoupled W(s) plant, no engine) or mujoco
       vehicle: prescribed         # prescribed (follows vehicle_motion) or free (Fossen's model)
       drive: paper                # paper (W(s) motor + the scenario's CS) or servo (the arm's firmware)
+      load_feedforward: drag      # paper drive: the arm's load from the package's model added to the CS
+                                  # (none; rigid: links' inertia, Coriolis, base motion, net weight;
+                                  # drag: and the package's strip-theory drag; water: and its added mass)
       servo_rate: 100.0           # [Hz] the servo's command rate (Alpha class 100, Bravo class 400)
       servo_bandwidth: 30.0       # [rad/s] the servo's closed-loop triple pole
       timestep: 0.001             # [s] physics step
@@ -29,7 +32,9 @@ from typing import Any
 from uvm_correction.core.world.config import ENGINES, VEHICLE_KINDS, SeaState, StationKeeping, VehicleModel
 
 DRIVES = ("paper", "servo")
+LOAD_FEEDFORWARDS = ("none", "rigid", "drag", "water")
 KEYS = {
+    "load_feedforward",
     "engine",
     "vehicle",
     "drive",
@@ -58,6 +63,10 @@ class WorldSection:
     """``prescribed`` (follows ``vehicle_motion``) or ``free`` (Fossen's model in the sea)."""
     drive: str = "paper"
     """``paper`` (W(s) motor as joint torque with the scenario's CS) or ``servo`` (the arm's firmware)."""
+    load_feedforward: str = "drag"
+    """The paper drive's load feedforward (core/drives/load_feedforward.py): ``none``, ``rigid`` (the
+    links' inertia, Coriolis terms, the base's motion, net weight), ``drag`` (and the package's
+    strip-theory drag: the terms the engine's water has) or ``water`` (and its added mass too)."""
     servo_rate: float = 100.0
     """[Hz] the servo's command rate (Alpha class 100, Bravo class 400)."""
     servo_bandwidth: float = 30.0
@@ -122,8 +131,20 @@ def world_section(data: object) -> WorldSection | None:
     drive = data.get("drive", "paper")
     if drive not in DRIVES:
         raise WorldSectionError(f"world.drive: {drive!r} is not one of {', '.join(DRIVES)}")
+    load_feedforward = data.get("load_feedforward", "drag")
+    if load_feedforward not in LOAD_FEEDFORWARDS:
+        raise WorldSectionError(
+            f"world.load_feedforward: {load_feedforward!r} is not one of {', '.join(LOAD_FEEDFORWARDS)}"
+        )
     plain = {}
-    for key in ("vehicle", "servo_rate", "servo_bandwidth", "timestep", "integrator", "arm_buoyancy"):
+    for key in (
+        "vehicle",
+        "servo_rate",
+        "servo_bandwidth",
+        "timestep",
+        "integrator",
+        "arm_buoyancy",
+    ):
         if key in data:
             plain[key] = data[key]
     for key in ("servo_rate", "servo_bandwidth", "timestep", "arm_buoyancy"):
@@ -133,6 +154,7 @@ def world_section(data: object) -> WorldSection | None:
     return WorldSection(
         engine=str(engine),
         drive=str(drive),
+        load_feedforward=str(load_feedforward),
         vehicle_model=_dataclass_section(VehicleModel, data.get("vehicle_model"), "vehicle_model"),
         sea=_dataclass_section(SeaState, data.get("sea"), "sea"),
         station_keeping=_dataclass_section(StationKeeping, data.get("station_keeping"), "station_keeping"),

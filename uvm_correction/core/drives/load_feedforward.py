@@ -1,0 +1,95 @@
+"""The arm's load as feedforward on the paper's CS, for a drive whose joints carry the real arm.
+
+The builtin plant is the paper's decoupled W(s) per joint: the arm's links never load the motor
+(its inverse dynamics is only reported), so the CS's model inverse ``u* = (q*' + T1 q*'') / k``
+is the whole plant's inverse. On a physics engine the motor's torque ``N km / Ra u`` drives the
+rotor's reflected inertia and back-EMF damping (W(s): exactly what ``u*`` inverts) *and* the
+links: their inertia (for puma3 1.3-1.5 kg m^2 on the waist and shoulder, more than the rotor's
+1 kg m^2), the Coriolis terms, the base's acceleration and the water. Without a term for them
+that load is a disturbance against the CS's position stiffness only (396 N m/rad).
+
+:class:`LoadFeedforward` adds that term the way a computed-torque feedforward does: the
+package's own inverse dynamics (:func:`~uvm_correction.core.arm.dynamics.inverse_dynamics`) on
+the CS's reference ``(q*, q*', q*'')`` and the vehicle's motion, divided by the motor's torque
+per volt, added to the wrapped CS's voltage (clipped to the supply again). It uses the reference,
+not the measured state, so it adds no feedback path and leaves the loop's poles where the CS
+puts them. The model's terms are chosen by ``water``: ``None`` with ``buoyancy_ratio`` is the
+rigid body with its net weight; a :class:`~uvm_correction.core.arm.dynamics.WaterProperties`
+adds the package's strip-theory drag and added mass.
+
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uvm_correction.core.arm.dynamics import BaseMotion, WaterProperties, inverse_dynamics
+from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.drives.control import Controller, Reference
+
+FloatArray = NDArray[np.float64]
+
+LOAD_MODELS = ("none", "rigid", "drag", "water")
+"""The load models: none; the rigid body (inertia, Coriolis, the base's motion, net weight); and the
+package's strip-theory drag; and its added mass too."""
+
+
+class LoadFeedforward:
+    """A :class:`~uvm_correction.core.drives.control.Controller`: ``controller``'s voltage plus the
+    arm's load torque over ``torque_per_volt`` (module text). ``base()`` gives the vehicle's motion
+    at the tick being computed; ``gravity`` [m/s^2] the world's, z up."""
+
+    def __init__(
+        self,
+        controller: Controller,
+        arm: SerialArm,
+        torque_per_volt: FloatArray,
+        voltage_limit: FloatArray,
+        base: Callable[[], BaseMotion],
+        *,
+        model: str = "rigid",
+        buoyancy_ratio: float = 1.0,
+        gravity: float = 9.81,
+    ) -> None:
+        self.controller = controller
+        self.arm = arm
+        self.torque_per_volt = np.asarray(torque_per_volt, dtype=float)
+        self.voltage_limit = np.asarray(voltage_limit, dtype=float)
+        self.base = base
+        if model not in LOAD_MODELS:
+            raise ValueError(f"load model {model!r} is not one of {', '.join(LOAD_MODELS)}")
+        self.model = model
+        # The package's water model: its drag, and its added mass with "water" only.
+        self.water = WaterProperties(
+            gravity=gravity,
+            transverse_added_mass_coefficient=1.0 if model == "water" else 0.0,
+            buoyancy=False,
+        )
+        # The links' weight less their buoyancy (gravcomp in the engine): the net gravity the model sees.
+        self._gravity = np.array([0.0, 0.0, -(1.0 - buoyancy_ratio) * gravity])
+        self.load_torque: FloatArray = np.zeros(arm.dof)
+        """[N m] the model's load torque of the last call."""
+        self.saturated: NDArray[np.bool_] = np.zeros(arm.dof, dtype=bool)
+
+    def voltage(self, reference: Reference, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        u = np.asarray(self.controller.voltage(reference, position, velocity), dtype=float)
+        if self.model == "none":
+            tau = self.load_torque
+        else:
+            tau = inverse_dynamics(
+                self.arm,
+                reference.position,
+                reference.velocity,
+                reference.acceleration,
+                self.base(),
+                None if self.model == "rigid" else self.water,
+                gravity=self._gravity,
+            )
+            self.load_torque = tau
+        total = u + tau / self.torque_per_volt
+        self.saturated = np.abs(total) > self.voltage_limit
+        clipped: FloatArray = np.minimum(np.maximum(total, -self.voltage_limit), self.voltage_limit)
+        return clipped
