@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from uvm_correction.core.rotation import matrix_from_quaternion, rotation_matrix
+from uvm_correction.core.runners import world_run
 from uvm_correction.core.runners.online_sensors import quaternion_xyzw
-from uvm_correction.core.runners.scenario import load_scenario
+from uvm_correction.core.runners.scenario import Scenario, load_scenario
 from uvm_correction.core.runners.simulator import load_arm
 from uvm_correction.core.runners.world_envelope import binding_limit
 from uvm_correction.core.runners.world_run import WorldFigures, simulate_on_world
@@ -41,8 +43,47 @@ def test_the_paper_drive_runs_on_a_prescribed_vehicle() -> None:
     result, figures = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
     assert figures.fk_gap_max <= 1e-9
     assert np.abs(result.voltages).max() > 0.0  # the CS's voltages drive the motors
-    # measured 0.45 mm over the first 0.3 s (1.12 mm over the whole 10 s run)
-    assert result.point_summary().maximum < 1.3e-3
+    # measured 0.183 mm over the first 0.3 s with the load feedforward (0.45 mm without)
+    assert result.point_summary().maximum < 0.5e-3
+
+
+def _paper_engine_second(load_feedforward: str) -> Scenario:
+    scenario = load_scenario(CONFIG / "paper_engine_scenario.yaml").with_changes(duration=1.0)
+    assert scenario.world is not None
+    return dataclasses.replace(
+        scenario, world=dataclasses.replace(scenario.world, load_feedforward=load_feedforward)
+    )
+
+
+def test_the_load_feedforward_removes_what_the_links_add_to_w_of_s() -> None:
+    """On the engine the links load the motor; the package's model of that load, fed forward,
+    takes most of it away, and all of it but the water's model error (fluid forces off)."""
+    with_load = _paper_engine_second("drag")
+    arm = load_arm(with_load)
+    loaded, _ = simulate_on_world(with_load, corrected=True, arm=arm)
+    bare, _ = simulate_on_world(_paper_engine_second("none"), corrected=True, arm=arm)
+    # measured over 1 s: 0.251 mm with the feedforward, 0.756 mm without
+    assert loaded.point_summary().maximum < 0.75e-3
+    assert bare.point_summary().maximum > 0.5e-3
+
+
+def test_without_the_waters_forces_the_rigid_feedforward_meets_the_builtin_figure(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """What is left with the feedforward is the engine's fluid forces the package's water model gets
+    wrong: with them off, the rigid-body feedforward is as good as the decoupled plant."""
+    plain = world_run.world_config
+    monkeypatch.setattr(
+        world_run,
+        "world_config",
+        lambda scenario, section, drive: dataclasses.replace(
+            plain(scenario, section, drive), fluid_forces=False
+        ),
+    )
+    scenario = _paper_engine_second("rigid")
+    result, _ = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
+    # measured over 1 s: 0.023 mm (0.542 mm with no feedforward; 0.036 mm over the 10 s run)
+    assert result.point_summary().maximum < 0.07e-3
 
 
 @pytest.mark.parametrize(
