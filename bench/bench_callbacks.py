@@ -60,15 +60,13 @@ def child(samples: int) -> None:
     )
     nav, fps, cmt, ipk, plant = NavGyroSim(), Fps(), Cmt(), Ipk(), ArmPlantNode()
     outputs: dict[str, list[Any]] = {"cmt": [], "ipk": [], "other": []}
-    for node in (nav, fps, plant):
+    kept = {cmt: ("cmt", "cmt/target"), ipk: ("ipk", "joint_command")}
+    for node in (nav, fps, cmt, ipk, plant):
+        key, topic = kept.get(node, ("other", ""))
         for publisher in node.publishers:
-            publisher.publish = outputs["other"].append  # type: ignore[method-assign]
-    for publisher in cmt.publishers:
-        publisher.publish = outputs["cmt" if publisher.topic_name.endswith("cmt/target") else "other"].append  # type: ignore[method-assign]
-    for publisher in ipk.publishers:
-        publisher.publish = outputs[
-            "ipk" if publisher.topic_name.endswith("joint_command") else "other"
-        ].append  # type: ignore[method-assign]
+            sink = outputs[key if topic and publisher.topic_name.endswith(topic) else "other"]
+            # Kept in a list instead of sent: the benchmark times the callbacks alone.
+            publisher.publish = sink.append  # type: ignore[method-assign,assignment]
 
     end_ns = time.time_ns()
     stamps = [end_ns - (samples - k) * PERIOD_NS for k in range(samples)]

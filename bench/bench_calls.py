@@ -81,7 +81,7 @@ def main() -> None:
     )
     report(
         "numeric IK (damped least squares, from 0.05 rad off)",
-        per_call(lambda: arm.inverse_numeric(target, near), 500),
+        per_call(lambda: arm.solve(target, near), 500),
     )
     report("DK, Pinocchio (forward)", per_call(lambda: arm.forward(q), 20_000))
     report(

@@ -110,7 +110,7 @@ def sensor_model_costs() -> None:
     navs, imus = [], []
     for k in range(20000):
         started = clock()
-        model.imu(k * 5_000_000, q, (0.01, 0.02, 0.03), (0.1, 0.2, 9.8))  # type: ignore[arg-type]
+        model.imu(k * 5_000_000, q, (0.01, 0.02, 0.03), (0.1, 0.2, 9.8))
         imus.append(clock() - started)
         if k % 20 == 0:
             started = clock()
@@ -167,7 +167,7 @@ class _Recorder(VehicleEstimator):
         super().__init__(config)
         self.log: list[tuple[int, list[float], list[float]]] = []
 
-    def _process(self, s: list[float], stamp_ns: int, event: object) -> est.Admission:  # type: ignore[override]
+    def _process(self, s: list[float], stamp_ns: int, event: object) -> est.Admission:
         self._propagate_translation(s, stamp_ns)
         prior = list(s)
         decision = super()._process(s, stamp_ns, event)  # type: ignore[arg-type]
@@ -182,9 +182,8 @@ def smoothed_position_error(
     every sample in stamp order, then Rauch-Tung-Striebel backwards."""
     streams = sensor_streams(params, motion, start, end)
     recorder = _Recorder(replace(EstimatorConfig.for_sensors(params), history=1e9))
-    for sample in sorted(
-        [*streams.imu, *streams.nav], key=lambda s: (s.stamp_ns, isinstance(s, PositionFix))
-    ):
+    samples: list[PositionFix | ImuSample] = [*streams.imu, *streams.nav]
+    for sample in sorted(samples, key=lambda s: (s.stamp_ns, isinstance(s, PositionFix))):
         feed(recorder, sample)
     log = [entry for entry in recorder.log if entry[1][est._POS_ON]]
     count = len(log)

@@ -43,6 +43,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -199,7 +200,7 @@ def read_bag_facts(bag: Path) -> BagFacts:
             times.setdefault(topic, []).append(log_time)
             stamps.setdefault(topic, []).append(_stamp_ns(raw))  # every topic here starts with a Header
             if topic == "/status":
-                msg = store.deserialize_cdr(raw, connection.msgtype)
+                msg: Any = store.deserialize_cdr(raw, connection.msgtype)  # a diagnostic_msgs DiagnosticArray
                 for s in msg.status:
                     values = {kv.key: kv.value for kv in s.values}
                     status.setdefault(s.name, []).append((_stamp_ns(raw), values))
@@ -377,13 +378,13 @@ def report(
     )
     losses: dict[str, object] = {}
     after_ns = int((t0 + args.warmup) * NS)
-    for node, topics in COUNTED.items():
-        exact = node in EXACT
-        published: dict[str, int] = published_totals(by_name[node].log_path) if exact else {}
-        if not exact and facts.status.get(node):
-            last = facts.status[node][-1][1]
+    for counted, topics in COUNTED.items():
+        exact = counted in EXACT
+        published: dict[str, int] = published_totals(by_name[counted].log_path) if exact else {}
+        if not exact and facts.status.get(counted):
+            last = facts.status[counted][-1][1]
             published = {t: int(last[k]) for t, k in topics.items() if k in last}
-        span, window = steady_window(facts, node, topics, after_ns) or (float("nan"), {})
+        span, window = steady_window(facts, counted, topics, after_ns) or (float("nan"), {})
         for topic in topics:
             pub = published.get(topic)
             rec = facts.counts.get(topic, 0)

@@ -25,7 +25,7 @@ import os
 import statistics
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
             runs = plant_mode(args, logs)
         write_json(args.json, {"mode": "plant", "runs": runs, "machine": machine(), "load": load()})
         return 0
-    results = []
+    results: list[dict[str, Any]] = []
     with log_root("bench_viz_") as logs:
         for run in range(args.runs):
             shares, _ = one_run(args.settle, args.window, logs / f"run{run}")

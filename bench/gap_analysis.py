@@ -86,7 +86,7 @@ def run(
     q_targets = arm.inverse_many_vectorised(correct(program.position, pc, rotation))
 
     estimator = ReferenceEstimator(joints=3, window=window, degree=degree, max_extrapolation=0.25)
-    reference = tuple(np.empty((ticks.size, 3)) for _ in range(3))
+    reference = (np.empty((ticks.size, 3)), np.empty((ticks.size, 3)), np.empty((ticks.size, 3)))
     known = 0
     for k, t in enumerate(ticks):
         while known < stamps.size and stamps[known] <= t - delay + 1e-12:

@@ -3,5 +3,5 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/prelude.sh"
 "$venv/bin/ruff" check uvm_correction test bench
-"$venv/bin/mypy" uvm_correction
+"$venv/bin/mypy" uvm_correction test bench
 "$venv/bin/python" -m pytest "$@"

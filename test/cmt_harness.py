@@ -112,7 +112,8 @@ class Harness:
         count = len(self.out)
         handled, published = self.cmt.counts["targets"], self.cmt.counts["published"]
         frame = self.world_frame if frame is None else frame
-        self.fps.publish(raw_pose(stamp_ns, frame, tuple(float(v) for v in position)))
+        x, y, z = (float(v) for v in position)
+        self.fps.publish(raw_pose(stamp_ns, frame, (x, y, z)))
         assert spin_until(self.executor, lambda: self.cmt.counts["targets"] > handled, timeout=5.0), (
             "fps/target not handled"
         )

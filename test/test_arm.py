@@ -29,7 +29,7 @@ def arm() -> ArmModel:
 def random_reachable_points(arm: ArmModel, n: int, seed: int) -> np.ndarray:
     """Uniform directions, radii strictly inside the shell, away from the waist axis."""
     rng = np.random.default_rng(seed)
-    points = []
+    points: list[np.ndarray] = []
     while len(points) < n:
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)

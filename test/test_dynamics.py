@@ -77,7 +77,7 @@ def test_base_linear_acceleration_is_gravity_changed_by_minus_it(arm: ArmModel) 
     g = np.array([0.0, 0.0, -STANDARD_GRAVITY])
     for q, qd, qdd in random_states(arm, 10, seed=2):
         moving = BaseMotion(
-            rotation=rotation, linear_velocity=[0.1, 0.2, -0.1], linear_acceleration=acceleration
+            rotation=rotation, linear_velocity=np.array([0.1, 0.2, -0.1]), linear_acceleration=acceleration
         )
         resting = BaseMotion(rotation=rotation)
         np.testing.assert_allclose(
@@ -90,7 +90,9 @@ def test_base_linear_acceleration_is_gravity_changed_by_minus_it(arm: ArmModel) 
 def test_base_rotation_matches_the_equivalent_waist_motion(arm: ArmModel) -> None:
     # With O at C, a yaw of the base about its vertical axis moves the arm exactly as the waist would.
     mounted_at_c = ArmModel.from_urdf(default_urdf_path(), ZERO)
-    base = BaseMotion(angular_velocity=[0.0, 0.0, 0.7], angular_acceleration=[0.0, 0.0, 1.3])
+    base = BaseMotion(
+        angular_velocity=np.array([0.0, 0.0, 0.7]), angular_acceleration=np.array([0.0, 0.0, 1.3])
+    )
     for q, qd, qdd in random_states(mounted_at_c, 10, seed=3):
         on_base = inverse_dynamics(mounted_at_c, q, qd, qdd, base, None)
         as_waist = inverse_dynamics(
@@ -109,10 +111,10 @@ def test_dry_equals_water_without_any_water_term(arm: ArmModel) -> None:
     )
     base = BaseMotion(
         rotation=rotation_matrix(0.05, -0.1, 0.02),
-        angular_velocity=[0.1, -0.2, 0.3],
-        angular_acceleration=[0.5, 0.1, -0.4],
-        linear_velocity=[0.1, 0.0, 0.05],
-        linear_acceleration=[0.2, -0.1, 0.3],
+        angular_velocity=np.array([0.1, -0.2, 0.3]),
+        angular_acceleration=np.array([0.5, 0.1, -0.4]),
+        linear_velocity=np.array([0.1, 0.0, 0.05]),
+        linear_acceleration=np.array([0.2, -0.1, 0.3]),
     )
     for q, qd, qdd in random_states(arm, 5, seed=4):
         np.testing.assert_allclose(
@@ -180,7 +182,7 @@ def test_added_mass_opposes_base_acceleration_relative_to_the_water(arm: ArmMode
     # Arm stretched forward, vehicle accelerating sideways (+X): the water resists the links' sideways
     # acceleration; the waist must push the arm with the added mass's moment about its axis.
     a = 0.4
-    base = BaseMotion(linear_acceleration=[a, 0.0, 0.0])
+    base = BaseMotion(linear_acceleration=np.array([a, 0.0, 0.0]))
     extra = inverse_dynamics(arm, ZERO, ZERO, ZERO, base, WATER) - inverse_dynamics(
         arm, ZERO, ZERO, ZERO, base, NO_ADDED_MASS
     )

@@ -139,7 +139,8 @@ def test_a_pure_rotation_at_constant_rate_is_integrated_past_the_newest_sample()
 def test_a_late_fix_gives_the_same_state_as_in_stamp_order() -> None:
     params = replace(load_sensor_preset("dvl_ins"), latency_jitter=0.0)
     streams = sensor_streams(params, VehicleMotion.paper(), 0.0, 3.0)
-    ordered = sorted([*streams.nav, *streams.imu], key=lambda s: (s.stamp_ns, isinstance(s, PositionFix)))
+    samples: list[PositionFix | ImuSample] = [*streams.nav, *streams.imu]
+    ordered = sorted(samples, key=lambda s: (s.stamp_ns, isinstance(s, PositionFix)))
     in_order, late = VehicleEstimator(), VehicleEstimator()
     for sample in ordered:
         feed(in_order, sample)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -18,6 +19,8 @@ from uvm_correction.core.program.expression import (
     ExpressionError,
     compile_expression,
 )
+
+Analytic = Callable[[np.ndarray], np.ndarray]
 
 # (text, f, f', f'', sample domain)
 ANALYTIC = [
@@ -54,7 +57,9 @@ ANALYTIC = [
 
 
 @pytest.mark.parametrize(("text", "f", "f1", "f2", "domain"), ANALYTIC, ids=[a[0] for a in ANALYTIC])
-def test_values_and_derivatives_match_analytic(text, f, f1, f2, domain):
+def test_values_and_derivatives_match_analytic(
+    text: str, f: Analytic, f1: Analytic, f2: Analytic, domain: tuple[float, float]
+) -> None:
     expression = compile_expression(text)
     y = np.linspace(*domain, 101)
     value, first, second = expression.derivatives(y)
@@ -71,7 +76,9 @@ def test_values_and_derivatives_match_analytic(text, f, f1, f2, domain):
 
 
 @pytest.mark.parametrize(("text", "f", "f1", "f2", "domain"), ANALYTIC, ids=[a[0] for a in ANALYTIC])
-def test_derivatives_match_central_differences(text, f, f1, f2, domain):
+def test_derivatives_match_central_differences(
+    text: str, f: Analytic, f1: Analytic, f2: Analytic, domain: tuple[float, float]
+) -> None:
     expression = compile_expression(text)
     rng = np.random.default_rng(7)
     lo, hi = domain
@@ -86,7 +93,7 @@ def test_derivatives_match_central_differences(text, f, f1, f2, domain):
     np.testing.assert_allclose(second, (plus - 2 * value + minus) / h**2, rtol=2e-3, atol=2e-3)
 
 
-def test_powers_with_constant_exponent_are_exact_at_zero():
+def test_powers_with_constant_exponent_are_exact_at_zero() -> None:
     for n in (1, 2, 3, 4):
         value, first, second = compile_expression(f"y**{n}").derivatives(0.0)
         assert (value, first, second) == (0.0, 1.0 if n == 1 else 0.0, 2.0 if n == 2 else 0.0)
@@ -95,7 +102,7 @@ def test_powers_with_constant_exponent_are_exact_at_zero():
     np.testing.assert_array_equal(second, [8.0, 8.0])
 
 
-def test_constant_expressions_broadcast_with_zero_derivatives():
+def test_constant_expressions_broadcast_with_zero_derivatives() -> None:
     expression = compile_expression("1")
     assert expression.is_constant
     x = np.zeros((2, 3))
@@ -111,7 +118,7 @@ def test_constant_expressions_broadcast_with_zero_derivatives():
     assert compile_expression("t**2", "t").derivatives_at(3.0) == (9.0, 6.0, 2.0)
 
 
-def test_results_have_the_input_shape():
+def test_results_have_the_input_shape() -> None:
     expression = compile_expression("sin(y)*y")
     y = np.linspace(0, 1, 12).reshape(3, 4)
     assert expression(y).shape == (3, 4)
@@ -119,7 +126,7 @@ def test_results_have_the_input_shape():
     assert compile_expression("y")([1, 2]).dtype == np.float64
 
 
-def test_floating_trouble_does_not_raise_and_check_finite_names_the_sample():
+def test_floating_trouble_does_not_raise_and_check_finite_names_the_sample() -> None:
     expression = compile_expression("log(y)")
     with np.errstate(all="raise"):
         value = expression(np.array([-1.0, 0.0, 1.0]))
@@ -171,7 +178,7 @@ REFUSED = [
 
 
 @pytest.mark.parametrize(("text", "token"), REFUSED, ids=[r[0] for r in REFUSED])
-def test_refusals_name_the_offending_token(text, token):
+def test_refusals_name_the_offending_token(text: str, token: str) -> None:
     with pytest.raises(ExpressionError) as raised:
         compile_expression(text)
     message = str(raised.value)
@@ -180,7 +187,7 @@ def test_refusals_name_the_offending_token(text, token):
     assert isinstance(raised.value, ValueError)
 
 
-def test_refusal_reports_the_column_and_allowed_names():
+def test_refusal_reports_the_column_and_allowed_names() -> None:
     with pytest.raises(ExpressionError) as raised:
         compile_expression("1 + os")
     message = str(raised.value)
@@ -194,7 +201,7 @@ def test_refusal_reports_the_column_and_allowed_names():
         compile_expression("  x")
 
 
-def test_syntax_errors_and_empty_text_give_the_position():
+def test_syntax_errors_and_empty_text_give_the_position() -> None:
     with pytest.raises(ExpressionError, match=r"syntax error in 'y \+\* 2' \(column 4\)"):
         compile_expression("y +* 2")
     with pytest.raises(ExpressionError, match=r"syntax error .*\(column \d+\)"):
@@ -204,7 +211,7 @@ def test_syntax_errors_and_empty_text_give_the_position():
             compile_expression(text)
 
 
-def test_size_limits():
+def test_size_limits() -> None:
     ok = "y" + "+y" * 100
     compile_expression(ok)
     with pytest.raises(ExpressionError, match="too long"):
@@ -218,7 +225,7 @@ def test_size_limits():
         compile_expression("1" * 400)
 
 
-def test_variable_name_is_checked():
+def test_variable_name_is_checked() -> None:
     for bad in ("pi", "sin", "_y", "1y", "for", ""):
         with pytest.raises(ExpressionError, match="variable name"):
             compile_expression("1", bad)
@@ -226,7 +233,7 @@ def test_variable_name_is_checked():
         compile_expression("y", "t")
 
 
-def test_equality_and_repr():
+def test_equality_and_repr() -> None:
     assert compile_expression("y+1") == compile_expression("y+1")
     assert compile_expression("y+1") != compile_expression("y+2")
     assert compile_expression("1") != compile_expression("1", "t")
@@ -237,7 +244,7 @@ def test_equality_and_repr():
 
 @settings(max_examples=300, deadline=None)
 @given(st.text(alphabet="y1.+-*/() sincoexplqrtabh_ij,[]=:'\"<lambdaTrue", max_size=40))
-def test_arbitrary_text_either_compiles_or_is_refused(text):
+def test_arbitrary_text_either_compiles_or_is_refused(text: str) -> None:
     try:
         expression = compile_expression(text)
     except ExpressionError:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -23,15 +24,22 @@ def _panel_ids(node: object) -> list[str]:
     return _panel_ids(node["first"]) + _panel_ids(node["second"])
 
 
-def _topics(config: dict[str, object]) -> set[str]:
+def _topic_of(path: str) -> str:
+    """The topic a message path starts with."""
+    match = TOPIC.match(path)
+    assert match is not None, f"no topic at the start of the message path {path!r}"
+    return match.group(1)
+
+
+def _topics(config: dict[str, Any]) -> set[str]:
     """Every topic a panel config names: message paths, topic keys, layer topics."""
     found: set[str] = set()
-    for path in config.get("paths", []):  # type: ignore[attr-defined]
-        found.add(TOPIC.match(path["value"]).group(1))  # type: ignore[union-attr]
+    for path in config.get("paths", []):
+        found.add(_topic_of(path["value"]))
     if "topicPath" in config:
-        found.add(TOPIC.match(str(config["topicPath"])).group(1))  # type: ignore[union-attr]
-    found |= set(config.get("topics", {}))  # type: ignore[arg-type]
-    for layer in config.get("layers", {}).values():  # type: ignore[attr-defined]
+        found.add(_topic_of(str(config["topicPath"])))
+    found |= set(config.get("topics", {}))
+    for layer in config.get("layers", {}).values():
         if layer.get("sourceType") == "topic":
             found.add(layer["topic"])
     return found

@@ -81,9 +81,11 @@ def test_a_message_published_from_a_delivery_waits_until_that_delivery_returns(c
         events.append(f"middle done a{msg.header.stamp.sec}")
 
     middle.create_subscription(PoseStamped, "a", on_a, RELIABLE)
-    last.create_subscription(
-        PoseStamped, "b", lambda m: events.append(f"last got b{m.header.stamp.sec}"), RELIABLE
-    )
+
+    def on_b(msg: PoseStamped) -> None:
+        events.append(f"last got b{msg.header.stamp.sec}")
+
+    last.create_subscription(PoseStamped, "b", on_b, RELIABLE)
     connect([first, middle, last])
     out_first.publish(pose(1))
     out_first.publish(pose(2))

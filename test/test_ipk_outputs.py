@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -89,13 +90,16 @@ class Rig:
     def count(self, topic: str) -> int:
         return len(self.received[topic])
 
+    def more_than(self, topic: str, count: int) -> bool:
+        return self.count(topic) > count
+
     def stream(self, arm: SerialArm, first_stamp_ns: int, count: int, topic: str, start: int = 0) -> None:
         """Targets along Q0 + DQ t, one at a time (each waits for its message on ``topic``)."""
         for k in range(start, start + count):
             t = k * PERIOD_NS * 1e-9
             before = self.count(topic)
             self.send(first_stamp_ns + (k - start) * PERIOD_NS, arm.forward(Q0 + DQ * t))
-            self.wait(lambda b=before: self.count(topic) > b, f"the message on {topic} for target {k}")
+            self.wait(partial(self.more_than, topic, before), f"the message on {topic} for target {k}")
 
     def ipk_status(self, predicate: Callable[[DiagnosticStatus], bool]) -> DiagnosticStatus:
         def found() -> bool:
@@ -122,7 +126,11 @@ def rig(parameters: dict[str, Any], topics: dict[str, type], *doubles: Callable[
             qos = COMMAND_QOS if topic == "ipk/joint_command" else SYSTEM_DEFAULT_QOS
             subscriptions.append(probe.create_subscription(msg_type, topic, received[topic].append, qos))
         statuses: list[DiagnosticStatus] = []
-        probe.create_subscription(DiagnosticArray, "status", lambda m: statuses.extend(m.status), STATE_QOS)
+
+        def on_status(msg: DiagnosticArray) -> None:
+            statuses.extend(msg.status)
+
+        probe.create_subscription(DiagnosticArray, "status", on_status, STATE_QOS)
         publisher = probe.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
         nodes = [make(context=ctx, namespace=NAMESPACE) for make in doubles]
         executor = make_executor(ctx, ipk, probe, *nodes)

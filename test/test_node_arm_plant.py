@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pytest
@@ -43,6 +44,9 @@ from uvm_correction.ros.conversions import (
     stamp_to_ns,
 )
 from uvm_correction.ros.qos import COMMAND_QOS, SENSOR_QOS, STATE_QOS
+
+Message = Any
+"""A message of the topic's type (the message packages have no type stubs)."""
 
 NAMESPACE = "/arm_plant_test"
 MOUNT = [0.1, -0.2, 0.6]
@@ -73,8 +77,8 @@ class Graph:
     executor: Executor
     node: ArmPlantNode
     probe: Node
-    publishers: dict[str, object]
-    received: dict[str, list[object]] = field(default_factory=dict)
+    publishers: dict[str, Message]
+    received: dict[str, list[Message]] = field(default_factory=dict)
     non_finite: list[str] = field(default_factory=list)
     """Every output message that held NaN/Inf (checked on arrival)."""
     t0_ns: int = 0
@@ -90,7 +94,7 @@ class Graph:
         result: np.ndarray = VEHICLE_START + VEHICLE_VELOCITY * (stamp_ns - self.t0_ns) * 1e-9
         return result
 
-    def good(self, topic: str, stamp_ns: int, command: np.ndarray = Q_COMMAND) -> object:
+    def good(self, topic: str, stamp_ns: int, command: np.ndarray = Q_COMMAND) -> Message:
         """A valid message for input ``topic`` stamped ``stamp_ns``."""
         if topic == COMMAND:
             return joint_state_to_msg(stamp_ns, NAMES, command)
@@ -101,10 +105,10 @@ class Graph:
             return imu_to_msg(stamp_ns, "body", QUATERNION, np.zeros(3), force)
         return pose_to_msg(stamp_ns, "world", TARGET_POINT, [0.0, 0.0, 0.0, 1.0])
 
-    def publish(self, topic: str, msg: object) -> None:
-        self.publishers[topic].publish(msg)  # type: ignore[attr-defined]
+    def publish(self, topic: str, msg: Message) -> None:
+        self.publishers[topic].publish(msg)
         if topic in self.last_sent:
-            self.last_sent[topic] = stamp_to_ns(msg.header.stamp)  # type: ignore[attr-defined]
+            self.last_sent[topic] = stamp_to_ns(msg.header.stamp)
 
     def publish_inputs(
         self, command: Command, skip: tuple[str, ...] = (), stamp_ns: int | None = None
@@ -189,7 +193,7 @@ class Graph:
         return [line for line in self.node.warnings.recent if all(p in line for p in parts)]
 
     def statuses(self) -> list[DiagnosticStatus]:
-        return [s for a in self.received["status"] for s in a.status]  # type: ignore[attr-defined]
+        return [s for a in self.received["status"] for s in a.status]
 
     def last_status(self) -> DiagnosticStatus:
         self.wait(
@@ -199,7 +203,7 @@ class Graph:
         return self.statuses()[-1]
 
     def states(self) -> list[JointState]:
-        return self.received["joint_states"]  # type: ignore[return-value]
+        return self.received["joint_states"]
 
     def assert_outputs_finite(self) -> None:
         assert self.non_finite == [], self.non_finite
@@ -219,7 +223,7 @@ def make_graph(ctx: Context, overrides: list[Parameter] | None = None, sim_time:
         params.append(Parameter("use_sim_time", value=True))
     node = ArmPlantNode(context=ctx, namespace=NAMESPACE, parameter_overrides=params)
     probe = Node("probe", context=ctx, namespace=NAMESPACE)
-    publishers: dict[str, object] = {
+    publishers: dict[str, Message] = {
         COMMAND: probe.create_publisher(JointState, COMMAND, COMMAND_QOS),
         TRUTH_POSE: probe.create_publisher(PoseStamped, TRUTH_POSE, SENSOR_QOS),
         TRUTH_IMU: probe.create_publisher(Imu, TRUTH_IMU, SENSOR_QOS),
@@ -239,10 +243,10 @@ def make_graph(ctx: Context, overrides: list[Parameter] | None = None, sim_time:
         ("arm/deviation", Vector3Stamped),
         ("status", DiagnosticArray),
     ):
-        box: list[object] = []
+        box: list[Message] = []
         graph.received[topic] = box
 
-        def keep(msg: object, box: list[object] = box, topic: str = topic) -> None:
+        def keep(msg: Message, box: list[Message] = box, topic: str = topic) -> None:
             if topic in OUTPUTS and not msg_is_finite(msg):
                 graph.non_finite.append(f"{topic}: {msg}")
             box.append(msg)
@@ -280,12 +284,12 @@ def arm() -> ArmModel:
     return ArmModel.from_urdf(default_urdf_path(), MOUNT)
 
 
-def by_stamp(messages: list[object]) -> dict[int, object]:
-    return {stamp_to_ns(m.header.stamp): m for m in messages}  # type: ignore[attr-defined]
+def by_stamp(messages: list[Message]) -> dict[int, Message]:
+    return {stamp_to_ns(m.header.stamp): m for m in messages}
 
 
-def stamp(msg: object) -> int:
-    return stamp_to_ns(msg.header.stamp)  # type: ignore[attr-defined]
+def stamp(msg: Message) -> int:
+    return stamp_to_ns(msg.header.stamp)
 
 
 def check_joint_limits(states: list[JointState]) -> None:
@@ -303,13 +307,13 @@ def check_joint_limits(states: list[JointState]) -> None:
         assert np.all(dqd <= AMAX * (dt + 2e-9) + 1e-12), (dqd, dt)
 
 
-def check_world_state(graph: Graph, arm: ArmModel, poses: list[object]) -> None:
+def check_world_state(graph: Graph, arm: ArmModel, poses: list[Message]) -> None:
     """Each effector pose is Pc + R DK(q) of the joint state of its stamp, at the true vehicle pose."""
-    joints = by_stamp(graph.states())  # type: ignore[arg-type]
+    joints = by_stamp(graph.states())
     for m in poses:
-        q = np.array(joints[stamp(m)].position)  # type: ignore[attr-defined]
+        q = np.array(joints[stamp(m)].position)
         expected = uncorrect(arm.forward(q), graph.vehicle_position(stamp(m)), ROTATION)
-        pose = pose_from_msg(m)  # type: ignore[arg-type]
+        pose = pose_from_msg(m)
         assert pose.frame_id == "world"
         np.testing.assert_allclose(pose.position, expected, atol=1e-6)
 
@@ -339,17 +343,17 @@ def test_converges_and_publishes_consistent_world_state(arm: ArmModel) -> None:
         assert all(len(s.effort) == 3 for s in states)
         # Within the URDF effort limits (60 N m): holding still in water costs little (neutral buoyancy).
         assert np.max(np.abs(last.effort)) < 60.0
-        joints = by_stamp(states)  # type: ignore[arg-type]
+        joints = by_stamp(states)
         poses = by_stamp(graph.received["arm/effector_pose"])
         deviations = by_stamp(graph.received["arm/deviation"])
         common = sorted(set(joints) & set(poses) & set(deviations))
         assert len(common) > 5
         check_world_state(graph, arm, [poses[s] for s in common[-50:]])
         for s in common[-50:]:
-            d = deviations[s].vector  # type: ignore[attr-defined]
-            position = pose_from_msg(poses[s]).position  # type: ignore[arg-type]
+            d = deviations[s].vector
+            position = pose_from_msg(poses[s]).position
             np.testing.assert_allclose([d.x, d.y, d.z], position - TARGET_POINT, atol=1e-6)
-            assert deviations[s].header.frame_id == "world"  # type: ignore[attr-defined]
+            assert deviations[s].header.frame_id == "world"
         status = graph.last_status()
         assert status.level == DiagnosticStatus.OK and status.name == "arm_plant"
 

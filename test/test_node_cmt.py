@@ -138,12 +138,11 @@ def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
         out: list[PoseStamped] = []
         targets: dict[int, np.ndarray] = {}
         probe.create_subscription(PoseStamped, "cmt/target", out.append, COMMAND_QOS)
-        probe.create_subscription(
-            PoseStamped,
-            "fps/target",
-            lambda m: targets.update({stamp_to_ns(m.header.stamp): target_position(m)}),
-            SENSOR_QOS,
-        )
+
+        def on_target(msg: PoseStamped) -> None:
+            targets[stamp_to_ns(msg.header.stamp)] = target_position(msg)
+
+        probe.create_subscription(PoseStamped, "fps/target", on_target, SENSOR_QOS)
         executor = make_executor(ctx, sim, fps, cmt, probe)
         try:
             assert spin_until(executor, lambda: len(out) >= 300, timeout=20.0)

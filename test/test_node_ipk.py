@@ -53,7 +53,11 @@ def graph() -> Iterator[Graph]:
         commands: list[JointState] = []
         statuses: list[DiagnosticStatus] = []
         probe.create_subscription(JointState, "ipk/joint_command", commands.append, COMMAND_QOS)
-        probe.create_subscription(DiagnosticArray, "status", lambda m: statuses.extend(m.status), STATE_QOS)
+
+        def on_status(msg: DiagnosticArray) -> None:
+            statuses.extend(msg.status)
+
+        probe.create_subscription(DiagnosticArray, "status", on_status, STATE_QOS)
         publisher = probe.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
         executor = make_executor(ctx, node, probe)
         assert wait_for_subscribers(executor, [publisher])

@@ -244,7 +244,8 @@ def test_timers_of_one_stamp_share_one_reading_and_keep_the_noise_off_the_truth(
         try:
             published: dict[str, list[Any]] = {topic: [] for topic in TOPICS}
             for publisher in (sim._nav_pub, sim._gyro_pub, sim._truth_pose_pub, sim._truth_imu_pub):
-                publisher.publish = published[publisher.topic_name.lstrip("/")].append  # type: ignore[method-assign]
+                # Kept instead of sent: the test reads what one tick publishes, with no DDS in between.
+                publisher.publish = published[publisher.topic_name.lstrip("/")].append  # type: ignore[method-assign,assignment]
             stamp = 3 * NS_PER_S + 1234
             # One tick under sim time: every timer asks for the same stamp.
             sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]

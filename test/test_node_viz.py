@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_helpers import make_executor, ros_context, spin_until, wait_for_subscribers
@@ -48,7 +49,7 @@ class Probe:
 
 
 @pytest.fixture
-def graph() -> Iterator[tuple[VizNode, Probe, object]]:
+def graph() -> Iterator[tuple[VizNode, Probe, Executor]]:
     with ros_context() as ctx:
         node = VizNode(
             context=ctx,
@@ -77,7 +78,7 @@ def _points(marker: Marker) -> np.ndarray:
     return np.array([(p.x, p.y, p.z) for p in marker.points])
 
 
-def test_markers_place_the_arm_target_and_scaled_deviation(graph: tuple[VizNode, Probe, object]) -> None:
+def test_markers_place_the_arm_target_and_scaled_deviation(graph: tuple[VizNode, Probe, Executor]) -> None:
     node, probe, executor = graph
     arm = load_arm("", MOUNT)
     rotation = matrix_from_quaternion(ATTITUDE)
@@ -112,7 +113,7 @@ def test_markers_place_the_arm_target_and_scaled_deviation(graph: tuple[VizNode,
     assert np.all(path[:, 2] == 1.0)
 
 
-def test_non_finite_joints_publish_nothing_and_are_counted(graph: tuple[VizNode, Probe, object]) -> None:
+def test_non_finite_joints_publish_nothing_and_are_counted(graph: tuple[VizNode, Probe, Executor]) -> None:
     node, probe, executor = graph
     stamp = node.get_clock().now().nanoseconds
     msg = joint_state_to_msg(stamp, NAMES, Q, np.zeros(3), None)
@@ -124,7 +125,7 @@ def test_non_finite_joints_publish_nothing_and_are_counted(graph: tuple[VizNode,
     assert node.counts["marker arrays"] == 0 and not probe.arrays
 
 
-def test_tf_is_published_where_tf2_msgs_imports(graph: tuple[VizNode, Probe, object]) -> None:
+def test_tf_is_published_where_tf2_msgs_imports(graph: tuple[VizNode, Probe, Executor]) -> None:
     tf_class = tf_message_class()
     if tf_class is None:
         pytest.skip("tf2_msgs does not import here (no wheel): bag_viz covers /tf (test_bag_viz.py)")

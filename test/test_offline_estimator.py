@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -54,7 +55,7 @@ def test_each_preset_meets_its_bound_and_beats_no_correction(
     arm: ArmModel,
     uncorrected: ErrorSummary,
     preset: str,
-    changes: dict[str, float],
+    changes: dict[str, Any],  # SensorParameters fields
     seed: int,
     max_bound: float,
     rms_bound: float | None,

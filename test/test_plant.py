@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from uvm_correction.core.arm.closed_form import ArmModel, default_urdf_path
 from uvm_correction.core.drives.actuator import ActuatorParameters
@@ -345,7 +347,12 @@ def check_state_within(states: list[PlantState], limits: PlantLimits) -> None:
     assert all(np.all(np.abs(s.acceleration) <= limits.acceleration * (1 + 1e-9)) for s in states)
 
 
-def step_plant(plant: ArmPlant, start: float, duration: float, command: object = None) -> list[PlantState]:
+def step_plant(
+    plant: ArmPlant,
+    start: float,
+    duration: float,
+    command: ArrayLike | Callable[[float], ArrayLike] | None = None,
+) -> list[PlantState]:
     """Advance by H from ``start``, commanding ``command`` (array or callable of t) at each step."""
     states = []
     for k in range(1, round(duration / H) + 1):

@@ -63,7 +63,7 @@ def test_poses_at_nlerp_matches_one_by_one_and_refuses_times_outside() -> None:
     quaternions = np.array([_yaw(0.0), -_yaw(0.4), _yaw(0.8)])
     query = np.array([0.0, 0.5, 1.5, 2.0])
     p, q = poses_at(query, times, positions, quaternions, Policy.NLERP)
-    assert np.allclose(p, [[0, 0, 0], [0.5, 0, 0], [1, 1, 0], [1, 2, 0]])
+    assert np.allclose(p, np.array([[0, 0, 0], [0.5, 0, 0], [1, 1, 0], [1, 2, 0]]))
     for k, t in enumerate(query):
         b = bracket(times.tolist(), float(t), 0.0, Policy.NLERP)
         expected = blend_quaternions(quaternions[b.i], quaternions[b.j], b.fraction, Policy.NLERP)

@@ -29,7 +29,9 @@ import sys
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -99,16 +101,15 @@ class Probe:
     """Everything received, per topic: (wall receive time [s], message)."""
 
     node: Node
-    received: dict[str, list[tuple[float, object]]] = field(default_factory=lambda: defaultdict(list))
+    # Any: each topic's own message type (TOPICS)
+    received: dict[str, list[tuple[float, Any]]] = field(default_factory=lambda: defaultdict(list))
 
     def subscribe(self) -> None:
         for topic, msg_type in TOPICS.items():
-            self.node.create_subscription(
-                msg_type,
-                topic,
-                lambda msg, t=topic: self.received[t].append((time.time(), msg)),
-                qos_for(topic),
-            )
+            self.node.create_subscription(msg_type, topic, partial(self._receive, topic), qos_for(topic))
+
+    def _receive(self, topic: str, msg: object) -> None:
+        self.received[topic].append((time.time(), msg))
 
     def returned_after(self, name: str, t: float) -> float | None:
         """When the restarted node ``name`` was first heard after ``t``: its own output, or the
@@ -116,6 +117,9 @@ class Probe:
         restarted process has lagged by over 30 s once while the other nodes already had it)."""
         heard = [self.first_after(topic, t) for topic in (OWN_OUTPUT[name], *RESUMED_BY.get(name, ()))]
         return min((h for h in heard if h is not None), default=None)
+
+    def heard_after(self, name: str, t: float) -> bool:
+        return self.returned_after(name, t) is not None
 
     def first_after(self, topic: str, t: float) -> float | None:
         return next((rx for rx, _ in self.received[topic] if rx > t), None)
@@ -167,17 +171,22 @@ def joint_jumps(states: list[tuple[float, object]]) -> list[str]:
 def tracking_since(probe: Probe, t: float) -> float:
     """Receive time of the first ``arm/deviation`` after ``t`` with eps < RESUMED_EPS (inf if none)."""
     for rx, msg in probe.received["arm/deviation"]:
-        v = msg.vector  # type: ignore[attr-defined]
+        v = msg.vector
         if rx > t and math.dist((v.x, v.y, v.z), (0, 0, 0)) < RESUMED_EPS:
             return rx
     return math.inf
+
+
+def tracking_again(probe: Probe, t: float) -> bool:
+    """An ``arm/deviation`` after ``t`` has eps < RESUMED_EPS."""
+    return tracking_since(probe, t) < math.inf
 
 
 def tracking_steadily(probe: Probe, t: float) -> bool:
     """The last :data:`STEADY_SAMPLES` ``arm/deviation`` received after ``t`` all have eps < RESUMED_EPS."""
     after = [msg for rx, msg in probe.received["arm/deviation"] if rx > t][-STEADY_SAMPLES:]
     return len(after) == STEADY_SAMPLES and all(
-        math.dist((m.vector.x, m.vector.y, m.vector.z), (0, 0, 0)) < RESUMED_EPS  # type: ignore[attr-defined]
+        math.dist((m.vector.x, m.vector.y, m.vector.z), (0, 0, 0)) < RESUMED_EPS
         for m in after
     )
 
@@ -187,7 +196,7 @@ def eps_trace(probe: Probe, t0: float, t1: float) -> str:
     rows, next_t = [], t0
     for rx, msg in probe.received["arm/deviation"]:
         if t0 <= rx <= t1 and rx >= next_t:
-            v = msg.vector  # type: ignore[attr-defined]
+            v = msg.vector
             rows.append(f"{rx - t0:.2f}s:{1e3 * math.dist((v.x, v.y, v.z), (0, 0, 0)):.2f}")
             next_t = rx + 0.1
     return " ".join(rows)
@@ -210,9 +219,7 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
             ), {t: len(v) for t, v in probe.received.items()}
             for name in PIPELINE:
                 since = time.time()
-                assert spin_until(
-                    executor, lambda t=since: tracking_steadily(probe, t), RESUME_LIMIT + 5.0
-                ), (
+                assert spin_until(executor, partial(tracking_steadily, probe, since), RESUME_LIMIT + 5.0), (
                     f"before killing {name}: not {STEADY_SAMPLES} arm/deviation in a row under "
                     f"{RESUMED_EPS * 1e3} mm: " + eps_trace(probe, since, time.time())
                 )
@@ -222,14 +229,13 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
                 spin_for(executor, DOWN_TIME)  # the fault under test: the node stays away this long
                 restart_time = time.time()
                 processes[name] = start(name, start_time, tmp_path)
-                assert spin_until(
-                    executor,
-                    lambda n=name, r=restart_time: probe.returned_after(n, r) is not None,
-                    RETURN_LIMIT,
-                ), f"{name} did not come back within {RETURN_LIMIT} s"
+                assert spin_until(executor, partial(probe.heard_after, name, restart_time), RETURN_LIMIT), (
+                    f"{name} did not come back within {RETURN_LIMIT} s"
+                )
                 returned = probe.returned_after(name, restart_time)
                 assert returned is not None
-                spin_until(executor, lambda r=returned: tracking_since(probe, r) < math.inf, RESUME_LIMIT)
+                # Not asserted here: the time it took is checked below, with the eps trace in the message.
+                spin_until(executor, partial(tracking_again, probe, returned), RESUME_LIMIT)
                 restarts.append((name, kill_time, restart_time))
             executor.shutdown()
             node.destroy_node()
@@ -272,12 +278,12 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
     stamp_ns, joints = int(started[-1][0]), dict(j.rsplit(" ", 1) for j in started[-1][1].split(", "))
     given = {
         stamp_to_ns(m.header.stamp): m
-        for _, m in probe.received["ipk/joint_command"]  # type: ignore[attr-defined]
+        for _, m in probe.received["ipk/joint_command"]
     }
     assert stamp_ns in given, f"the restarted plant started on a command the probe never saw ({stamp_ns} ns)"
     command = given[stamp_ns]
-    started_at = [float(joints[name]) for name in command.name]  # type: ignore[attr-defined]
-    assert started_at == list(command.position), (started_at, command)  # type: ignore[attr-defined]
+    started_at = [float(joints[name]) for name in command.name]
+    assert started_at == list(command.position), (started_at, command)
 
 
 @pytest.mark.parametrize("name", [*PIPELINE, "recorder"])

@@ -465,8 +465,8 @@ def test_bag_recover_cut_files(tmp_path: Path) -> None:
         result = bag_recover.recover(bag, tmp_path / f"out{i}")
         got = {t: n for t, n in result.counts.items() if n}
         assert got == expected, label
-        summary = bag_summary(tmp_path / f"out{i}")
-        assert summary == {t: (TYPES[t], n) for t, n in result.counts.items()}, label
+        recovered = bag_summary(tmp_path / f"out{i}")
+        assert recovered == {t: (TYPES[t], n) for t, n in result.counts.items()}, label
     # A complete file comes back whole, with its QoS.
     result = bag_recover.recover(clean, tmp_path / "copy")
     assert result.counts == dict.fromkeys(sorted(TOPICS), 120) and not result.files[0].stop_reason

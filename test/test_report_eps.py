@@ -77,17 +77,25 @@ def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     )
 
 
+def _link(joint: ET.Element, end: str) -> str:
+    """The link a URDF joint's ``<parent>`` or ``<child>`` names."""
+    element = joint.find(end)
+    link = None if element is None else element.get("link")
+    assert link is not None, f"joint {joint.get('name')} has no <{end} link=...>"
+    return link
+
+
 class UrdfChain:
     """The joints from ``base`` to ``tip`` of a URDF, each ``origin * motion(q)``."""
 
     def __init__(self, urdf: Path, base: str, tip: str) -> None:
-        by_child = {j.find("child").get("link"): j for j in ET.parse(urdf).getroot().iter("joint")}  # type: ignore[union-attr]
+        by_child = {_link(j, "child"): j for j in ET.parse(urdf).getroot().iter("joint")}
         chain = []
         link = tip
         while link != base:
             joint = by_child[link]
             chain.append(joint)
-            link = joint.find("parent").get("link")  # type: ignore[union-attr]
+            link = _link(joint, "parent")
         self.joints = list(reversed(chain))
 
     def tip_in_base(self, q: dict[str, float]) -> np.ndarray:

@@ -13,6 +13,7 @@ from ros_helpers import ros_context
 from uvm_correction.ros.params import (
     ParameterError,
     ParameterSpec,
+    ParameterValues,
     check_specs,
     declare_parameters,
     unknown_overrides,
@@ -73,7 +74,7 @@ def test_check_specs_refuses_bad_default() -> None:
 
 
 def test_node_declares_descriptors_and_guards_runtime_changes() -> None:
-    changes: list[dict[str, object]] = []
+    changes: list[ParameterValues] = []
     with ros_context() as ctx:
         node = Node("params_probe", context=ctx)
         try:

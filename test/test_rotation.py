@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from uvm_correction.core.correction.transform import correct, uncorrect
 from uvm_correction.core.rotation import (
@@ -157,12 +158,12 @@ def test_angular_velocity_matches_finite_differences() -> None:
     )
 
 
-def elementary_product(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+def elementary_product(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> np.ndarray:
     """Eq. (4) as the product of the elementary rotations of eq. (3)."""
     return rotation_z(beta) @ rotation_x(alpha) @ rotation_y(gamma)
 
 
-def axis_quaternion(axis: int, angle: np.ndarray) -> np.ndarray:
+def axis_quaternion(axis: int, angle: ArrayLike) -> np.ndarray:
     half = 0.5 * np.asarray(angle, dtype=float)
     q = np.zeros((*half.shape, 4))
     q[..., axis] = np.sin(half)
@@ -170,7 +171,7 @@ def axis_quaternion(axis: int, angle: np.ndarray) -> np.ndarray:
     return q
 
 
-def product_quaternion(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+def product_quaternion(alpha: ArrayLike, beta: ArrayLike, gamma: ArrayLike) -> np.ndarray:
     """``qz(beta) * qx(alpha) * qy(gamma)`` as Hamilton products, with w >= 0."""
     q = quaternion_multiply(
         quaternion_multiply(axis_quaternion(2, beta), axis_quaternion(0, alpha)), axis_quaternion(1, gamma)

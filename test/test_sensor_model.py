@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -93,7 +94,8 @@ def test_latency_jitter_has_its_std_and_keeps_each_stream_in_order() -> None:
     ],
 )
 def test_white_noise_has_the_stated_std(key: str, std: float) -> None:
-    params = replace(SensorParameters(nav_rate=200.0, gyro_rate=200.0), **{key: std})
+    change: dict[str, Any] = {key: std}  # one float field of SensorParameters
+    params = replace(SensorParameters(nav_rate=200.0, gyro_rate=200.0), **change)
     streams = sensor_streams(params, MOTION, 0.0, 25.0)  # 5001 samples: the std to ~1 %
     imu_times = np.array([s.stamp_ns for s in streams.imu]) / NS_PER_S
     exact = true_imu(MOTION, imu_times)
@@ -198,7 +200,7 @@ def test_the_per_sample_class_gives_the_stream_functions_samples() -> None:
         exact.specific_force.tolist(),
         strict=True,
     ):
-        assert model.imu(sample.stamp_ns, tuple(q), tuple(w), tuple(f)) == sample  # type: ignore[arg-type]
+        assert model.imu(sample.stamp_ns, tuple(q), tuple(w), tuple(f)) == sample
 
 
 def test_presets_load_with_their_stated_values() -> None:

@@ -126,13 +126,14 @@ def test_fast_loop_equals_controller_and_actuator_steps(law: str, limit: float |
     fast = track(controller(), DiscreteActuator(params, PERIOD), reference, start, rest)
     slow = track_stepwise(controller(), DiscreteActuator(params, PERIOD), reference, start, rest)
     if limit == "per joint":  # each joint as its own motor alone
-        for j in range(3):
+        for j, motor in enumerate(MOTORS_PER_JOINT):
+            q, w, a = (r[:, j : j + 1] for r in reference)
             alone = track(
-                FeedforwardControl(params[j], PERIOD)
+                FeedforwardControl(motor, PERIOD)
                 if law == "feedforward"
-                else ProportionalControl(10.0, params[j]),  # type: ignore[index]
-                DiscreteActuator(params[j], PERIOD, joints=1),  # type: ignore[index]
-                tuple(r[:, j : j + 1] for r in reference),  # type: ignore[arg-type]
+                else ProportionalControl(10.0, motor),
+                DiscreteActuator(motor, PERIOD, joints=1),
+                (q, w, a),
                 start[j : j + 1],
                 rest[j : j + 1],
             )

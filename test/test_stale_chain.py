@@ -54,12 +54,11 @@ def test_stale_odometry_gives_one_forward_hold_and_nothing_until_it_is_fresh() -
         odom = probe.create_publisher(Odometry, "odom", SENSOR_QOS)
         fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
         statuses: list[DiagnosticStatus] = []
-        probe.create_subscription(
-            DiagnosticArray,
-            "status",
-            lambda m: statuses.extend(s for s in m.status if s.name == "ipk"),
-            STATE_QOS,
-        )
+
+        def on_status(msg: DiagnosticArray) -> None:
+            statuses.extend(s for s in msg.status if s.name == "ipk")
+
+        probe.create_subscription(DiagnosticArray, "status", on_status, STATE_QOS)
         executor = make_executor(ctx, cmt, ipk, double, probe)
         try:
             assert wait_for_subscribers(executor, [odom, fps])

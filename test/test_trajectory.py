@@ -33,7 +33,7 @@ def _simpson(values: np.ndarray, h: float) -> float:
     return float(h / 3.0 * (values[0] + values[-1] + 4.0 * values[1:-1:2].sum() + 2.0 * values[2:-1:2].sum()))
 
 
-def test_paper_phi_and_start_point(paper, run):
+def test_paper_phi_and_start_point(paper: ProgramTrajectory, run: TrajectorySamples) -> None:
     y = np.linspace(-1.0, 2.0, 301)
     np.testing.assert_allclose(paper.phi(y), np.sqrt(1.0 + (2.1 * np.cos(7.0 * y)) ** 2), rtol=1e-14)
     np.testing.assert_array_equal(paper.point(0.0), [0.1, 0.0, 1.0])
@@ -43,26 +43,26 @@ def test_paper_phi_and_start_point(paper, run):
     assert paper.point(np.zeros((2, 5))).shape == (2, 5, 3)
 
 
-def test_samples_have_the_documented_shapes(run):
+def test_samples_have_the_documented_shapes(run: TrajectorySamples) -> None:
     n = run.times.size
     assert run.y.shape == (n,)
     assert run.position.shape == run.velocity.shape == run.acceleration.shape == (n, 3)
 
 
-def test_positions_lie_on_the_curve(paper, run):
+def test_positions_lie_on_the_curve(paper: ProgramTrajectory, run: TrajectorySamples) -> None:
     np.testing.assert_array_equal(run.position[:, 0], paper.gx(run.y))
     np.testing.assert_array_equal(run.position[:, 1], run.y)
     np.testing.assert_array_equal(run.position[:, 2], 1.0)
 
 
-def test_speed_along_the_path_is_v(paper, run):
+def test_speed_along_the_path_is_v(paper: ProgramTrajectory, run: TrajectorySamples) -> None:
     speed = np.linalg.norm(run.velocity, axis=1)
     np.testing.assert_allclose(speed, paper.speed.value(run.times), rtol=1e-6, atol=1e-15)
     assert speed[-1] == pytest.approx(SPEED, rel=1e-12)
     assert np.all(run.velocity[1:, 1] > 0.0)  # moves forward along +y
 
 
-def test_path_length_equals_the_integral_of_v(paper, run):
+def test_path_length_equals_the_integral_of_v(paper: ProgramTrajectory, run: TrajectorySamples) -> None:
     expected = SPEED * (run.times[-1] - RAMP / 2.0)  # the smoothstep ramp integrates to half its length
     # arc length of the curve between the integrated end points, fine Simpson quadrature in y
     y = np.linspace(run.y[0], run.y[-1], 200_001)
@@ -78,7 +78,7 @@ def test_path_length_equals_the_integral_of_v(paper, run):
     assert chords == pytest.approx(expected, rel=1e-6)
 
 
-def test_y_integration_is_accurate_on_a_straight_path():
+def test_y_integration_is_accurate_on_a_straight_path() -> None:
     # gx = 0, gz = 0: Phi = 1 and y(t) is the integral of v exactly
     line = ProgramTrajectory(compile_expression("0"), compile_expression("0"), SpeedProfile.ramped(0.2, 0.5))
     times = np.array([0.0, 0.1, 0.25, 0.5, 1.0, 2.0])
@@ -91,7 +91,7 @@ def test_y_integration_is_accurate_on_a_straight_path():
     np.testing.assert_allclose(slanted.sample([0.0, 2.0]).y, [0.0, 0.6 / math.sqrt(3)], atol=1e-14)
 
 
-def test_velocity_and_acceleration_match_finite_differences(paper):
+def test_velocity_and_acceleration_match_finite_differences(paper: ProgramTrajectory) -> None:
     times = np.linspace(0.0, 4.0, 4001)  # spans the ramp and the cruise
     run = paper.sample(times)
     h = times[1] - times[0]
@@ -102,7 +102,7 @@ def test_velocity_and_acceleration_match_finite_differences(paper):
     assert np.abs(run.acceleration).max() > 0.05  # the check is not vacuous
 
 
-def test_kinematics_with_a_speed_expression_and_a_3d_curve():
+def test_kinematics_with_a_speed_expression_and_a_3d_curve() -> None:
     trajectory = ProgramTrajectory(
         compile_expression("0.2*y + 0.1*sin(3*y)"),
         compile_expression("0.5*y**2"),
@@ -148,7 +148,7 @@ def _normals(trajectory: ProgramTrajectory, y: np.ndarray, rng: np.random.Genera
     return normal / np.linalg.norm(normal, axis=1, keepdims=True)
 
 
-def test_distance_to_path_of_points_offset_along_the_normal(paper):
+def test_distance_to_path_of_points_offset_along_the_normal(paper: ProgramTrajectory) -> None:
     rng = np.random.default_rng(3)
     y = rng.uniform(-0.5, 1.5, 400)
     # in-plane normal of the paper's curve (gz constant) and the world Z axis
@@ -163,7 +163,7 @@ def test_distance_to_path_of_points_offset_along_the_normal(paper):
     np.testing.assert_allclose(closest, y, rtol=0, atol=1e-9)
 
 
-def test_distance_to_a_3d_curve_and_on_the_curve():
+def test_distance_to_a_3d_curve_and_on_the_curve() -> None:
     trajectory = ProgramTrajectory(
         compile_expression("0.2*y"), compile_expression("0.5*y**2"), SpeedProfile.ramped(0.1, 0.0)
     )
@@ -178,7 +178,7 @@ def test_distance_to_a_3d_curve_and_on_the_curve():
     assert distance.shape == () and float(distance) == 0.0 and float(closest) == 0.4
 
 
-def test_distance_to_path_recovers_from_a_bad_hint(paper):
+def test_distance_to_path_recovers_from_a_bad_hint(paper: ProgramTrajectory) -> None:
     y = np.array([0.1, 0.45, 0.9])
     points = paper.point(y) + np.array([0.0, 0.0, 0.02])
     # hints a period or more away: Newton finds another local minimum, the bracket check repairs it
@@ -199,7 +199,7 @@ def test_distance_to_path_recovers_from_a_bad_hint(paper):
         paper.distance_to_path(np.zeros((4, 2)), 0.0)
 
 
-def test_integrator_matches_sample(paper):
+def test_integrator_matches_sample(paper: ProgramTrajectory) -> None:
     times = np.concatenate([np.linspace(0.0, 1.5, 37), [1.5004, 1.6, 2.75, 3.0]])
     run = paper.sample(times)
     integrator = TrajectoryIntegrator(paper, start_time=0.0)
@@ -216,7 +216,7 @@ def test_integrator_matches_sample(paper):
         integrator.advance_to(2.5)
 
 
-def test_integrator_with_a_later_start_and_coarse_calls(paper):
+def test_integrator_with_a_later_start_and_coarse_calls(paper: ProgramTrajectory) -> None:
     # one call over a long span substeps internally; the result equals many small calls
     coarse = TrajectoryIntegrator(paper, start_time=0.0)
     fine = TrajectoryIntegrator(paper, start_time=0.0)
@@ -229,7 +229,7 @@ def test_integrator_with_a_later_start_and_coarse_calls(paper):
     np.testing.assert_array_equal(position, [0.1, 0.0, 1.0])
 
 
-def test_sample_rejects_times_that_do_not_increase(paper):
+def test_sample_rejects_times_that_do_not_increase(paper: ProgramTrajectory) -> None:
     with pytest.raises(
         ValueError, match=r"strictly increasing: times\[1\] = 1\.0 is followed by times\[2\] = 0\.5"
     ):
@@ -244,7 +244,7 @@ def test_sample_rejects_times_that_do_not_increase(paper):
         paper.sample([0.0, 1.0], max_step=0.0)
 
 
-def test_ramp_is_smooth_at_both_ends_and_derivative_matches():
+def test_ramp_is_smooth_at_both_ends_and_derivative_matches() -> None:
     profile = SpeedProfile.ramped(0.1, 1.0)
     assert profile.value(0.0) == 0.0 and profile.value(1.0) == pytest.approx(0.1, rel=1e-15)
     assert profile.value(-3.0) == 0.0 and profile.value(7.0) == pytest.approx(0.1, rel=1e-15)
@@ -263,7 +263,7 @@ def test_ramp_is_smooth_at_both_ends_and_derivative_matches():
         assert profile.value_at(float(ti)) == pytest.approx(float(profile.value(ti)), abs=1e-16)
 
 
-def test_constant_and_expression_profiles():
+def test_constant_and_expression_profiles() -> None:
     constant = SpeedProfile.ramped(0.2, 0.0)
     np.testing.assert_array_equal(constant.value([0.0, 5.0]), [0.2, 0.2])
     np.testing.assert_array_equal(constant.derivative([0.0, 5.0]), [0.0, 0.0])

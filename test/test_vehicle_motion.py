@@ -14,7 +14,7 @@ from uvm_correction.core import rotation
 from uvm_correction.core.vehicle.motion import AXES, SineSeries, SineTerm, VehicleMotion
 
 
-def test_paper_values_at_zero():
+def test_paper_values_at_zero() -> None:
     s = VehicleMotion.paper().sample([0.0])
     np.testing.assert_allclose(s.position[0], [0.0, 0.0, 0.0], atol=1e-18)
     assert s.angles[0, 0] == 0.0
@@ -25,7 +25,7 @@ def test_paper_values_at_zero():
     np.testing.assert_allclose(s.angle_accelerations[0], [0.0, -0.16, -0.24], atol=1e-17)
 
 
-def test_paper_laws_over_time():
+def test_paper_laws_over_time() -> None:
     t = np.linspace(0.0, 10.0, 1001)
     s = VehicleMotion.paper().sample(t)
     expected_position = np.stack([0.05 * np.sin(2 * t), -0.04 * np.sin(1.5 * t), 0.03 * np.sin(2 * t)], 1)
@@ -37,7 +37,7 @@ def test_paper_laws_over_time():
         assert getattr(s, name).shape == (1001, 3)
 
 
-def test_derivatives_match_finite_differences():
+def test_derivatives_match_finite_differences() -> None:
     motion = VehicleMotion.paper()
     t = np.linspace(0.0, 5.0, 5001)
     s = motion.sample(t)
@@ -60,7 +60,7 @@ def test_derivatives_match_finite_differences():
     assert series.value(0.0) == pytest.approx(0.3 + 0.2 * math.sin(0.4) - 0.1 * math.sin(-1.0))
 
 
-def test_rotation_and_angular_velocity_use_the_rotation_module():
+def test_rotation_and_angular_velocity_use_the_rotation_module() -> None:
     s = VehicleMotion.paper().sample(np.linspace(0.0, 3.0, 3001))
     R = s.rotation()
     assert R.shape == (3001, 3, 3)
@@ -77,7 +77,7 @@ def test_rotation_and_angular_velocity_use_the_rotation_module():
     assert np.abs(omega).max() > 0.1
 
 
-def test_still_vehicle_does_not_move():
+def test_still_vehicle_does_not_move() -> None:
     s = VehicleMotion.still().sample(np.linspace(0, 2, 5))
     for name in ("position", "velocity", "acceleration", "angles", "angle_rates", "angle_accelerations"):
         np.testing.assert_array_equal(getattr(s, name), 0.0)
@@ -85,7 +85,7 @@ def test_still_vehicle_does_not_move():
     assert VehicleMotion.from_config({}) == VehicleMotion.still()
 
 
-def test_config_round_trip():
+def test_config_round_trip() -> None:
     paper = VehicleMotion.paper()
     config = paper.to_config()
     assert set(config) == set(AXES)
@@ -101,7 +101,7 @@ def test_config_round_trip():
     assert VehicleMotion.from_config(custom.to_config()) == custom
 
 
-def test_config_defaults_and_ints():
+def test_config_defaults_and_ints() -> None:
     motion = VehicleMotion.from_config(
         {"beta": {"terms": [{"amplitude": 1, "angular_frequency": 2}]}, "z": {"offset": -1}}
     )
@@ -128,13 +128,13 @@ def test_config_defaults_and_ints():
         ({"beta": 0.04}, "vehicle_motion.beta: expected a mapping"),
     ],
 )  # fmt: skip
-def test_config_errors_name_the_key_path(config, message):
+def test_config_errors_name_the_key_path(config: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError) as raised:
         VehicleMotion.from_config(config)
     assert message in str(raised.value)
 
 
-def test_config_error_prefix_and_direct_validation():
+def test_config_error_prefix_and_direct_validation() -> None:
     with pytest.raises(ValueError, match=r"^sim\.vehicle\.x: expected a mapping"):
         VehicleMotion.from_config({"x": []}, name="sim.vehicle")
     with pytest.raises(ValueError, match="amplitude"):
@@ -157,7 +157,7 @@ def _mixed_motion() -> VehicleMotion:
 
 
 @pytest.mark.parametrize("motion", [VehicleMotion.paper(), _mixed_motion(), VehicleMotion.still()])
-def test_sample_equals_the_series_one_by_one(motion):
+def test_sample_equals_the_series_one_by_one(motion: VehicleMotion) -> None:
     t = np.concatenate([[0.0, -1.5], np.random.default_rng(2).uniform(-100.0, 100.0, 300)])
     s = motion.sample(t)
     for getter, fields in (
@@ -175,7 +175,7 @@ def test_sample_equals_the_series_one_by_one(motion):
     assert motion.sample(np.zeros(0)).position.shape == (0, 3)
 
 
-def test_axes_without_terms_do_not_depend_on_time():
+def test_axes_without_terms_do_not_depend_on_time() -> None:
     s = _mixed_motion().sample([np.nan, 1.0])
     assert np.isnan(s.position[0, 0]) and np.isnan(s.angles[0]).all()
     np.testing.assert_array_equal(
@@ -184,7 +184,7 @@ def test_axes_without_terms_do_not_depend_on_time():
     np.testing.assert_array_equal(VehicleMotion.still().sample([np.inf]).angles, [[0.0, 0.0, 0.0]])
 
 
-def test_cached_terms_leave_equality_hashing_and_pickling_alone():
+def test_cached_terms_leave_equality_hashing_and_pickling_alone() -> None:
     motion, twin = _mixed_motion(), _mixed_motion()
     before = motion.sample([0.3]).angles
     assert motion == twin and hash(motion) == hash(twin)
