@@ -167,10 +167,10 @@ class _Recorder(VehicleEstimator):
         super().__init__(config)
         self.log: list[tuple[int, list[float], list[float]]] = []
 
-    def _process(self, s: list[float], stamp_ns: int, event: object) -> est.Admission:
+    def _process(self, s: list[float], stamp_ns: int, event: est._Imu | est._Fix) -> est.Admission:
         self._propagate_translation(s, stamp_ns)
         prior = list(s)
-        decision = super()._process(s, stamp_ns, event)  # type: ignore[arg-type]
+        decision = super()._process(s, stamp_ns, event)
         self.log.append((stamp_ns, prior, list(s)))
         return decision
 

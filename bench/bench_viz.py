@@ -135,7 +135,7 @@ def load() -> str:
 
 def plant_mode(args: argparse.Namespace, logs: Path) -> list[dict[str, object]]:
     """``--plant``: arm_plant's CPU with markers_rate 10 against 0, and its marker ticks' share."""
-    results: list[dict[str, object]] = []
+    results: list[dict[str, Any]] = []
     for run in range(args.runs):
         order = (RATE_ON, 0.0) if run % 2 == 0 else (0.0, RATE_ON)
         plant: dict[float, float] = {}
@@ -156,8 +156,8 @@ def plant_mode(args: argparse.Namespace, logs: Path) -> list[dict[str, object]]:
             f"marker ticks {100 * tick_share:.2f} % of arm_plant's CPU",
             flush=True,
         )
-    ratios = sorted(float(r["ratio"]) for r in results)  # type: ignore[arg-type]
-    ticks = sorted(float(r["ticks"]) for r in results)  # type: ignore[arg-type]
+    ratios = sorted(float(r["ratio"]) for r in results)
+    ticks = sorted(float(r["ticks"]) for r in results)
     print(
         f"arm_plant CPU, markers_rate {RATE_ON:g} / 0, over {args.runs} runs: "
         + ", ".join(f"{100 * (r - 1):+.1f} %" for r in ratios)

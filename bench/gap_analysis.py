@@ -26,6 +26,7 @@ It prints eps_max and eps_rms to P(t) over [0, 10] s for each row. Run:
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -116,7 +117,7 @@ def main() -> None:
     parser.add_argument("--gyro-rate", type=float, default=100.0, help="[Hz]")
     args = parser.parse_args()
     scenario = load_scenario()
-    rows: list[tuple[str, dict[str, float | int | None]]] = [
+    rows: list[tuple[str, dict[str, Any]]] = [  # run()'s keyword arguments
         ("offline: q* every 1 ms tick, exact sensors", {"command_rate": None}),
         (f"+ q* at {args.fps_rate:g} Hz", {"command_rate": args.fps_rate}),
         (
@@ -142,7 +143,7 @@ def main() -> None:
         rows.append((label, {**graph, "delay": delay, "degree": 3}))
     print("| condition | eps_max [mm] | eps_rms [mm] |\n|---|---:|---:|")
     for label, conditions in rows:
-        eps_max, eps_rms = run(scenario, **conditions)  # type: ignore[arg-type]
+        eps_max, eps_rms = run(scenario, **conditions)
         print(f"| {label} | {eps_max * 1e3:.4f} | {eps_rms * 1e3:.4f} |", flush=True)
 
 

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -63,7 +64,8 @@ def target_error(bag: Path) -> np.ndarray:
     cn, cp, _ = pose_series(s["/cmt/target"])
     fn, fp, _ = pose_series(s["/fps/target"])
     tn, tp, tq = pose_series(s["/truth/vehicle_pose"])
-    start = s["/fps/program_start"].messages[-1].stamp  # type: ignore[attr-defined]
+    program_start: Any = s["/fps/program_start"].messages[-1]  # a std_msgs Header
+    start = program_start.stamp
     t0 = start.sec * 1_000_000_000 + start.nanosec
     index = {int(n): i for i, n in enumerate(fn)}
     errors = []

@@ -224,7 +224,7 @@ def listen_main(args: argparse.Namespace) -> int:
         arrays[f"{key}.arrival"] = np.asarray(arrivals, dtype=np.int64)
     arrays["plant_status.stamp"] = np.asarray(plant[0], dtype=np.int64)
     arrays["plant_status.commands"] = np.asarray(plant[1], dtype=np.int64)
-    np.savez(args.out, **arrays)  # type: ignore[arg-type]
+    np.savez(args.out, **arrays)  # type: ignore[arg-type]  # array names, never savez's allow_pickle
     return 0
 
 

@@ -28,6 +28,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
@@ -114,12 +115,12 @@ def subprocess_env(**extra: str) -> dict[str, str]:
     return env
 
 
-def start_node_process(module: str, ros_args: Sequence[str] = (), **popen: object) -> subprocess.Popen[str]:
+def start_node_process(module: str, ros_args: Sequence[str] = (), **popen: Any) -> subprocess.Popen[str]:
     """Start ``python -m <module> --ros-args <ros_args>`` with :func:`subprocess_env`."""
     cmd = [sys.executable, "-m", module]
     if ros_args:
         cmd += ["--ros-args", *ros_args]
-    return subprocess.Popen(  # type: ignore[call-overload]
+    return subprocess.Popen(
         cmd,
         env=subprocess_env(),
         cwd=str(REPO_ROOT),

@@ -65,7 +65,8 @@ def test_json_records_and_the_rotation_column(runs: dict[str, tuple[RunResult, R
     assert records[0]["corrected"] is True and records[1]["corrected"] is False
     assert records[0]["control_law"] == "feedforward"
     assert records[0]["eps_max_m"] == corrected.point_summary().maximum
-    assert records[0]["eps_rot_max_rad"] == float(np.max(corrected.rotation_error))  # type: ignore[arg-type]
+    assert corrected.rotation_error is not None  # a pose-mode arm
+    assert records[0]["eps_rot_max_rad"] == float(np.max(corrected.rotation_error))
     assert "eps_rot_max_rad" not in run_records({"with": runs["alpha5"][0]})[0]
     rows = [AccuracyRow("with", corrected.point_summary(), corrected.path_summary(), 1.2e-5)]
     table = format_table(rows, [])

@@ -4,6 +4,7 @@ put the effector link where the plant's arm/effector_pose says, computed here fr
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,9 +20,9 @@ MARKER_RATE = 10.0  # [Hz] viz rate in config/paper_graph.yaml
 PROGRAM = 10.0  # [s] the shipped run's program
 
 
-def _messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, object]]]:
+def _messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, Any]]]:
     """{topic: [(log time ns, decoded message)]} of the bag's MCAP file."""
-    out: dict[str, list[tuple[int, object]]] = {t: [] for t in topics}
+    out: dict[str, list[tuple[int, Any]]] = {t: [] for t in topics}
     (mcap_file,) = bag.glob("*.mcap")
     with mcap_file.open("rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -30,15 +31,15 @@ def _messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[int, object]]
     return out
 
 
-def _stamp(msg: object) -> int:
+def _stamp(msg: Any) -> int:
     """The header stamp [ns] of a stamped message or of a Header itself."""
-    stamp = getattr(msg, "header", msg).stamp  # type: ignore[attr-defined]
+    stamp = getattr(msg, "header", msg).stamp
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _matrix(transform: object) -> np.ndarray:
+def _matrix(transform: Any) -> np.ndarray:
     """4x4 of a geometry_msgs/Transform, written out here rather than taken from the package."""
-    t, q = transform.translation, transform.rotation  # type: ignore[attr-defined]
+    t, q = transform.translation, transform.rotation
     x, y, z, w = q.x, q.y, q.z, q.w
     out = np.eye(4)
     out[:3, :3] = [
@@ -62,7 +63,7 @@ def test_shipped_bag_has_markers_at_the_stated_rate_for_the_whole_run(name: str)
     rate = (len(markers) - 1) / span
     assert rate == pytest.approx(MARKER_RATE, rel=0.05)  # measured 10.0 Hz
     assert np.max(np.diff(markers)) / 1e9 < 0.3  # no hole; measured worst gap 0.1-0.12 s
-    namespaces = {m.ns for m in data["/viz/markers"][len(markers) // 2][1].markers}  # type: ignore[attr-defined]
+    namespaces = {m.ns for m in data["/viz/markers"][len(markers) // 2][1].markers}
     assert {"trace", "vehicle", "arm", "target", "deviation", "effector"} <= namespaces
 
 
@@ -72,25 +73,25 @@ def test_bag_viz_transforms_put_the_effector_link_on_arm_effector_pose(name: str
     added = add_visualisation(BAGS[name], arm_frames(config_file("paper_graph.yaml")), out)
     assert added.samples > 1000
     data = _messages(out, {"/tf", "/tf_static", "/robot_description", "/arm/effector_pose"})
-    assert len(data["/robot_description"]) == 1 and "<robot" in data["/robot_description"][0][1].data  # type: ignore[attr-defined]
+    assert len(data["/robot_description"]) == 1 and "<robot" in data["/robot_description"][0][1].data
     edges: dict[str, tuple[str, np.ndarray]] = {}
     for _, msg in data["/tf_static"]:
-        for tf in msg.transforms:  # type: ignore[attr-defined]
+        for tf in msg.transforms:
             edges[tf.child_frame_id] = (tf.header.frame_id, _matrix(tf.transform))
-    dynamic = {_stamp(msg.transforms[0]): msg for _, msg in data["/tf"]}  # type: ignore[attr-defined]
+    dynamic = {_stamp(msg.transforms[0]): msg for _, msg in data["/tf"]}
     errors = []
     for _, pose in data["/arm/effector_pose"]:
         msg = dynamic.get(_stamp(pose))
         if msg is None:
             continue
         frame_edges = dict(edges)
-        for tf in msg.transforms:  # type: ignore[attr-defined]
+        for tf in msg.transforms:
             frame_edges[tf.child_frame_id] = (tf.header.frame_id, _matrix(tf.transform))
         frame, chain = "effector", np.eye(4)
         while frame != "world":
             parent, matrix = frame_edges[frame]
             chain, frame = matrix @ chain, parent
-        p = pose.pose.position  # type: ignore[attr-defined]
+        p = pose.pose.position
         errors.append(np.linalg.norm(chain[:3, 3] - [p.x, p.y, p.z]))
     assert len(errors) > 0.95 * len(data["/arm/effector_pose"]), "effector poses without a /tf at their stamp"
     # The target. Measured worst: 0.094 mm corrected, 0.83 mm uncorrected at the plant's first effector

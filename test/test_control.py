@@ -440,7 +440,8 @@ def test_limiter_stop_point_is_where_braking_ends() -> None:
     stop = lim.stop_point()
     assert stop is not None
     brake = ReferenceLimiter.BRAKE_FRACTION * AMAX
-    np.testing.assert_allclose(stop, lim.position + 2.0**2 / (2 * brake))  # type: ignore[operator]
+    assert lim.position is not None
+    np.testing.assert_allclose(stop, lim.position + 2.0**2 / (2 * brake))
     out = run_limiter(lim, lambda t: Reference.hold(stop), 1000)
     positions = np.array([r.position[0] for r in out])
     assert np.all(np.diff(positions) >= 0.0)  # brakes forward onto it, never turns back

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from uvm_correction.core.rotation import (
+    Quaternion4,
     quaternion_exp,
     quaternion_log,
     quaternion_product,
@@ -62,12 +63,13 @@ def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:
     return math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
 
 
-def truth_at(motion: VehicleMotion, stamp_ns: int) -> tuple[np.ndarray, tuple[float, ...]]:
+def truth_at(motion: VehicleMotion, stamp_ns: int) -> tuple[np.ndarray, Quaternion4]:
     from uvm_correction.core.rotation import quaternion_from_angles
 
     s = motion.sample(stamp_ns / NS_PER_S)
     q = quaternion_from_angles(float(s.angles[0, 0]), float(s.angles[0, 1]), float(s.angles[0, 2]))
-    return s.position[0], tuple(q.tolist())
+    x, y, z, w = q.tolist()
+    return s.position[0], (x, y, z, w)
 
 
 def run_streams(estimator: VehicleEstimator, streams: SensorStreams) -> list[Admission]:
@@ -206,7 +208,7 @@ def test_nees_of_position_and_attitude_is_within_chi_square_bounds() -> None:
         e = np.array(state.position) - true_position
         nees_position += float(np.sum((e / np.array(state.position_std)) ** 2))
         qe = state.quaternion
-        d = quaternion_log(quaternion_product((-qe[0], -qe[1], -qe[2], qe[3]), true_q))  # type: ignore[arg-type]
+        d = quaternion_log(quaternion_product((-qe[0], -qe[1], -qe[2], qe[3]), true_q))
         nees_attitude += float(np.sum((np.array(d) / np.array(state.attitude_std)) ** 2))
     low, high = _chi2_bounds(3 * runs)
     # measured: position 174, attitude 153 (bounds 135-233 for 180 degrees of freedom)

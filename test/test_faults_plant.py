@@ -14,6 +14,7 @@ import math
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -156,8 +157,8 @@ def pose_rows(topic: str) -> list[Fault]:
     quaternion = np.asarray(QUATERNION if topic == TRUTH_POSE else [0.0, 0.0, 0.0, 1.0])
 
     def orientation(q: np.ndarray) -> Callable[[object], None]:
-        def change(msg: object) -> None:
-            o = msg.pose.orientation  # type: ignore[attr-defined]
+        def change(msg: Any) -> None:
+            o = msg.pose.orientation
             o.x, o.y, o.z, o.w = (float(v) for v in q)
 
         return change

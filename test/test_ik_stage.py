@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -103,8 +104,8 @@ A_MAX = 20.0
 H = 0.01
 
 
-def _limited(arm: ArmModel, **kwargs: object) -> IkStage:
-    return IkStage(arm, limit_velocity=True, max_acceleration=A_MAX, hold_timeout=0.25, **kwargs)  # type: ignore[arg-type]
+def _limited(arm: ArmModel, **kwargs: Any) -> IkStage:
+    return IkStage(arm, limit_velocity=True, max_acceleration=A_MAX, hold_timeout=0.25, **kwargs)
 
 
 def _run(stage: IkStage, arm: ArmModel, qs: np.ndarray, stamps: np.ndarray) -> list[IkOutcome]:
@@ -195,7 +196,9 @@ def test_stamps_must_increase(arm: ArmModel) -> None:
         with pytest.raises(ValueError, match="stamp"):
             stage.solve(arm.forward(q + 0.1), bad)
     assert stage.previous_stamp == 1.0
-    np.testing.assert_allclose(stage.previous, q, atol=1e-9)  # type: ignore[arg-type]
+    previous = stage.previous
+    assert previous is not None
+    np.testing.assert_allclose(previous, q, atol=1e-9)
 
 
 def test_far_target_and_jumps_stay_within_every_limit(arm: ArmModel) -> None:

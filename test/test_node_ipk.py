@@ -12,6 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import Executor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
 from sensor_msgs.msg import JointState
 
@@ -29,7 +30,7 @@ IDENTITY = [0.0, 0.0, 0.0, 1.0]
 class Graph:
     executor: Executor
     node: Ipk
-    publisher: object
+    publisher: Publisher
     commands: list[JointState]
     statuses: list[DiagnosticStatus]
 
@@ -39,7 +40,7 @@ class Graph:
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
         msg.pose.orientation.w = 1.0
-        self.publisher.publish(msg)  # type: ignore[attr-defined]
+        self.publisher.publish(msg)
 
     def wait_commands(self, count: int) -> bool:
         return spin_until(self.executor, lambda: len(self.commands) >= count, timeout=5.0)
@@ -118,7 +119,7 @@ def test_branch_continuity_over_a_stream(graph: Graph, arm: ArmModel) -> None:
     qs = [np.array([0.2, 0.3, -0.8]) + s * np.array([0.2, -0.1, 0.3]) for s in np.linspace(0, 1, 20)]
     for i, q in enumerate(qs):  # one at a time: COMMAND_QOS keeps the last 10 only
         stamp = 1_000_000_000 + 100_000_000 * i  # 10 Hz: at most 0.16 rad/s, within every limit
-        graph.publisher.publish(pose_to_msg(stamp, "body", arm.forward(q), IDENTITY))  # type: ignore[attr-defined]
+        graph.publisher.publish(pose_to_msg(stamp, "body", arm.forward(q), IDENTITY))
         assert graph.wait_commands(i + 1)
     received = np.array([c.position for c in graph.commands])
     np.testing.assert_allclose(received, np.array(qs), atol=1e-9)

@@ -41,7 +41,7 @@ class Probe:
             node.create_subscription(msg_type, topic, self._keeper(topic), SENSOR_QOS)
         node.create_subscription(DiagnosticArray, "status", self.status.append, STATE_QOS)
 
-    def _keeper(self, topic: str):  # type: ignore[no-untyped-def]
+    def _keeper(self, topic: str) -> Callable[[Any], None]:
         def keep(msg: Any) -> None:
             self.received[topic].append((msg, self.node.get_clock().now().nanoseconds))
 
@@ -248,7 +248,7 @@ def test_timers_of_one_stamp_share_one_reading_and_keep_the_noise_off_the_truth(
                 publisher.publish = published[publisher.topic_name.lstrip("/")].append  # type: ignore[method-assign,assignment]
             stamp = 3 * NS_PER_S + 1234
             # One tick under sim time: every timer asks for the same stamp.
-            sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]
+            sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]  # the tick's one stamp
             for _ in range(2):
                 sim._on_nav_timer()
                 sim._on_gyro_timer()

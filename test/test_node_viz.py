@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -130,10 +131,10 @@ def test_tf_is_published_where_tf2_msgs_imports(graph: tuple[VizNode, Probe, Exe
     if tf_class is None:
         pytest.skip("tf2_msgs does not import here (no wheel): bag_viz covers /tf (test_bag_viz.py)")
     node, probe, executor = graph
-    received: list[object] = []
+    received: list[Any] = []  # tf2_msgs TFMessage, imported at run time
     probe.node.create_subscription(tf_class, "/tf", received.append, 100)
     stamp = node.get_clock().now().nanoseconds
     probe.publish(stamp, Q, np.zeros(3))
     assert spin_until(executor, lambda: bool(received), 10.0), "no /tf from viz"
-    frames = {(t.header.frame_id, t.child_frame_id) for t in received[0].transforms}  # type: ignore[attr-defined]
+    frames = {(t.header.frame_id, t.child_frame_id) for t in received[0].transforms}
     assert ("world", "body") in frames and ("arm_base", "link_1") in frames

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,32 +26,34 @@ from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_from
 
 H = 1e-3
 PARAMS = ActuatorParameters()
+JointPath = Callable[[float], np.ndarray]
+"""q*(t) [rad] of time [s]."""
 
 
-def feedforward_plant(**kwargs: object) -> ArmPlant:
-    return ArmPlant(FeedforwardControl(PARAMS, H), period=H, **kwargs)  # type: ignore[arg-type]
+def feedforward_plant(**kwargs: Any) -> ArmPlant:
+    return ArmPlant(FeedforwardControl(PARAMS, H), period=H, **kwargs)
 
 
-def proportional_plant(gain: float, **kwargs: object) -> ArmPlant:
+def proportional_plant(gain: float, **kwargs: Any) -> ArmPlant:
     """A P-controlled plant at rest at q = 0 from t = 0."""
     return ArmPlant(
         ProportionalControl(gain, PARAMS),
         period=H,
         initial_position=np.zeros(3),
         start_time=0.0,
-        **kwargs,  # type: ignore[arg-type]
+        **kwargs,
     )
 
 
-def run_stream(plant: ArmPlant, q_of_t: object, duration: float, command_period: float = H) -> list[float]:
+def run_stream(plant: ArmPlant, q_of_t: JointPath, duration: float, command_period: float = H) -> list[float]:
     """Feed q*(t) every command_period, advance to each command time; return max |q - q*(t)| per step."""
     errors = []
     n = round(duration / command_period)
     for k in range(1, n + 1):
         t = k * command_period
-        assert plant.command(t, q_of_t(t)).accepted  # type: ignore[operator]
+        assert plant.command(t, q_of_t(t)).accepted
         plant.advance_to(t)
-        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))  # type: ignore[operator]
+        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))
     return errors
 
 
@@ -322,13 +325,13 @@ def test_late_commands_within_max_age_are_kept_and_the_stream_resumes() -> None:
     assert errors[-1] < 1e-4
 
 
-def run_stream_from(plant: ArmPlant, q_of_t: object, start: float, duration: float) -> list[float]:
+def run_stream_from(plant: ArmPlant, q_of_t: JointPath, start: float, duration: float) -> list[float]:
     errors = []
     for k in range(1, round(duration / H) + 1):
         t = start + k * H
-        assert plant.command(t, q_of_t(t)).accepted  # type: ignore[operator]
+        assert plant.command(t, q_of_t(t)).accepted
         plant.advance_to(t)
-        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))  # type: ignore[operator]
+        errors.append(float(np.max(np.abs(plant.state().position - q_of_t(t)))))
     return errors
 
 

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from ros_helpers import (
     make_executor,
@@ -36,10 +37,10 @@ NAMES = ["waist", "shoulder", "elbow"]
 EXPECTED = {POSE_TOPIC: ("geometry_msgs/msg/PoseStamped", N), JOINT_TOPIC: ("sensor_msgs/msg/JointState", N)}
 
 
-def _publish_all(pub_pose: object, pub_joint: object, spin: Callable[[], None]) -> None:
+def _publish_all(pub_pose: Publisher, pub_joint: Publisher, spin: Callable[[], None]) -> None:
     for i in range(N):
-        pub_pose.publish(pose_to_msg(1_000_000 * i, "world", [0.01 * i, 0.0, -1.0], [0, 0, 0, 1]))  # type: ignore[attr-defined]
-        pub_joint.publish(joint_state_to_msg(1_000_000 * i, NAMES, [0.1 * i, 0.2, 0.3], [0.0, 0.0, 0.0]))  # type: ignore[attr-defined]
+        pub_pose.publish(pose_to_msg(1_000_000 * i, "world", [0.01 * i, 0.0, -1.0], [0, 0, 0, 1]))
+        pub_joint.publish(joint_state_to_msg(1_000_000 * i, NAMES, [0.1 * i, 0.2, 0.3], [0.0, 0.0, 0.0]))
         spin()
 
 

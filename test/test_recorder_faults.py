@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -153,7 +154,12 @@ def mcap_counts(bag: Path) -> dict[str, list[int]]:
 
 def rosbags_stamps(bag: Path) -> dict[str, list[int]]:
     """Header stamps per topic, read with rosbags (through bag_io)."""
-    return {t: [m.header.stamp.nanosec for m in s.messages] for t, s in read_bag(bag).items()}  # type: ignore[attr-defined]
+    return {t: [_nanosec(m) for m in s.messages] for t, s in read_bag(bag).items()}
+
+
+def _nanosec(msg: Any) -> int:
+    """The nanosec field of a deserialised message's header stamp."""
+    return int(msg.header.stamp.nanosec)
 
 
 def check_metadata_qos(bag: Path) -> None:

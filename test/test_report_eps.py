@@ -109,8 +109,9 @@ class UrdfChain:
             if kind == "fixed":
                 continue
             axis_element = joint.find("axis")
-            axis = np.array([float(v) for v in axis_element.get("xyz").split()])  # type: ignore[union-attr]
-            value = q[joint.get("name")]  # type: ignore[index]
+            axis_xyz = "1 0 0" if axis_element is None else axis_element.get("xyz", "1 0 0")  # URDF's default
+            axis = np.array([float(v) for v in axis_xyz.split()])
+            value = q[str(joint.get("name"))]
             if kind in ("revolute", "continuous"):
                 transform = transform @ homogeneous(axis_angle(axis, value), np.zeros(3))
             else:  # prismatic
@@ -197,7 +198,7 @@ def independent_eps(
     urdf = REPO_ROOT / "config" / str(section["urdf"])
     chain = UrdfChain(urdf, str(section["base_link"]), str(section["tip_link"]))
     mount = np.array(section["mount_position"], dtype=float)
-    mount_rotation = rpy_matrix(*[float(v) for v in section["mount_rpy"]])  # type: ignore[attr-defined]
+    mount_rotation = rpy_matrix(*np.array(section["mount_rpy"], dtype=float))
     vehicle, quaternion = vehicle_pose(t, constant_attitude)
     eps = np.empty(len(t))
     for i in range(len(t)):

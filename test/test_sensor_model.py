@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uvm_correction.core.rotation import quaternion_log, quaternion_product
+from uvm_correction.core.rotation import Quaternion4, quaternion_log, quaternion_product
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
@@ -29,11 +29,11 @@ IDENTITY = (0.0, 0.0, 0.0, 1.0)
 REST_FORCE = (0.0, 0.0, 9.81)
 
 
-def _relative_angles(measured: list[tuple[float, ...]], true: np.ndarray) -> np.ndarray:
+def _relative_angles(measured: list[Quaternion4], true: np.ndarray) -> np.ndarray:
     """Body-frame rotation vectors of ``true^-1 measured``."""
     return np.array(
         [
-            quaternion_log(quaternion_product((-t[0], -t[1], -t[2], t[3]), m))  # type: ignore[arg-type]
+            quaternion_log(quaternion_product((-t[0], -t[1], -t[2], t[3]), m))
             for m, t in zip(measured, true.tolist(), strict=True)
         ]
     )

@@ -139,7 +139,7 @@ def test_config_error_prefix_and_direct_validation() -> None:
         VehicleMotion.from_config({"x": []}, name="sim.vehicle")
     with pytest.raises(ValueError, match="amplitude"):
         SineTerm(math.nan, 1.0)
-    assert SineSeries(terms=[SineTerm(1.0, 1.0)]).terms == (SineTerm(1.0, 1.0),)  # type: ignore[arg-type]
+    assert SineSeries(terms=[SineTerm(1.0, 1.0)]).terms == (SineTerm(1.0, 1.0),)  # type: ignore[arg-type]  # a list on purpose: kept as a tuple
 
 
 _SAMPLE_FIELDS = ("position", "velocity", "acceleration", "angles", "angle_rates", "angle_accelerations")

@@ -13,6 +13,7 @@ from uvm_correction.core.arm.kinematic_tree import (
     matrix_from_quaternion_xyzw,
     quaternion_from_matrix,
 )
+from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.runners.scene import SceneSettings, VizScene, arm_tree
 from uvm_correction.params_file import load_params_file, node_values
 from uvm_correction.ros.arm_params import ARM_PARAMETERS, arm_from_parameters
@@ -22,7 +23,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "config"
 ARM_KEYS = {spec.name for spec in ARM_PARAMETERS}
 
 
-def graph_arm(name: str):  # type: ignore[no-untyped-def]
+def graph_arm(name: str) -> SerialArm:
     values = node_values(load_params_file(CONFIG / f"{name}_graph.yaml"), "arm_plant")
     return arm_from_parameters(validate(ARM_PARAMETERS, {k: v for k, v in values.items() if k in ARM_KEYS}))
 

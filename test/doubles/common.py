@@ -13,6 +13,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import rclpy
 from rclpy.node import Node
@@ -37,9 +38,9 @@ class ControllerDouble(Node):
         initial: Sequence[float] | None = None,
         jaw_joint: str = "",
         rate: float = UPDATE_RATE,
-        **node_kwargs: object,
+        **node_kwargs: Any,
     ) -> None:
-        super().__init__(node_name, **node_kwargs)  # type: ignore[arg-type]
+        super().__init__(node_name, **node_kwargs)
         self.joints = list(joints)
         self.q = [0.0] * len(self.joints) if initial is None else [float(v) for v in initial]
         self.qd = [0.0] * len(self.joints)

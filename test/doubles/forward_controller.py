@@ -17,6 +17,7 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from std_msgs.msg import Float64MultiArray
@@ -42,9 +43,9 @@ class ForwardControllerDouble(ControllerDouble):
         interface: str = "position",
         lag: float = LAG,
         velocity_limit: float = VELOCITY_LIMIT,
-        **kwargs: object,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(f"{name}_double", joints, **kwargs)  # type: ignore[arg-type]
+        super().__init__(f"{name}_double", joints, **kwargs)
         if interface not in ("position", "velocity"):
             raise ValueError(f"interface must be position or velocity, got {interface!r}")
         self.interface = interface

@@ -17,6 +17,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from trajectory_msgs.msg import JointTrajectory
@@ -29,8 +30,8 @@ from doubles.common import SYSTEM_DEFAULT_QOS, ControllerDouble, arguments, spin
 class TrajectoryControllerDouble(ControllerDouble):
     """The joints interpolate to the points of the newest accepted trajectory (module text)."""
 
-    def __init__(self, name: str, joints: Sequence[str], **kwargs: object) -> None:
-        super().__init__(f"{name}_double", joints, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, name: str, joints: Sequence[str], **kwargs: Any) -> None:
+        super().__init__(f"{name}_double", joints, **kwargs)
         self.trajectories: list[JointTrajectory] = []
         """Every accepted trajectory, in arrival order."""
         self._segments: list[tuple[int, list[float]]] = []  # (reach at [ns], positions in joint order)
