@@ -89,7 +89,9 @@ class Harness:
         """Publish and spin until cmt has handled the message."""
         before = self._state()
         publisher.publish(msg)
-        assert spin_until(self.executor, lambda: self._state() != before, timeout=3.0), "message not handled"
+        assert spin_until(self.executor, lambda: self._state() != before, timeout=5.0), (
+            f"cmt to handle the message on {publisher.topic_name}"
+        )
 
     def send_nav(self, stamp_ns: int, position: Any = None, frame: str = "world") -> None:
         p = vehicle_position(stamp_ns) if position is None else position
@@ -123,9 +125,9 @@ class Harness:
         assert delivered, "cmt/target published but not delivered"
         return self.out[-1]
 
-    def wait_status(self, predicate: Any, timeout: float = 3.0) -> DiagnosticStatus:
+    def wait_status(self, predicate: Any, timeout: float = 5.0) -> DiagnosticStatus:
         assert spin_until(self.executor, lambda: bool(self.status) and predicate(self.status[-1]), timeout), (
-            self.status[-1] if self.status else "no status"
+            f"a cmt status matching the test; the last: {self.status[-1] if self.status else 'none'}"
         )
         return self.status[-1]
 

@@ -8,6 +8,12 @@ state) and spins with deadline loops instead of sleeps::
         executor = make_executor(ctx, node)
         assert spin_until(executor, lambda: len(received) >= 10, timeout=5.0)
 
+Waits: :func:`spin_until` waits for something that should happen and refuses a time-out under
+:data:`MIN_WAIT` (a loaded machine or the multi-threaded executor delays a delivery by far more
+than its usual milliseconds); its caller asserts the result with a message naming what it waited
+for. A check that something does *not* happen spins for a stated time with :func:`spin_for`,
+with a comment saying why that time.
+
 Executors: :func:`make_executor` gives the kind the nodes ship with
 (``uvm_correction.ros.runtime``: the events executor), or the one named by
 ``UVM_EXECUTOR`` (``single``, ``multi``, ``events``), as the nodes' processes do;
@@ -39,6 +45,8 @@ from uvm_correction.ros.local_dds import local_dds_env
 from uvm_correction.ros.runtime import create_executor, executor_kind
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+MIN_WAIT = 5.0
+"""[s] the shortest time-out of a wait on something that should happen."""
 
 
 @contextmanager
@@ -70,7 +78,16 @@ def spin_until(
     timeout: float,
     step: float = 0.02,
 ) -> bool:
-    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` [s] passed; return predicate()."""
+    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` [s] passed; return predicate().
+
+    ``timeout`` is at least :data:`MIN_WAIT` (a ValueError otherwise): it bounds a wait for
+    something that should happen, so its length costs nothing when all is well."""
+    if not timeout >= MIN_WAIT:
+        raise ValueError(
+            f"spin_until timeout {timeout} s is under MIN_WAIT ({MIN_WAIT} s): a wait for something that "
+            "should happen flakes on a loaded machine; to check that something does not happen, spin_for "
+            "a stated time"
+        )
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
@@ -80,7 +97,8 @@ def spin_until(
 
 
 def spin_for(executor: Executor, duration: float, step: float = 0.02) -> None:
-    """Spin ``executor`` for ``duration`` [s]."""
+    """Spin ``executor`` for ``duration`` [s]: for a check that something does not happen within that
+    time, or for a fault that lasts that long (the caller says why that time)."""
     deadline = time.monotonic() + duration
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=min(step, max(0.0, deadline - time.monotonic())))
@@ -89,21 +107,28 @@ def spin_for(executor: Executor, duration: float, step: float = 0.02) -> None:
 def wait_for_subscribers(
     executor: Executor, publishers: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
-    """Spin until every publisher has >= ``count`` matched subscriptions."""
+    """Spin until every publisher has >= ``count`` matched subscriptions; an AssertionError naming the
+    topics still short of them after ``timeout`` [s]."""
     return _wait_for_matches(executor, publishers, "get_subscription_count", count, timeout)
 
 
 def wait_for_publishers(
     executor: Executor, subscriptions: Sequence[object], count: int = 1, timeout: float = 5.0
 ) -> bool:
-    """Spin until every subscription has >= ``count`` matched publishers."""
+    """Spin until every subscription has >= ``count`` matched publishers; an AssertionError naming the
+    topics still short of them after ``timeout`` [s]."""
     return _wait_for_matches(executor, subscriptions, "get_publisher_count", count, timeout)
 
 
 def _wait_for_matches(
     executor: Executor, endpoints: Sequence[object], counter: str, count: int, timeout: float
 ) -> bool:
-    return spin_until(executor, lambda: all(getattr(e, counter)() >= count for e in endpoints), timeout)
+    if spin_until(executor, lambda: all(getattr(e, counter)() >= count for e in endpoints), timeout):
+        return True
+    short = {getattr(e, "topic_name", repr(e)): getattr(e, counter)() for e in endpoints}
+    short = {topic: matched for topic, matched in short.items() if matched < count}
+    what = counter.removeprefix("get_").removesuffix("_count")
+    raise AssertionError(f"after {timeout} s, fewer than {count} matched {what}(s) on {short}")
 
 
 def subprocess_env(**extra: str) -> dict[str, str]:

@@ -514,12 +514,16 @@ class Rig:
         """Publish on ``topic`` and spin until the node under test has handled the message."""
         before = self._handled()
         self.publishers[topic].publish(msg)
-        assert spin_until(self.executor, lambda: self._handled() != before, timeout=3.0), (
-            f"{topic} not handled"
+        assert spin_until(self.executor, lambda: self._handled() != before, timeout=5.0), (
+            f"the node under test to handle the message on {topic}"
         )
 
-    def wait(self, topic: str, count: int, timeout: float = 3.0) -> bool:
-        return spin_until(self.executor, lambda: len(self.received[topic]) >= count, timeout)
+    def wait(self, topic: str, count: int, timeout: float = 5.0) -> bool:
+        """Spin until ``count`` messages on ``topic`` arrived; fails naming them after ``timeout`` [s]."""
+        assert spin_until(self.executor, lambda: len(self.received[topic]) >= count, timeout), (
+            f"{count} messages on {topic}; got {len(self.received[topic])}"
+        )
+        return True
 
     def assert_all_finite(self) -> None:
         """No message on any output topic holds NaN or Inf."""
@@ -631,6 +635,7 @@ def _run_cmt_case(r: Rig, case: FaultCase) -> None:
     r.send("fps/target", pose_msg(sentinel, "world", TARGET_WORLD))
     expected_outputs = 2 + (2 if case.topic == "fps/target" and case.fault.outcome == "repaired" else 0)
     assert r.wait("cmt/target", expected_outputs)
+    # 20 ms more, many in-process deliveries: an injected target passed on would show in the count.
     spin_for(r.executor, 0.02)
     outputs = r.received["cmt/target"]
     assert len(outputs) == expected_outputs, [stamp_to_ns(m.header.stamp) for m in outputs]
@@ -668,6 +673,7 @@ def _run_ipk_case(r: Rig, case: FaultCase) -> None:
     r.send("cmt/target", pose_msg(sentinel, "body", IPK_TARGET))
     expected = 3 + (2 if repaired else 0)
     assert r.wait("ipk/joint_command", expected)
+    # 20 ms more, many in-process deliveries: an injected target answered would show in the count.
     spin_for(r.executor, 0.02)
     commands = r.received["ipk/joint_command"]
     assert len(commands) == expected
@@ -690,8 +696,8 @@ def _check_warning(node: Cmt | Ipk, topic_name: str, case: FaultCase, value: str
 
 
 def _wait_status(r: Rig, name: str, predicate: Callable[[DiagnosticStatus], bool]) -> DiagnosticStatus:
-    assert spin_until(r.executor, lambda: bool(r.statuses(name)) and predicate(r.statuses(name)[-1]), 3.0), (
-        r.statuses(name)[-1:]
+    assert spin_until(r.executor, lambda: bool(r.statuses(name)) and predicate(r.statuses(name)[-1]), 5.0), (
+        f"a {name} status matching the test; the last: {r.statuses(name)[-1:]}"
     )
     return r.statuses(name)[-1]
 
@@ -826,7 +832,7 @@ def test_nav_gap_then_resume(arm: ArmModel) -> None:
         for stamp in gap:
             step(stamp, nav=False)
         # Hold the gap for more than ipk's target_timeout on the wall clock too.
-        assert spin_until(r.executor, lambda: ipk.holding, timeout=2.0)
+        assert spin_until(r.executor, lambda: ipk.holding, timeout=5.0), "ipk to hold past its target_timeout"
         assert time.monotonic() - wall_gap_start > r.ipk.target_timeout
         holding = _wait_status(r, "ipk", lambda s: s.level == DiagnosticStatus.STALE)
         assert holding.message.startswith("holding") and "cmt/target" in holding.message
@@ -846,6 +852,7 @@ def test_nav_gap_then_resume(arm: ArmModel) -> None:
         gap_commands = r.received["ipk/joint_command"][commands_before:]
         assert [stamp_to_ns(c.header.stamp) for c in gap_commands] == in_gap
         held = len(r.received["ipk/joint_command"])
+        # 0.1 s, ten target periods (STEP): a holding ipk repeats no command in it.
         spin_for(r.executor, 0.1)
         assert len(r.received["ipk/joint_command"]) == held
 

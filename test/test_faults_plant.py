@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from ros_helpers import spin_for
 from test_node_arm_plant import NAMES, NS, Q_COMMAND, QUATERNION, STEP_NS, Graph, plant_graph
 
 from uvm_correction.core.vehicle.stamp_check import FaultLog
@@ -325,7 +324,12 @@ def test_warnings_are_throttled_per_topic_and_field_and_reach_the_ros_log(
     graph: Graph, capfd: pytest.CaptureFixture[str]
 ) -> None:
     node = graph.node
-    node.warnings.throttle = 0.5  # [s] shorter than the node's 1 s, to keep the test short
+    # The log's clock steps only when the test says: on a loaded machine ten injections may take
+    # longer than the throttle on the wall clock, which would let a second line through.
+    now = [0.0]
+    node.warnings = FaultLog(
+        node.get_logger().warning, throttle=WARN_THROTTLE, keep=200, clock=lambda: now[0]
+    )
     graph.advance(0.02)
     nan = next(f for f in FAULTS if f.id == "ipk-joint-command-nan-in-position")
     frame = next(f for f in FAULTS if f.id == "ipk-joint-command-unexpected-frame-id")
@@ -336,7 +340,7 @@ def test_warnings_are_throttled_per_topic_and_field_and_reach_the_ros_log(
     assert node.warnings.suppressed == 9
     inject(graph, frame)  # another field: not hidden by the first one's throttle
     assert len(graph.warned("field header.frame_id = 'world'")) == 1
-    spin_for(graph.executor, 0.55)
+    now[0] += WARN_THROTTLE  # the throttle has passed
     inject(graph, nan)
     lines = graph.warned("field position[1] = nan")
     assert len(lines) == 2 and lines[1].endswith("(and 9 more since the last report)")

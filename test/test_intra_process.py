@@ -136,9 +136,11 @@ def test_written_to_dds_while_a_subscriber_outside_is_matched(ctx: Context, pair
     outside_node.create_subscription(PoseStamped, "x", outside.append, RELIABLE)
     executor = make_executor(ctx, outside_node)
     try:
-        assert spin_until(executor, lambda: publisher.get_subscription_count() == 2, timeout=10.0)
+        assert spin_until(executor, lambda: publisher.get_subscription_count() == 2, timeout=10.0), (
+            "the outside node's subscription to match"
+        )
         publisher.publish(pose(2))
-        assert spin_until(executor, lambda: len(outside) == 1, timeout=10.0)
+        assert spin_until(executor, lambda: len(outside) == 1, timeout=10.0), "the message through DDS"
     finally:
         executor.shutdown()
     assert route.written_to_dds == 1 and route.delivered == 2

@@ -25,6 +25,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -77,7 +78,7 @@ class Graph:
     executor: Executor
     node: ArmPlantNode
     probe: Node
-    publishers: dict[str, Message]
+    publishers: dict[str, Publisher]
     received: dict[str, list[Message]] = field(default_factory=dict)
     non_finite: list[str] = field(default_factory=list)
     """Every output message that held NaN/Inf (checked on arrival)."""
@@ -131,6 +132,15 @@ class Graph:
         timer = self.probe.create_timer(0.01, lambda: self.publish_inputs(command, skip))
         try:
             spin_for(self.executor, duration, step=0.002)
+        finally:
+            self.probe.destroy_timer(timer)
+
+    def run_until(self, predicate: Callable[[], bool], what: str, command: Command = Q_COMMAND) -> None:
+        """Publish the inputs as :meth:`run` does until ``predicate()`` (fails naming ``what`` after
+        TIMEOUT): the plant keeps its commands while the test waits, so it never holds meanwhile."""
+        timer = self.probe.create_timer(0.01, lambda: self.publish_inputs(command))
+        try:
+            self.wait(predicate, what)
         finally:
             self.probe.destroy_timer(timer)
 
@@ -223,7 +233,7 @@ def make_graph(ctx: Context, overrides: list[Parameter] | None = None, sim_time:
         params.append(Parameter("use_sim_time", value=True))
     node = ArmPlantNode(context=ctx, namespace=NAMESPACE, parameter_overrides=params)
     probe = Node("probe", context=ctx, namespace=NAMESPACE)
-    publishers: dict[str, Message] = {
+    publishers: dict[str, Publisher] = {
         COMMAND: probe.create_publisher(JointState, COMMAND, COMMAND_QOS),
         TRUTH_POSE: probe.create_publisher(PoseStamped, TRUTH_POSE, SENSOR_QOS),
         TRUTH_IMU: probe.create_publisher(Imu, TRUTH_IMU, SENSOR_QOS),
@@ -326,14 +336,13 @@ def test_converges_and_publishes_consistent_world_state(arm: ArmModel) -> None:
         # The first command sets the initial state: start elsewhere, then command Q_COMMAND.
         graph.run(0.1, command=Q_COMMAND - np.array([0.1, -0.1, 0.1]))
         graph.run(1.0)
-        assert spin_until(
-            graph.executor,
+        graph.run_until(
             lambda: (
                 bool(graph.states())
                 and np.allclose(graph.states()[-1].position, Q_COMMAND, atol=2e-3)
                 and graph.node.status.message == "tracking"
             ),
-            TIMEOUT,
+            "joint_states within 2e-3 rad of the command and the status 'tracking'",
         )
         graph.run(0.1)
         states = graph.states()

@@ -124,6 +124,7 @@ def test_bad_measurements_are_rejected() -> None:
         h.send_nav(T0 + 10 * MS)  # out of order
         assert h.cmt.counts["rejected input"] == 6
         assert h.cmt.sync.position_count == 1
+        # No fps/target was sent: 50 ms (tens of in-process deliveries) in which none may appear.
         spin_for(h.executor, 0.05)
         assert not h.out
 
@@ -145,7 +146,10 @@ def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
         probe.create_subscription(PoseStamped, "fps/target", on_target, SENSOR_QOS)
         executor = make_executor(ctx, sim, fps, cmt, probe)
         try:
-            assert spin_until(executor, lambda: len(out) >= 300, timeout=20.0)
+            # 300 targets at 100 Hz: 3 s expected
+            assert spin_until(executor, lambda: len(out) >= 300, timeout=30.0), (
+                f"300 cmt/target, got {len(out)}"
+            )
         finally:
             executor.shutdown()
             for node in (sim, fps, cmt, probe):

@@ -97,7 +97,9 @@ def test_ned_frd_odometry_gives_the_same_targets() -> None:
         h.send(
             h.fps, raw_pose(T0 + 50 * MS, "odom_ned", (float(TARGET[0]), float(TARGET[1]), float(TARGET[2])))
         )
-        assert spin_until(h.executor, lambda: len(h.out) > count, timeout=0.3)
+        assert spin_until(h.executor, lambda: len(h.out) > count, timeout=5.0), (
+            "cmt/target for the odom_ned target"
+        )
         # The target is in the converted (z-up) world frame, the output in the z-up body frame:
         # the same P* as from the ENU / FLU input of the same motion.
         np.testing.assert_allclose(
@@ -141,7 +143,7 @@ def test_an_odometry_of_the_wrong_child_frame_is_refused_by_name() -> None:
         def rejected() -> bool:
             return bool(h.status) and any(kv.key == "last rejected input" for kv in h.status[-1].values)
 
-        assert spin_until(h.executor, rejected, 3.0)
+        assert spin_until(h.executor, rejected, 5.0), "a status naming the last rejected input"
         assert h.status[-1].level != DiagnosticStatus.OK
         values = {kv.key: kv.value for kv in h.status[-1].values}
         assert "child_frame_id" in values["last rejected input"]
@@ -172,7 +174,9 @@ def test_hold_latches_the_effectors_world_pose_and_release_keeps_the_arm_still()
         lever = np.array([0.3, 0.5, -0.2])  # the effector in the body frame
         before = h.cmt._effector
         effector.publish(raw_pose(latch, "base_link", (0.3, 0.5, -0.2)))
-        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 3.0)
+        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 5.0), (
+            "cmt to take ipk/effector_pose"
+        )
         pc, rotation = vehicle_position(latch), matrix_from_quaternion(vehicle_quaternion(latch))
         world = pc + rotation @ lever
         answer = _call(h, probe, "cmt/hold")

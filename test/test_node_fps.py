@@ -29,7 +29,10 @@ def _run(count: int, **parameters: Any) -> tuple[Fps, list[PoseStamped], list[Di
         probe.create_subscription(DiagnosticArray, "status", status.append, STATE_QOS)
         executor = make_executor(ctx, fps, probe)
         try:
-            assert spin_until(executor, lambda: len(targets) >= count and bool(status), timeout=8.0)
+            # the first status within 1 s, the targets at 100-200 Hz: 10 s
+            assert spin_until(executor, lambda: len(targets) >= count and bool(status), timeout=10.0), (
+                f"{count} fps/target and a status; got {len(targets)} and {len(status)}"
+            )
         finally:
             executor.shutdown()
             fps.destroy_node()

@@ -43,7 +43,11 @@ class Graph:
         self.publisher.publish(msg)
 
     def wait_commands(self, count: int) -> bool:
-        return spin_until(self.executor, lambda: len(self.commands) >= count, timeout=5.0)
+        """Spin until ``count`` ipk/joint_command arrived; fails naming them after 5 s."""
+        assert spin_until(self.executor, lambda: len(self.commands) >= count, timeout=5.0), (
+            f"{count} ipk/joint_command; got {len(self.commands)}"
+        )
+        return True
 
 
 @pytest.fixture
@@ -98,8 +102,8 @@ def test_unreachable_target_gives_a_finite_nearest_solution(graph: Graph, arm: A
     assert math.isclose(miss, 3.0 - arm.outer_radius, abs_tol=1e-9)
     assert graph.node.counts["unreachable"] == 1
     assert spin_until(
-        graph.executor, lambda: any(s.level == DiagnosticStatus.WARN for s in graph.statuses), 3.0
-    )
+        graph.executor, lambda: any(s.level == DiagnosticStatus.WARN for s in graph.statuses), 5.0
+    ), "an ipk status at WARN for the unreachable target"
 
 
 def test_nan_and_wrong_frame_targets_are_dropped(graph: Graph, arm: ArmModel) -> None:
@@ -108,6 +112,7 @@ def test_nan_and_wrong_frame_targets_are_dropped(graph: Graph, arm: ArmModel) ->
     graph.send(2_000, good, frame="world")
     graph.send(3_000, good)
     assert graph.wait_commands(1)
+    # The two bad targets went first; 0.2 s more (in-process delivery takes ~1 ms): no command for them.
     spin_for(graph.executor, 0.2)
     assert len(graph.commands) == 1
     assert stamp_to_ns(graph.commands[0].header.stamp) == 3_000

@@ -55,14 +55,15 @@ class Probe:
 
 
 def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[NavGyroSim, Probe]:
-    """nav_gyro_sim with ``parameters`` spun beside a :class:`Probe` until ``until(probe)`` (8 s at most);
+    """nav_gyro_sim with ``parameters`` spun beside a :class:`Probe` until ``until(probe)`` (10 s at most);
     both nodes destroyed, what the probe received kept."""
     with ros_context() as ctx:
         sim = NavGyroSim(context=ctx, parameter_overrides=_params(**parameters))
         probe = Probe(Node("probe", context=ctx))
         executor = make_executor(ctx, sim, probe.node)
         try:
-            assert spin_until(executor, lambda: until(probe), timeout=8.0), f"received only {probe.counts()}"
+            # at most ~1 s: the first status (1 Hz) and a few dozen samples at 20-100 Hz
+            assert spin_until(executor, lambda: until(probe), timeout=10.0), f"received only {probe.counts()}"
         finally:
             executor.shutdown()
             sim.destroy_node()
@@ -207,8 +208,11 @@ def test_remapped_topic_in_a_separate_process() -> None:
             probe.create_subscription(PoseStamped, "/nav/pose", default.append, SENSOR_QOS)
             executor = make_executor(ctx, probe)
             try:
-                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=15.0), process.stderr
-                assert not default
+                # a process start (2-5 s on a loaded machine), then 5 fixes at 50 Hz: 30 s
+                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=30.0), (
+                    "5 nav/pose from the process on the remapped /my/nav"
+                )
+                assert not default  # in the same time the default name would have had as many
                 assert remapped[0].header.frame_id == "world"
             finally:
                 executor.shutdown()

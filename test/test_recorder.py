@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import signal
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -35,6 +37,14 @@ POSE_TOPIC = "/rec_test/nav/pose"
 JOINT_TOPIC = "/rec_test/joint_states"
 NAMES = ["waist", "shoulder", "elbow"]
 EXPECTED = {POSE_TOPIC: ("geometry_msgs/msg/PoseStamped", N), JOINT_TOPIC: ("sensor_msgs/msg/JointState", N)}
+
+
+def _keep_recorder_status(into: dict[str, str], msg: DiagnosticArray) -> None:
+    """``into`` := the values of the recorder's status in ``msg`` (if it is there)."""
+    for status in msg.status:
+        if status.name == "recorder":
+            into.clear()
+            into.update({kv.key: kv.value for kv in status.values})
 
 
 def _publish_all(pub_pose: Publisher, pub_joint: Publisher, spin: Callable[[], None]) -> None:
@@ -106,7 +116,11 @@ def test_record_in_process(tmp_path: Path) -> None:
         try:
             assert wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=10.0)
             _publish_all(pub_pose, pub_joint, lambda: executor.spin_once(timeout_sec=0.002))
-            assert spin_until(executor, lambda: sum(recorder.received_counts.values()) >= 2 * N, 5.0)
+            assert spin_until(executor, lambda: sum(recorder.received_counts.values()) >= 2 * N, 5.0), (
+                f"the recorder to receive the {2 * N} messages sent; it has {recorder.received_counts}"
+            )
+            # 0.1 s more, 50 times an in-process delivery here (about 2 ms): no message beyond the
+            # N sent per topic arrives (a duplicate would show in the counts below).
             spin_for(executor, 0.1)
             summary = recorder.close_bag()
         finally:
@@ -149,12 +163,20 @@ def test_record_subprocess_stops_cleanly(tmp_path: Path, sig: signal.Signals) ->
             pub_node = Node("rec_test_pub_sub", context=ctx)
             pub_pose = pub_node.create_publisher(PoseStamped, POSE_TOPIC, SENSOR_QOS)
             pub_joint = pub_node.create_publisher(JointState, JOINT_TOPIC, STATE_QOS)
+            status: dict[str, str] = {}
+            pub_node.create_subscription(
+                DiagnosticArray, "/status", partial(_keep_recorder_status, status), STATE_QOS
+            )
             executor = make_executor(ctx, pub_node)
             try:
                 matched = wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=15.0)
                 assert matched, "recorder did not subscribe"
-                _publish_all(pub_pose, pub_joint, lambda: spin_for(executor, 0.003))
-                spin_for(executor, 0.5)
+                _publish_all(pub_pose, pub_joint, lambda: spin_for(executor, 0.003))  # ~300 Hz
+                # The recorder's status comes every 1 s: 10 s for it to count every message sent.
+                received = {f"{POSE_TOPIC} received": str(N), f"{JOINT_TOPIC} received": str(N)}
+                assert spin_until(executor, lambda: received.items() <= status.items(), 10.0), (
+                    f"a recorder status with {received}; the last: {status}"
+                )
             finally:
                 executor.shutdown()
                 pub_node.destroy_node()

@@ -327,9 +327,14 @@ def test_status_counts_received_and_written(tmp_path: Path) -> None:
             assert wait_for_subscribers(executor, [pub], timeout=10.0)
             for i in range(30):
                 pub.publish(make_message("/rf/pose", i))
-            assert spin_until(executor, lambda: recorder.received_counts["/rf/pose"] == 30, 5.0)
+            assert spin_until(executor, lambda: recorder.received_counts["/rf/pose"] == 30, 5.0), (
+                f"the recorder to receive the 30 messages; it has {recorder.received_counts}"
+            )
             recorder.status.publish()
-            assert spin_until(executor, lambda: any(s.get("/rf/pose received") == "30" for s in status), 5.0)
+            def said() -> bool:
+                return any(s.get("/rf/pose received") == "30" for s in status)
+
+            assert spin_until(executor, said, 5.0), "a recorder status saying /rf/pose received 30"
         finally:
             executor.shutdown()
             recorder.destroy_node()
@@ -370,9 +375,11 @@ def test_sigkill_while_streaming_then_bag_recover(tmp_path: Path) -> None:
         deadline = time.monotonic() + 15.0
         while time.monotonic() < deadline:
             h.publish_round()
-            h.spin(0.002)
+            h.spin(0.002)  # paced: a steady stream, not a burst
             if _mcap_file(bag).stat().st_size > 6 * CHUNK_SIZE:
                 break
+        else:
+            raise AssertionError(f"the bag to pass 6 chunks ({6 * CHUNK_SIZE} bytes) in 15 s of streaming")
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10.0)
         for _ in range(20):  # the stream goes on a little after the kill
@@ -398,15 +405,15 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     with recorder_and_publisher(bag, "-p", "flush_period:=0.0") as (proc, h):
         for _ in range(150):
             h.publish_round()
-            h.spin(0.001)
-        assert h.all_acked()
+            h.spin(0.001)  # paced: a steady stream, not a burst
+        assert h.all_acked(), "the recorder to acknowledge every message"
 
         def all_received() -> bool:
             return bool(h.recorder_status) and all(
                 h.recorder_status[-1].get(f"{t} written") == str(h.sent[t]) for t in TOPICS
             )
 
-        assert h.spin_until(all_received, 5.0), h.recorder_status[-1:]
+        assert h.spin_until(all_received, 5.0), f"a recorder status, all written: {h.recorder_status[-1:]}"
         chunks_in_status = int(h.recorder_status[-1]["chunks written"])
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10.0)

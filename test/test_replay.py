@@ -108,8 +108,12 @@ def test_replay_in_process(bag: Path) -> None:
         replay = replay_node(ctx, bag, finished, rate=RATE, wait_for_subscribers=True, start_delay=0.2)
         executor = make_executor(ctx, probe_node, replay)
         try:
-            assert spin_until(executor, lambda: bool(finished), 10.0)
-            spin_until(executor, lambda: len(probe.poses) >= N and len(probe.joints) >= N, 2.0)
+            # 0.9 s of bag at RATE 2 after a 0.2 s start delay: about 2 s
+            assert spin_until(executor, lambda: bool(finished), 20.0), "the replay to finish"
+            assert spin_until(executor, lambda: len(probe.poses) >= N and len(probe.joints) >= N, 5.0), (
+                f"{N} replayed poses and joint states; got {len(probe.poses)} and {len(probe.joints)}"
+            )
+            # 50 ms more, many in-process deliveries: nothing beyond the N per topic arrives (check()).
             spin_for(executor, 0.05)
         finally:
             executor.shutdown()
@@ -138,7 +142,7 @@ def test_replay_topic_filter_and_start_offset(bag: Path) -> None:
         )
         executor = make_executor(ctx, replay)
         try:
-            assert spin_until(executor, lambda: bool(finished), 5.0)
+            assert spin_until(executor, lambda: bool(finished), 5.0), "the replay to finish"
         finally:
             executor.shutdown()
             replay.destroy_node()
@@ -174,8 +178,11 @@ def test_replay_subprocess_exits_zero_at_end(bag: Path) -> None:
             ],
         )
         try:
-            assert spin_until(executor, lambda: proc.poll() is not None, 20.0), "replay did not end"
-            spin_until(executor, lambda: len(probe.poses) >= N and len(probe.joints) >= N, 2.0)
+            # a process start (2-5 s on a loaded machine) and 2.1 s of replay
+            assert spin_until(executor, lambda: proc.poll() is not None, 30.0), "replay did not end"
+            assert spin_until(executor, lambda: len(probe.poses) >= N and len(probe.joints) >= N, 5.0), (
+                f"{N} replayed poses and joint states; got {len(probe.poses)} and {len(probe.joints)}"
+            )
         finally:
             executor.shutdown()
             probe_node.destroy_node()
@@ -205,11 +212,15 @@ def test_record_then_replay_bytes_unchanged(tmp_path: Path) -> None:
         )
         executor = make_executor(ctx, node, recorder)
         try:
-            assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0)
+            assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0), (
+                "the recorder's subscription"
+            )
             for data in sent:
                 pub.publish(data)  # raw publish
-                spin_for(executor, 0.01)
-            assert spin_until(executor, lambda: recorder.received_counts[topic] == len(sent), 5.0)
+                spin_for(executor, 0.01)  # paced at 100 Hz, as a publisher would
+            assert spin_until(executor, lambda: recorder.received_counts[topic] == len(sent), 5.0), (
+                f"the recorder to receive the {len(sent)} messages sent"
+            )
             recorder.close_bag()
         finally:
             executor.remove_node(recorder)
@@ -221,7 +232,9 @@ def test_record_then_replay_bytes_unchanged(tmp_path: Path) -> None:
         replay = replay_node(ctx, bag_dir, finished, wait_for_subscribers=True)
         executor.add_node(replay)
         try:
-            assert spin_until(executor, lambda: bool(finished) and len(received) >= len(sent), 10.0)
+            assert spin_until(executor, lambda: bool(finished) and len(received) >= len(sent), 10.0), (
+                f"the replay to finish and {len(sent)} messages back; got {len(received)}"
+            )
         finally:
             executor.shutdown()
             replay.destroy_node()

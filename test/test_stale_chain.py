@@ -96,7 +96,9 @@ def test_stale_odometry_gives_one_forward_hold_and_nothing_until_it_is_fresh() -
             held = len(commands)
             published = double.published
             # Nothing more while the odometry is stale: watched over 50 joint_states of the double (0.5 s).
-            assert spin_until(executor, lambda: double.published >= published + 50, 5.0)
+            assert spin_until(executor, lambda: double.published >= published + 50, 5.0), (
+                "50 more joint_states of the double"
+            )
             assert len(commands) == held, "a command while the odometry was stale"
             assert ipk.counts["hold commands"] == 1
             state["odometry"] = True
