@@ -12,8 +12,13 @@ import dataclasses
 import numpy as np
 from cmt_harness import MS, Harness, harness
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from ros_helpers import spin_until, wait_for_subscribers
+from test_node_cmt_odometry import _call
 
 from uvm_correction.core.correction.transform import correct
+from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.sensor_model import (
     ImuSample,
@@ -23,6 +28,7 @@ from uvm_correction.core.vehicle.sensor_model import (
     sensor_streams,
 )
 from uvm_correction.ros.conversions import imu_to_msg, pose_to_msg, stamp_to_ns
+from uvm_correction.ros.qos import COMMAND_QOS
 
 MOTION = VehicleMotion.paper()
 TARGET = np.array([0.1, 0.2, 1.0])
@@ -125,3 +131,36 @@ def test_a_silent_imu_stops_the_corrected_stream() -> None:
         assert h.send_target(800 * MS, position=TARGET) is None  # 0.3 s past the newest sample
         status = h.wait_status(lambda s: s.level == DiagnosticStatus.STALE)
     assert "vehicle state unknown" in status.message
+
+
+def test_hold_takes_the_vehicle_as_a_target_would_and_refuses_a_stale_estimate() -> None:
+    """cmt/hold and the targets share one choice of vehicle state: the estimator's here, refused
+    past sensor_timeout for both."""
+    sensors = SensorParameters(nav_rate=50.0, gyro_rate=100.0)
+    with harness(vehicle_state="estimator", sensor_timeout=0.2) as h:
+        probe = Node("hold_probe", context=h.cmt.context)
+        h.executor.add_node(probe)
+        effector = probe.create_publisher(PoseStamped, "ipk/effector_pose", COMMAND_QOS)
+        assert wait_for_subscribers(h.executor, [effector])
+        feed(h, sensors, 0.5)
+        lever = (0.3, 0.5, -0.2)  # the effector in the body frame
+
+        def latch_at(stamp_ns: int) -> None:
+            before = h.cmt._effector
+            effector.publish(pose_to_msg(stamp_ns, h.cmt.body_frame, lever, [0, 0, 0, 1]))
+            assert spin_until(h.executor, lambda: h.cmt._effector is not before, 5.0), (
+                "cmt to take ipk/effector_pose"
+            )
+
+        latch_at(800 * MS)  # 0.3 s past the newest sample: a target stamped there is not corrected
+        answer = _call(h, probe, "cmt/hold")
+        assert not answer.success and "vehicle state unknown" in answer.message, answer.message
+        assert h.send_target(800 * MS, position=TARGET) is None
+        latch_at(490 * MS)
+        answer = _call(h, probe, "cmt/hold")
+        assert answer.success, answer.message
+        state = h.cmt.estimator.estimate(490 * MS)
+        assert state is not None and h.cmt._hold is not None
+        world = np.asarray(state.position) + matrix_from_quaternion(state.quaternion) @ np.asarray(lever)
+        np.testing.assert_allclose(h.cmt._hold[0], world, rtol=0, atol=1e-12)
+        probe.destroy_node()

@@ -125,7 +125,7 @@ from uvm_correction.core.rotation import (
     quaternion_rotate_inverse,
 )
 from uvm_correction.core.vehicle.estimator import Admission as EstimatorAdmission
-from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator, VehicleState
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
@@ -133,7 +133,7 @@ from uvm_correction.core.vehicle.sensor_model import (
     SensorParameters,
     load_sensor_preset,
 )
-from uvm_correction.core.vehicle.sensor_sync import ChannelResult, Failure, SensorSync
+from uvm_correction.core.vehicle.sensor_sync import ChannelResult, Failure, SensorSync, SyncResult
 from uvm_correction.core.vehicle.stamp_check import DEFAULT_MAX_FUTURE, FaultLog, StampCheck
 from uvm_correction.paths import config_dir
 from uvm_correction.ros.conversions import (
@@ -596,10 +596,11 @@ class Cmt(Node):
         if not self.correction_enabled:
             self._publish(target.stamp_ns, position, "correction disabled: P* = P", vehicle=None)
             return
-        if self.use_estimator:
-            self._correct_estimated(target.stamp_ns, position)
+        vehicle = self._vehicle_at(target.stamp_ns, for_target=True)
+        if not isinstance(vehicle, SyncResult):
+            self._correct_estimated(target.stamp_ns, position, vehicle)
             return
-        result = self.sync.sample_at(target.stamp_ns)
+        result = vehicle
         self._last_ages = {"position": result.position.age_s, "attitude": result.attitude.age_s}
         if result.estimate is None:
             self._not_corrected(target.stamp_ns, result.position, result.attitude)
@@ -625,18 +626,37 @@ class Cmt(Node):
         qx, qy, qz, qw = pose.quaternion.tolist()
         self._effector = (pose.stamp_ns, (x, y, z), (qx, qy, qz, qw), self._now_ns())
 
-    def _vehicle_at(self, stamp_ns: int) -> tuple[np.ndarray, Quaternion4] | None:
-        """The vehicle's (position, orientation) at a stamp from the estimator or the pairing."""
-        if self.use_estimator:
-            state = self.estimator.estimate(stamp_ns)
-            if state is None:
+    def _vehicle_at(self, stamp_ns: int, for_target: bool = False) -> VehicleState | SyncResult | None:
+        """The vehicle at ``stamp_ns`` as ``vehicle_state`` says (the one place that chooses): the
+        estimator's state (None before it is ready) or the pairing's result (its ``estimate`` None
+        when a channel failed). ``for_target``: the estimator's blended output, which the targets'
+        non-decreasing stamps advance; else its prediction, which changes nothing (a hold's older
+        stamp would restart the blending)."""
+        if not self.use_estimator:
+            return self.sync.sample_at(stamp_ns)
+        return self.estimator.output(stamp_ns) if for_target else self.estimator.estimate(stamp_ns)
+
+    def _pose_of(self, vehicle: VehicleState | SyncResult | None) -> tuple[np.ndarray, Quaternion4] | None:
+        """(position, orientation) of a :meth:`_vehicle_at` answer; None when it does not know the
+        vehicle (refused by the same rules as a target's correction)."""
+        if isinstance(vehicle, SyncResult):
+            if vehicle.estimate is None:
                 return None
-            return np.asarray(state.position), state.quaternion
-        result = self.sync.sample_at(stamp_ns)
-        if result.estimate is None:
+            qx, qy, qz, qw = np.asarray(vehicle.estimate.quaternion, dtype=float).tolist()
+            return np.asarray(vehicle.estimate.position, dtype=float), (qx, qy, qz, qw)
+        if vehicle is None or self._unusable(vehicle):
             return None
-        qx, qy, qz, qw = np.asarray(result.estimate.quaternion, dtype=float).tolist()
-        return np.asarray(result.estimate.position, dtype=float), (qx, qy, qz, qw)
+        return np.asarray(vehicle.position), vehicle.quaternion
+
+    def _unusable(self, state: VehicleState | None) -> str:
+        """Why the estimator's ``state`` may not correct ("" when it may): none yet, or predicted
+        further than ``sensor_timeout`` past its newest sample."""
+        timeout = self.sync.timeout if self.sync.timeout is not None else math.inf
+        if state is None:
+            return "no fix and IMU sample yet"
+        if state.horizon > timeout:
+            return f"newest sample {state.horizon:.3f} s before the target (sensor_timeout {timeout:g} s)"
+        return ""
 
     def _on_hold(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Latch the effector's current world pose as the target (the gripper stays put): its
@@ -653,7 +673,7 @@ class Cmt(Node):
                 f"{self._effector_topic} is {age:.3f} s old (> {HOLD_MAX_AGE:g} s): not holding"
             )
             return response
-        vehicle = self._vehicle_at(effector[0])
+        vehicle = self._pose_of(self._vehicle_at(effector[0]))
         if vehicle is None:
             response.success, response.message = (
                 False,
@@ -719,17 +739,11 @@ class Cmt(Node):
             return f"position std {older[-1] * 1000:.1f} -> {std_now * 1000:.1f} mm in {ESTIMATOR_SETTLE:g} s"
         return ""
 
-    def _correct_estimated(self, stamp_ns: int, target: np.ndarray) -> None:
-        """Eq. (2) with the estimator's vehicle state at the target stamp, weighted by its certainty."""
-        state = self.estimator.output(stamp_ns)
-        timeout = self.sync.timeout if self.sync.timeout is not None else math.inf
-        if state is None or state.horizon > timeout:
+    def _correct_estimated(self, stamp_ns: int, target: np.ndarray, state: VehicleState | None) -> None:
+        """Eq. (2) with the estimator's vehicle ``state`` at the target stamp, weighted by its certainty."""
+        why = self._unusable(state)
+        if state is None or why:
             self.counts["not corrected"] += 1
-            why = (
-                "no fix and IMU sample yet"
-                if state is None
-                else f"newest sample {state.horizon:.3f} s before the target (sensor_timeout {timeout:g} s)"
-            )
             self.faults.warn(
                 "not corrected|estimator",
                 f"no cmt/target for the target stamped {stamp_ns / NS_PER_S:.3f} s: {self._nav_topic}, "
