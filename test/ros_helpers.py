@@ -47,6 +47,9 @@ from uvm_correction.ros.runtime import create_executor, executor_kind
 REPO_ROOT = Path(__file__).resolve().parent.parent
 MIN_WAIT = 5.0
 """[s] the shortest time-out of a wait on something that should happen."""
+PROCESS_START = 60.0
+"""[s] time-out of a wait for a node process started by a test to be up (matched, publishing):
+about 2 s on an idle 2-core machine, over 20 s measured there beside a CPU-bound process."""
 
 
 @contextmanager

@@ -13,7 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import make_executor, ros_context, spin_until, start_node_process
+from ros_helpers import PROCESS_START, make_executor, ros_context, spin_until, start_node_process
 from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import angles_from_quaternion, rotation_matrix
@@ -208,8 +208,8 @@ def test_remapped_topic_in_a_separate_process() -> None:
             probe.create_subscription(PoseStamped, "/nav/pose", default.append, SENSOR_QOS)
             executor = make_executor(ctx, probe)
             try:
-                # a process start (2-5 s on a loaded machine), then 5 fixes at 50 Hz: 30 s
-                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=30.0), (
+                # a process start, then 5 fixes at 50 Hz
+                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=PROCESS_START), (
                     "5 nav/pose from the process on the remapped /my/nav"
                 )
                 assert not default  # in the same time the default name would have had as many

@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import ReliabilityPolicy
 from ros_helpers import (
+    PROCESS_START,
     make_executor,
     ros_context,
     spin_for,
@@ -169,7 +170,7 @@ def test_record_subprocess_stops_cleanly(tmp_path: Path, sig: signal.Signals) ->
             )
             executor = make_executor(ctx, pub_node)
             try:
-                matched = wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=15.0)
+                matched = wait_for_subscribers(executor, [pub_pose, pub_joint], timeout=PROCESS_START)
                 assert matched, "recorder did not subscribe"
                 _publish_all(pub_pose, pub_joint, lambda: spin_for(executor, 0.003))  # ~300 Hz
                 # The recorder's status comes every 1 s: 10 s for it to count every message sent.

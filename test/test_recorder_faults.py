@@ -40,6 +40,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from ros_helpers import (
+    PROCESS_START,
     REPO_ROOT,
     make_executor,
     ros_context,
@@ -242,7 +243,7 @@ def recorder_and_publisher(bag: Path, *extra: str) -> Iterator[tuple[subprocess.
             )
             executor = make_executor(ctx, node)
             try:
-                assert wait_for_subscribers(executor, list(publishers.values()), timeout=20.0), (
+                assert wait_for_subscribers(executor, list(publishers.values()), timeout=PROCESS_START), (
                     "recorder did not subscribe"
                 )
                 yield proc, Harness(node, executor, publishers, status)
@@ -331,6 +332,7 @@ def test_status_counts_received_and_written(tmp_path: Path) -> None:
                 f"the recorder to receive the 30 messages; it has {recorder.received_counts}"
             )
             recorder.status.publish()
+
             def said() -> bool:
                 return any(s.get("/rf/pose received") == "30" for s in status)
 

@@ -13,7 +13,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
-from ros_helpers import make_executor, ros_context, spin_for, spin_until, start_node_process
+from ros_helpers import PROCESS_START, make_executor, ros_context, spin_for, spin_until, start_node_process
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
@@ -178,8 +178,10 @@ def test_replay_subprocess_exits_zero_at_end(bag: Path) -> None:
             ],
         )
         try:
-            # a process start (2-5 s on a loaded machine) and 2.1 s of replay
-            assert spin_until(executor, lambda: proc.poll() is not None, 30.0), "replay did not end"
+            # a process start and 2.1 s of replay
+            assert spin_until(executor, lambda: proc.poll() is not None, PROCESS_START + 10.0), (
+                "replay did not end"
+            )
             assert spin_until(executor, lambda: len(probe.poses) >= N and len(probe.joints) >= N, 5.0), (
                 f"{N} replayed poses and joint states; got {len(probe.poses)} and {len(probe.joints)}"
             )
