@@ -27,6 +27,7 @@ peers, a ROS_DOMAIN_ID of the session) before rclpy is imported.
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
 import sys
@@ -97,6 +98,22 @@ def spin_until(
             return True
         executor.spin_once(timeout_sec=step)
     return bool(predicate())
+
+
+def timer_period(stamps_ns: Sequence[int], nominal: float) -> float:
+    """The period [s] of a timer-driven stream from its stamps [ns] after the first three (the
+    timer's start-up catch-up): the mean of the gaps under 1.5 ``nominal``, one tick each. A loaded
+    machine makes a timer skip ticks (longer gaps, left out: 12.4 ms mean spacing at 100 Hz measured
+    beside a CPU-bound process); interleaved timers alternate the one-tick gaps (9.4 / 10.6 ms), which
+    the mean, not the median, evens out. An AssertionError when fewer than half the gaps are one tick
+    (a wrong rate: at half the rate none is)."""
+    stamps = list(stamps_ns)[3:]
+    gaps = [(b - a) / 1e9 for a, b in itertools.pairwise(stamps)]
+    single = [g for g in gaps if g < 1.5 * nominal]
+    assert gaps and 2 * len(single) >= len(gaps), (
+        f"{len(gaps) - len(single)} of {len(gaps)} stamp gaps longer than 1.5 x {nominal} s: {gaps}"
+    )
+    return sum(single) / len(single)
 
 
 def spin_for(executor: Executor, duration: float, step: float = 0.02) -> None:

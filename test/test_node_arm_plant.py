@@ -369,7 +369,8 @@ def test_converges_and_publishes_consistent_world_state(arm: ArmModel) -> None:
 
 def test_nothing_is_published_before_the_first_command() -> None:
     with plant_graph(sim_time=False) as graph:
-        graph.run(1.2, command=None)  # the status comes at 1 Hz
+        # 1.2 s of every input but the command (120 ticks, more than a status period): no joint_states
+        graph.run(1.2, command=None)
         assert graph.received["joint_states"] == []
         status = graph.last_status()
         assert status.message == f"waiting for {NAMESPACE}/ipk/joint_command"

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import make_executor, ros_context, spin_until
+from ros_helpers import make_executor, ros_context, spin_until, timer_period
 
 from uvm_correction.nodes.fps import Fps
 from uvm_correction.ros.conversions import NS_PER_S, stamp_to_ns
@@ -54,8 +54,8 @@ def test_points_lie_on_the_path_and_move_at_the_programmed_speed() -> None:
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in targets]) / NS_PER_S
     t = stamps - start_time
     assert np.all(t > 1.9)
-    # the mean spacing after the timer's start-up catch-up, robust to the timer's jitter
-    assert (stamps[-1] - stamps[3]) / (len(stamps) - 4) == pytest.approx(0.01, rel=0.1)
+    period = timer_period([stamp_to_ns(m.header.stamp) for m in targets], 0.01)
+    assert period == pytest.approx(0.01, rel=0.1)
     chord_speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(stamps)
     np.testing.assert_allclose(chord_speed, 0.1, rtol=2e-3)  # chords of a 1 mm step: arc within 1e-4
     # The path parameter matches the offline integration at the same t.

@@ -13,7 +13,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import PROCESS_START, make_executor, ros_context, spin_until, start_node_process
+from ros_helpers import (
+    PROCESS_START,
+    make_executor,
+    ros_context,
+    spin_until,
+    start_node_process,
+    timer_period,
+)
 from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import angles_from_quaternion, rotation_matrix
@@ -71,12 +78,9 @@ def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[N
     return sim, probe
 
 
-def _stamp_spacing(messages: list[tuple[Any, int]]) -> float:
-    """Mean spacing of the stamps [s] after the first three (the timers' start-up catch-up). Not
-    the median: interleaved timers alternate a stream's spacing (9.4 / 10.6 ms at 100 Hz
-    measured, wider on a slower machine), and the median picks one side of it."""
-    stamps = [stamp_to_ns(m.header.stamp) for m, _ in messages][3:]
-    return (stamps[-1] - stamps[0]) / (len(stamps) - 1) / NS_PER_S
+def _stamp_spacing(messages: list[tuple[Any, int]], nominal: float) -> float:
+    """The timer period [s] the stamps show (:func:`ros_helpers.timer_period`)."""
+    return timer_period([stamp_to_ns(m.header.stamp) for m, _ in messages], nominal)
 
 
 def _expected(motion: VehicleMotion, t: float) -> dict[str, np.ndarray]:
@@ -103,9 +107,8 @@ def test_publishes_the_motion_law_at_its_rates_in_the_configured_frames() -> Non
     )
 
     assert sim.time_origin_ns == round(start_time * NS_PER_S)
-    assert _stamp_spacing(probe.received["nav/pose"]) == pytest.approx(1 / 20.0, rel=0.1)
-    assert _stamp_spacing(probe.received["gyro/imu"]) == pytest.approx(1 / 100.0, rel=0.1)
-    assert _stamp_spacing(probe.received["truth/imu"]) == pytest.approx(1 / 50.0, rel=0.1)
+    for topic, rate in (("nav/pose", 20.0), ("gyro/imu", 100.0), ("truth/imu", 50.0)):
+        assert _stamp_spacing(probe.received[topic], 1 / rate) == pytest.approx(1 / rate, rel=0.1), topic
 
     motion = VehicleMotion.paper()
     for msg, _ in probe.received["nav/pose"]:
