@@ -27,7 +27,6 @@ peers, a ROS_DOMAIN_ID of the session) before rclpy is imported.
 
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 import sys
@@ -100,20 +99,19 @@ def spin_until(
     return bool(predicate())
 
 
-def timer_period(stamps_ns: Sequence[int], nominal: float) -> float:
+def timer_period(stamps_ns: Sequence[int]) -> float:
     """The period [s] of a timer-driven stream from its stamps [ns] after the first three (the
-    timer's start-up catch-up): the mean of the gaps under 1.5 ``nominal``, one tick each. A loaded
-    machine makes a timer skip ticks (longer gaps, left out: 12.4 ms mean spacing at 100 Hz measured
-    beside a CPU-bound process); interleaved timers alternate the one-tick gaps (9.4 / 10.6 ms), which
-    the mean, not the median, evens out. An AssertionError when fewer than half the gaps are one tick
-    (a wrong rate: at half the rate none is)."""
+    timer's start-up catch-up): the least-squares slope of stamp against message number. Each stamp
+    is the clock at its callback, late by that callback's latency (up to ~40 ms at 100 Hz measured
+    on a loaded machine); the slope of all of them feels each latency far less than the mean
+    spacing, which is the first and last latencies' difference over the count."""
     stamps = list(stamps_ns)[3:]
-    gaps = [(b - a) / 1e9 for a, b in itertools.pairwise(stamps)]
-    single = [g for g in gaps if g < 1.5 * nominal]
-    assert gaps and 2 * len(single) >= len(gaps), (
-        f"{len(gaps) - len(single)} of {len(gaps)} stamp gaps longer than 1.5 x {nominal} s: {gaps}"
-    )
-    return sum(single) / len(single)
+    n = len(stamps)
+    assert n >= 3, f"too few stamps for a period: {n} after the first three"
+    k_mean, s_mean = (n - 1) / 2, sum(stamps) / n
+    covariance = sum((k - k_mean) * (s - s_mean) for k, s in enumerate(stamps))
+    variance = sum((k - k_mean) ** 2 for k in range(n))
+    return covariance / variance / 1e9
 
 
 def spin_for(executor: Executor, duration: float, step: float = 0.02) -> None:

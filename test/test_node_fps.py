@@ -54,7 +54,7 @@ def test_points_lie_on_the_path_and_move_at_the_programmed_speed() -> None:
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in targets]) / NS_PER_S
     t = stamps - start_time
     assert np.all(t > 1.9)
-    period = timer_period([stamp_to_ns(m.header.stamp) for m in targets], 0.01)
+    period = timer_period([stamp_to_ns(m.header.stamp) for m in targets])
     assert period == pytest.approx(0.01, rel=0.1)
     chord_speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(stamps)
     np.testing.assert_allclose(chord_speed, 0.1, rtol=2e-3)  # chords of a 1 mm step: arc within 1e-4

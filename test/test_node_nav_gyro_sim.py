@@ -78,9 +78,9 @@ def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[N
     return sim, probe
 
 
-def _stamp_spacing(messages: list[tuple[Any, int]], nominal: float) -> float:
+def _stamp_spacing(messages: list[tuple[Any, int]]) -> float:
     """The timer period [s] the stamps show (:func:`ros_helpers.timer_period`)."""
-    return timer_period([stamp_to_ns(m.header.stamp) for m, _ in messages], nominal)
+    return timer_period([stamp_to_ns(m.header.stamp) for m, _ in messages])
 
 
 def _expected(motion: VehicleMotion, t: float) -> dict[str, np.ndarray]:
@@ -108,7 +108,7 @@ def test_publishes_the_motion_law_at_its_rates_in_the_configured_frames() -> Non
 
     assert sim.time_origin_ns == round(start_time * NS_PER_S)
     for topic, rate in (("nav/pose", 20.0), ("gyro/imu", 100.0), ("truth/imu", 50.0)):
-        assert _stamp_spacing(probe.received[topic], 1 / rate) == pytest.approx(1 / rate, rel=0.1), topic
+        assert _stamp_spacing(probe.received[topic]) == pytest.approx(1 / rate, rel=0.1), topic
 
     motion = VehicleMotion.paper()
     for msg, _ in probe.received["nav/pose"]:
