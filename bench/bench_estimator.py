@@ -249,7 +249,9 @@ def table(seeds: list[int]) -> None:
             position = v.position_error()
             attitude = float(np.sqrt(np.mean(v.attitude_error() ** 2)))
             reported = float(np.sqrt(np.mean(np.sum(v.position_std**2, axis=1))))
-            bound = smoothed_position_error(params, scenario.vehicle_motion, -6.0, scenario.duration)
+            motion = scenario.vehicle_motion
+            assert isinstance(motion, VehicleMotion)  # the paper's law, not a recorded dive
+            bound = smoothed_position_error(params, motion, -6.0, scenario.duration)
             print(
                 f"| {label} | {seed} | {s.maximum * 1e3:.3f} / {s.rms * 1e3:.3f} | "
                 f"{plain.maximum * 1e3:.1f} / {plain.rms * 1e3:.1f} | "

@@ -110,7 +110,7 @@ def _messages(dive: DiveBag, ros1: bool) -> list[tuple[int, str, str, Any]]:
         written = stamp - NS_PER_S // 2 if k in dive.backwards_at else stamp
         covariance = np.zeros(36)
         covariance[[0, 7, 14]] = variance
-        pose = t_["geometry_msgs/msg/PoseWithCovariance"](
+        pose: Any = t_["geometry_msgs/msg/PoseWithCovariance"](
             pose=t_["geometry_msgs/msg/Pose"](
                 position=t_["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
                 orientation=quaternion(q[k]),
@@ -174,7 +174,7 @@ def write_dive_bag(path: Path, storage: str, dive: DiveBag) -> Path:
     """Write ``dive`` to ``path`` as ``sqlite3``, ``mcap`` (rosbag2 folders) or ``ros1`` (a .bag file)."""
     ros1 = storage == "ros1"
     messages = _messages(dive, ros1)
-    serialize: Callable[[Any, str], bytes]
+    serialize: Callable[[Any, str], bytes | memoryview]
     if ros1:
         writer: Any = Ros1Writer(path)
         serialize = ROS1.serialize_ros1

@@ -5,6 +5,7 @@ test_graph_dive.py."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -57,9 +58,8 @@ def test_the_playback_holds_the_recorded_navigation_the_truth_and_the_program(
     # 50 Hz from 1 s before the graph's lead-in to the end of the bag (law time 10.5 s)
     assert playback.navigation == {"/odom": 726} and len(odom.messages) == 726
     assert odom_t[0] == pytest.approx(-GRAPH_LEAD - 1.0) and odom_t[-1] == pytest.approx(10.5)
-    assert (
-        odom.messages[0].header.frame_id == "map_ned" and odom.messages[0].child_frame_id == "base_link_frd"
-    )
+    first: Any = odom.messages[0]  # a rosbags Odometry (read_bag types its messages as object)
+    assert first.header.frame_id == "map_ned" and first.child_frame_id == "base_link_frd"
     truth_ns, truth_position, _ = pose_series(series["/truth/vehicle_pose"])
     truth_t = (truth_ns - playback.origin_ns) / NS_PER_S
     law = scenario.vehicle_motion.sample(truth_t)
@@ -70,7 +70,7 @@ def test_the_playback_holds_the_recorded_navigation_the_truth_and_the_program(
     program = scenario.trajectory().sample(target_t[target_t >= 0.0]).position
     assert np.max(np.abs(target[target_t >= 0.0] - program)) == 0.0
     assert np.all(target[target_t < 0.0] == program[0])  # the first point held before t = 0
-    start = series["/fps/program_start"].messages[0]
+    start: Any = series["/fps/program_start"].messages[0]  # a rosbags Time
     assert start.stamp.sec * NS_PER_S + start.stamp.nanosec == playback.origin_ns
 
 

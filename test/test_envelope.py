@@ -88,6 +88,7 @@ def test_estimator_pose_series_is_the_tick_loop(paper: Scenario, preset: str) ->
     )
     times = np.arange(-1000, 3001) * scenario.control_period
     position, rotation, *_ = simulator._estimate(scenario, times, 9.81)
+    assert isinstance(scenario.vehicle_motion, VehicleMotion)  # the paper's law, not a recorded dive
     params = scenario.measurement.sensor_parameters()
     streams = sensor_streams(params, scenario.vehicle_motion, times[0] - simulator.WARM_UP, times[-1], 9.81)
     estimator = VehicleEstimator(EstimatorConfig.for_sensors(params, gravity=9.81))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -44,7 +45,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     }
 
 
-def recorded(scenario: Scenario, bag: Path, **changes: object) -> Scenario:
+def recorded(scenario: Scenario, bag: Path, **changes: Any) -> Scenario:
     spec = VehicleBagSpec(bag, "/odom", world_convention="ned", body_convention="frd")
     return with_recording(scenario.with_changes(vehicle_bag=replace(spec, **changes)))
 
