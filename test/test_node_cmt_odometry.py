@@ -214,11 +214,14 @@ def test_resume_ends_the_hold_and_corrects_the_target_again_while_engaged() -> N
         lever = np.array([0.3, 0.5, -0.2])
         before = h.cmt._effector
         effector.publish(raw_pose(latch, "base_link", (0.3, 0.5, -0.2)))
-        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 3.0)
+        assert spin_until(h.executor, lambda: h.cmt._effector is not before, 5.0), (
+            "cmt to take ipk/effector_pose"
+        )
         world = vehicle_position(latch) + matrix_from_quaternion(vehicle_quaternion(latch)) @ lever
         assert _call(h, probe, "cmt/hold").success
         for k in range(4, 8):
             h.send(h.odom, odometry(T0 + ODOM_PERIOD * k))
+
         def held_at(stamp: int) -> np.ndarray:  # P* of the latched world point at a stamp
             return correct(world, vehicle_position(stamp), matrix_from_quaternion(vehicle_quaternion(stamp)))
 

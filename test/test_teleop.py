@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,25 +15,26 @@ from uvm_correction.core.program.teleop import (
     TeleopTarget,
     Twist,
     TwistFrame,
+    Vector3,
     effector_in_world,
 )
-from uvm_correction.core.rotation import quaternion_exp, quaternion_rotate
+from uvm_correction.core.rotation import Quaternion4, quaternion_exp, quaternion_rotate
 
 DT = 0.01
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
 START = (0.1, 0.0, 1.0)
 
 
-def _target(**limits: object) -> TeleopTarget:
-    return TeleopTarget(TeleopLimits(**limits), START, IDENTITY, 0.0)  # type: ignore[arg-type]
+def _target(**limits: Any) -> TeleopTarget:
+    return TeleopTarget(TeleopLimits(**limits), START, IDENTITY, 0.0)
 
 
 def _run(
     target: TeleopTarget, until: float, twist: Twist | None = None, rate: float = 50.0, yaw_rate: float = 0.0
-):
+) -> list[tuple[float, Vector3, Vector3, Quaternion4]]:
     """Step at DT to ``until``, re-sending ``twist`` (stamped with the time) at ``rate`` until
     ``twist.time``; the vehicle at the origin, yawing at ``yaw_rate`` [rad/s]. Returns the path."""
-    path = []
+    path: list[tuple[float, Vector3, Vector3, Quaternion4]] = []
     next_send = target.time
     while target.time < until - 1e-9:
         t = target.time + DT
@@ -98,13 +100,14 @@ def test_a_tool_twist_uses_the_tool_orientation() -> None:
 
 
 def test_the_workspace_stops_the_target_on_its_surface_within_the_acceleration_limit() -> None:
-    limits = {"workspace_center": (0.1, -0.2, 0.65), "workspace_radius": 0.85}
+    center: Vector3 = (0.1, -0.2, 0.65)
+    limits: dict[str, Any] = {"workspace_center": center, "workspace_radius": 0.85}
     target = _target(**limits)
     path = _run(target, 10.0, Twist(TwistFrame.WORLD, (0.0, 0.0, 0.1), ZERO3, 10.0))
-    distance = np.linalg.norm(np.subtract(target.position, limits["workspace_center"]))
+    distance = np.linalg.norm(np.subtract(target.position, center))
     assert distance == pytest.approx(0.85, abs=1e-9)
     assert target.limit is Limit.WORKSPACE and target.at_boundary and target.workspace_stops > 0
-    normal = np.subtract(target.position, limits["workspace_center"]) / distance
+    normal = np.subtract(target.position, center) / distance
     # what is left slides along; the normal turns within a step: measured 2.2e-6 m/s outwards
     assert abs(np.dot(target.velocity, normal)) <= 5e-6
     velocities = np.array([p[2] for p in path])

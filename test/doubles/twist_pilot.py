@@ -67,7 +67,7 @@ def parse_segment(text: str) -> Segment:
     angular = tuple(float(v) for v in parts[4].split(",")) if len(parts) == 5 else (0.0, 0.0, 0.0)
     if len(linear) != 3 or len(angular) != 3:
         raise argparse.ArgumentTypeError(f"segment {text!r}: three values per vector")
-    return Segment(float(parts[0]), float(parts[1]), parts[2], linear, angular)  # type: ignore[arg-type]
+    return Segment(float(parts[0]), float(parts[1]), parts[2], linear, angular)
 
 
 class TwistPilot(Node):
