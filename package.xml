@@ -38,11 +38,13 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>  <!-- local -->
+  <exec_depend>python3-mujoco-core-pip</exec_depend>  <!-- local -->
   <exec_depend>python3-distributed</exec_depend>  <!-- local -->
   <exec_depend>python3-threadpoolctl</exec_depend>  <!-- local -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
 

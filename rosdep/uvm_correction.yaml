@@ -18,6 +18,16 @@ python3-mcap-pip:
   ubuntu:
     pip:
       packages: [mcap]
+python3-mujoco-core-pip:
+  debian:
+    pip:
+      packages: [mujoco-core]
+  osx:
+    pip:
+      packages: [mujoco-core]
+  ubuntu:
+    pip:
+      packages: [mujoco-core]
 python3-threadpoolctl:
   debian: [python3-threadpoolctl]
   ubuntu: [python3-threadpoolctl]

@@ -41,6 +41,7 @@ IMPORT_KEYS: dict[str, str] = {
     "distributed": "python3-distributed",
     "matplotlib": "python3-matplotlib",
     "mcap": "python3-mcap-pip",
+    "mujoco": "python3-mujoco-core-pip",
     "numpy": "python3-numpy",
     "rosbags": "python3-rosbags-pip",
     "threadpoolctl": "python3-threadpoolctl",

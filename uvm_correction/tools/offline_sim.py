@@ -45,6 +45,7 @@ from uvm_correction.core.runners.scenario import (
     load_scenario,
 )
 from uvm_correction.core.runners.simulator import RunResult, load_arm, simulate
+from uvm_correction.core.runners.world_run import WorldFigures, simulate_on_world
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS
 from uvm_correction.core.vehicle.sensor_model import SensorParameterError, load_sensor_preset
 from uvm_correction.reporting.accuracy_table import AccuracyRow, format_table
@@ -63,6 +64,19 @@ RUNS = (
     ("corrected, proportional CS", True, "proportional"),
     ("uncorrected, proportional CS", False, "proportional"),
 )
+SERVO_RUNS = (
+    ("corrected, servo drive", True, "feedforward"),
+    ("uncorrected, servo drive", False, "feedforward"),
+)
+"""A scenario on the engine with the arm's firmware servo: no host CS to compare, two runs."""
+
+
+def runs_for(scenario: Scenario) -> tuple[tuple[str, bool, str], ...]:
+    """The runs of ``scenario``: (label, corrected, control law), corrected first in each pair."""
+    world = scenario.world
+    if world is not None and world.engine == "mujoco" and world.drive == "servo":
+        return SERVO_RUNS
+    return RUNS
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -225,16 +239,27 @@ def run_all(args: argparse.Namespace) -> tuple[Scenario, SerialArm, dict[str, Ru
     for warning in arm.warnings:
         print(f"offline_sim: warning: {warning}", file=sys.stderr)
     results: dict[str, RunResult] = {}
-    for label, corrected, law in RUNS:
+    for label, corrected, law in runs_for(scenario):
         with tqdm(total=100, desc=label, unit="%", disable=args.quiet, leave=False, file=sys.stderr) as bar:
 
             def advance(done: int, total: int, bar: tqdm = bar) -> None:
                 bar.n = round(100 * done / total)
                 bar.refresh()
 
-            results[label] = simulate(
-                scenario.with_changes(control_law=law), corrected=corrected, arm=arm, progress=advance
-            )
+            run = scenario.with_changes(control_law=law)
+            if scenario.world is not None and scenario.world.engine == "mujoco":
+                results[label], figures = simulate_on_world(run, corrected=corrected, arm=arm)
+                print(world_line(label, figures))
+                limit_s = scenario.world.station_keeping.saturation_warning
+                if figures.thrust_saturated_max > limit_s:
+                    print(
+                        f"offline_sim: WARN {label}: a thruster stayed at its limit for "
+                        f"{figures.thrust_saturated_max:.2f} s (world.station_keeping.saturation_warning "
+                        f"{limit_s:g} s): the station keeping cannot hold the set pose",
+                        file=sys.stderr,
+                    )
+            else:
+                results[label] = simulate(run, corrected=corrected, arm=arm, progress=advance)
     return scenario, arm, results
 
 
@@ -251,6 +276,16 @@ def binding_line(scenario: Scenario, tolerance: float) -> str:
     if cell.first_limit_time_s is not None and cell.binding_limit == cell.first_limit:
         when = f" from t = {cell.first_limit_time_s:.3f} s"
     return f"  arm limits (envelope): binding: {cell.binding_limit}{when} ({eps})"
+
+
+def world_line(label: str, figures: WorldFigures) -> str:
+    """One run's engine figures: FK check, the vehicle's excursion and tilt, thrust saturation, speed."""
+    return (
+        f"world {label}: engine effector vs FK {figures.fk_gap_max:.2g} m; vehicle excursion "
+        f"{figures.vehicle_excursion_max * 1e3:.1f} mm, tilt {figures.vehicle_tilt_max:.4f} rad; "
+        f"thrust saturated {figures.thrust_saturated_max:.2f} s at most; "
+        f"{figures.real_time_factor:.1f}x real time"
+    )
 
 
 def _plots(results: dict[str, RunResult], labels: list[str], arm: SerialArm, output: Path) -> list[Path]:
@@ -311,8 +346,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         for label, r in results.items()
     ]
-    labels = [label for label, _, _ in RUNS]
-    print(format_table(rows, [(labels[1], labels[0]), (labels[3], labels[2])]))
+    labels = list(results)
+    print(format_table(rows, [(labels[i + 1], labels[i]) for i in range(0, len(labels), 2)]))
     print("\n" + "\n".join(rate_lines(arm, results)))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

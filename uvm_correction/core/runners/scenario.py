@@ -50,6 +50,7 @@ from uvm_correction.core.drives.actuator import (
 )
 from uvm_correction.core.program.expression import ExpressionError, compile_expression
 from uvm_correction.core.program.trajectory import ProgramTrajectory, SpeedProfile
+from uvm_correction.core.runners.world_scenario import WorldSection, WorldSectionError, world_section
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.recorded import RecordedMotion, RecordedVehicle
@@ -188,6 +189,8 @@ class Scenario:
     orientation_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     actuator: tuple[tuple[str, tuple[float, ...]], ...] = ()
     """The ``actuator:`` section but ``voltage_limit``'s single value: (field, one value or one per joint)."""
+    world: WorldSection | None = None
+    """The ``world:`` section (:mod:`~uvm_correction.core.runners.world_scenario`); None: builtin plant."""
     vehicle_bag: VehicleBagSpec | None = None
     """The recorded vehicle named by the scenario (read by the bags layer, attached as ``recording``)."""
     recording: RecordedVehicle | None = None
@@ -250,6 +253,7 @@ _SCHEMA: dict[str, set[str]] = {
         "actuator",
         "control",
         "measurement",
+        "world",
     },
     "vehicle_bag": {f.name for f in fields(VehicleBagSpec)},
     "simulation": {"duration", "control_period", "torque_period"},
@@ -399,6 +403,10 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
     if target_mode not in TARGET_MODES:
         raise ScenarioError(f"arm.target_mode: {target_mode!r} is not one of {', '.join(TARGET_MODES)}")
     zeros = (0.0, 0.0, 0.0)
+    try:
+        world = world_section(data.get("world"))
+    except WorldSectionError as error:
+        raise ScenarioError(str(error)) from None
 
     return Scenario(
         name=str(data.get("name", "scenario")),
@@ -438,6 +446,7 @@ def scenario_from_mapping(data: Mapping[str, Any], *, base_dir: Path | None = No
         if "proportional_gain" in control
         else 10.0,
         measurement=measurement_model,
+        world=world,
         vehicle_bag=bag_spec,
     )
 
