@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from uvm_correction.core.rotation import (
+    Quaternion4,
     quaternion_exp,
     quaternion_log,
     quaternion_product,
@@ -62,12 +63,13 @@ def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:
     return math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
 
 
-def truth_at(motion: VehicleMotion, stamp_ns: int) -> tuple[np.ndarray, tuple[float, ...]]:
+def truth_at(motion: VehicleMotion, stamp_ns: int) -> tuple[np.ndarray, Quaternion4]:
     from uvm_correction.core.rotation import quaternion_from_angles
 
     s = motion.sample(stamp_ns / NS_PER_S)
     q = quaternion_from_angles(float(s.angles[0, 0]), float(s.angles[0, 1]), float(s.angles[0, 2]))
-    return s.position[0], tuple(q.tolist())
+    x, y, z, w = q.tolist()
+    return s.position[0], (x, y, z, w)
 
 
 def run_streams(estimator: VehicleEstimator, streams: SensorStreams) -> list[Admission]:
@@ -139,7 +141,8 @@ def test_a_pure_rotation_at_constant_rate_is_integrated_past_the_newest_sample()
 def test_a_late_fix_gives_the_same_state_as_in_stamp_order() -> None:
     params = replace(load_sensor_preset("dvl_ins"), latency_jitter=0.0)
     streams = sensor_streams(params, VehicleMotion.paper(), 0.0, 3.0)
-    ordered = sorted([*streams.nav, *streams.imu], key=lambda s: (s.stamp_ns, isinstance(s, PositionFix)))
+    samples: list[PositionFix | ImuSample] = [*streams.nav, *streams.imu]
+    ordered = sorted(samples, key=lambda s: (s.stamp_ns, isinstance(s, PositionFix)))
     in_order, late = VehicleEstimator(), VehicleEstimator()
     for sample in ordered:
         feed(in_order, sample)
@@ -205,7 +208,7 @@ def test_nees_of_position_and_attitude_is_within_chi_square_bounds() -> None:
         e = np.array(state.position) - true_position
         nees_position += float(np.sum((e / np.array(state.position_std)) ** 2))
         qe = state.quaternion
-        d = quaternion_log(quaternion_product((-qe[0], -qe[1], -qe[2], qe[3]), true_q))  # type: ignore[arg-type]
+        d = quaternion_log(quaternion_product((-qe[0], -qe[1], -qe[2], qe[3]), true_q))
         nees_attitude += float(np.sum((np.array(d) / np.array(state.attitude_std)) ** 2))
     low, high = _chi2_bounds(3 * runs)
     # measured: position 174, attitude 153 (bounds 135-233 for 180 degrees of freedom)

@@ -13,6 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from ros_helpers import make_executor, ros_context, wait_for_subscribers
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -49,7 +50,7 @@ def free_vehicle_graph(overrides: list[Parameter]) -> Iterator[Graph]:
         params = [Parameter("publish_rate", value=100.0), Parameter("use_sim_time", value=True), *overrides]
         node = ArmPlantNode(context=ctx, namespace=NAMESPACE, parameter_overrides=params)
         probe = Node("probe", context=ctx, namespace=NAMESPACE)
-        publishers: dict[str, object] = {
+        publishers: dict[str, Publisher] = {
             COMMAND: probe.create_publisher(JointState, COMMAND, COMMAND_QOS),
             TARGET: probe.create_publisher(PoseStamped, TARGET, SENSOR_QOS),
             "clock": probe.create_publisher(Clock, "/clock", 10),
@@ -97,7 +98,7 @@ def test_paper_drive_on_a_prescribed_vehicle_tracks_and_the_engine_is_the_fk() -
         assert np.abs(position - expected).max() < 1e-6  # measured 2e-7 m (one step's drift)
         assert np.abs(rotation - ROTATION).max() < 1e-9
         # arm/effector_pose: the engine's effector placed by the truth, = this package's FK.
-        pose = pose_from_msg(g.received["arm/effector_pose"][-1])  # type: ignore[arg-type]
+        pose = pose_from_msg(g.received["arm/effector_pose"][-1])
         own = uncorrect(
             node.arm.forward(np.array(states[-1].position)), g.vehicle_position(pose.stamp_ns), ROTATION
         )
@@ -118,15 +119,15 @@ def test_servo_drive_on_a_free_vehicle_publishes_the_vehicles_truth() -> None:
         node = g.node
         assert node.drive == "servo" and node.vehicle == "free"
         assert len(truth) >= 45 and len(imu) >= 45
-        assert truth[-1].header.frame_id == "world" and imu[-1].header.frame_id == "body"  # type: ignore[attr-defined]
+        assert truth[-1].header.frame_id == "world" and imu[-1].header.frame_id == "body"
         assert stamp(truth[-1]) == stamp(g.states()[-1])  # one grid time for the state and its truth
         # The truth is the engine's vehicle at the newest state (how far it strays is the world's
         # business: test_world.py and the graph's figures).
-        p = pose_from_msg(truth[-1]).position  # type: ignore[arg-type]
+        p = pose_from_msg(truth[-1]).position
         assert np.abs(p - node.world.vehicle_pose()[0]).max() < 1e-12
         assert np.linalg.norm(p) > 0.0
         # The accelerometer of a vehicle nearly at rest reads about +g on body z.
-        assert 9.0 < imu[-1].linear_acceleration.z < 10.6  # type: ignore[attr-defined]
+        assert 9.0 < imu[-1].linear_acceleration.z < 10.6
         q = np.array(g.states()[-1].position)
         assert np.abs(q - Q_COMMAND).max() < 2e-3  # measured 9e-6 rad: the servo holds the command
         assert node.fk_gap <= 1e-9

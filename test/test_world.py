@@ -121,7 +121,7 @@ def test_the_prescribed_vehicle_follows_the_given_motion_and_the_arm_feels_it() 
     ],
 )
 def test_bad_arm_input_is_refused_naming_it(changes: dict[str, object], words: str) -> None:
-    description = ArmDescription(**{**PUMA.__dict__, **changes})  # type: ignore[arg-type]
+    description = ArmDescription(**{**PUMA.__dict__, **changes})
     with pytest.raises(ValueError, match=words.replace("'", ".")):
         MujocoWorld(WorldConfig(arm=description))
 

@@ -22,6 +22,7 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from std_msgs.msg import Float64MultiArray
@@ -48,9 +49,9 @@ class ForwardControllerDouble(ControllerDouble):
         servo: bool = False,
         lag: float = LAG,
         velocity_limit: float = VELOCITY_LIMIT,
-        **kwargs: object,
+        **kwargs: Any,
     ) -> None:
-        super().__init__(f"{name}_double", joints, **kwargs)  # type: ignore[arg-type]
+        super().__init__(f"{name}_double", joints, **kwargs)
         if interface not in ("position", "velocity"):
             raise ValueError(f"interface must be position or velocity, got {interface!r}")
         self.interface = interface
