@@ -20,7 +20,13 @@ from numpy.typing import NDArray
 
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
 from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
-from uvm_correction.core.vehicle.sensor_model import ImuSample, PositionFix, SensorModel, SensorParameters
+from uvm_correction.core.vehicle.sensor_model import (
+    EXACT_VARIANCE,
+    ImuSample,
+    PositionFix,
+    SensorModel,
+    SensorParameters,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -48,6 +54,16 @@ def quaternion_xyzw(rotation: FloatArray) -> tuple[float, float, float, float]:
     return (float(c[0]), float(c[1]), float(c[2]), float(c[3]))
 
 
+def loop_safe_angular_jerk_psd(params: SensorParameters, default: float) -> float:
+    """[rad^2/s^5] the rate tracker's jerk density kept within ``1/latency`` (module text):
+    ``min(default, R dt / tau^4)``; ``default`` when the IMU has no latency."""
+    latency = params.latency if params.gyro_latency is None else params.gyro_latency
+    if latency <= 0.0:
+        return default
+    variance = max(params.rate_noise**2, EXACT_VARIANCE)
+    return min(default, variance / params.gyro_rate / latency**4)
+
+
 @dataclass
 class OnlineSensors:
     """Sensors and estimator on the engine's truth (module text)."""
@@ -60,7 +76,10 @@ class OnlineSensors:
 
     def __post_init__(self) -> None:
         self.model = SensorModel(self.params)
-        changes = {} if self.blend_time is None else {"blend_time": self.blend_time}
+        changes: dict[str, float] = {} if self.blend_time is None else {"blend_time": self.blend_time}
+        changes["angular_jerk_psd"] = loop_safe_angular_jerk_psd(
+            self.params, EstimatorConfig().angular_jerk_psd
+        )
         self.estimator = VehicleEstimator(
             EstimatorConfig.for_sensors(self.params, gravity=self.gravity, **changes)
         )
