@@ -10,11 +10,12 @@ import pytest
 
 from uvm_correction.core.rotation import matrix_from_quaternion, rotation_matrix
 from uvm_correction.core.runners import world_run
-from uvm_correction.core.runners.online_sensors import quaternion_xyzw
-from uvm_correction.core.runners.scenario import Scenario, load_scenario
+from uvm_correction.core.runners.online_sensors import loop_safe_angular_jerk_psd, quaternion_xyzw
+from uvm_correction.core.runners.scenario import MeasurementModel, Scenario, load_scenario
 from uvm_correction.core.runners.simulator import load_arm
 from uvm_correction.core.runners.world_envelope import binding_limit
 from uvm_correction.core.runners.world_run import WorldFigures, simulate_on_world
+from uvm_correction.core.vehicle.sensor_model import load_sensor_preset
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 SEA = CONFIG / "bluerov2_heavy_alpha5_sea_scenario.yaml"
@@ -110,3 +111,31 @@ def test_the_sensors_quaternion_is_the_rotation() -> None:
         assert np.allclose(matrix_from_quaternion(np.array(q)), rotation, atol=1e-12)
     half_turn = np.diag([1.0, -1.0, -1.0])
     assert np.allclose(matrix_from_quaternion(np.array(quaternion_xyzw(half_turn))), half_turn, atol=1e-12)
+
+
+def _sea_with_dvl_ins(duration: float) -> Scenario:
+    measurement = MeasurementModel.from_sensors(
+        load_sensor_preset("dvl_ins"), preset="dvl_ins", estimator=True
+    )
+    return load_scenario(SEA).with_changes(duration=duration, measurement=measurement)
+
+
+def test_the_rate_tracker_is_kept_within_the_imus_latency() -> None:
+    dvl_ins = load_sensor_preset("dvl_ins")
+    # R dt / tau^4 = 0.0005^2 * 0.005 / 0.05^4
+    assert loop_safe_angular_jerk_psd(dvl_ins, 1.0) == pytest.approx(2.0e-4)
+    assert loop_safe_angular_jerk_psd(dataclasses.replace(dvl_ins, latency=0.0), 1.0) == 1.0
+    assert loop_safe_angular_jerk_psd(dataclasses.replace(dvl_ins, gyro_latency=0.005), 1.0) == 1.0
+
+
+def test_the_estimated_vehicle_does_not_ring_through_the_arm() -> None:
+    """dvl_ins on the free vehicle: the estimate's 50 ms prediction no longer closes a ringing loop
+    through the arm's reaction (module text of core/runners/online_sensors.py)."""
+    scenario = _sea_with_dvl_ins(3.0)
+    result, _ = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
+    rms = result.point_summary().rms
+    # measured over 3 s: 1.96 mm RMS, 2.88 mm max (10.6 mm RMS, the joints at their speed limit,
+    # with the estimator's default tracker)
+    assert rms < 4e-3
+    joint_speed = np.abs(np.diff(result.joint_positions, axis=0)).max() / scenario.control_period
+    assert joint_speed < 1.0  # measured 0.46 rad/s (2 rad/s, the limit, while it rang)
