@@ -53,3 +53,4 @@ world:                    # docs/world.md; keys: uvm_correction/core/runners/wor
   drive: paper            # the W(s) motor: torque N km/Ra u, armature N^2 J, damping N^2 km kw/Ra
   arm_buoyancy: 1.0       # neutrally buoyant links, as the paper says
   load_feedforward: drag  # the links' load from the package's model (rigid body + strip-theory drag) added to the CS
+  cs_integral: true       # the CS with an integral, its three poles at the CS's 20 rad/s bandwidth

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uvm_correction.core.drives.actuator import ActuatorParameters, discretize
+from uvm_correction.core.drives.load_feedforward import place_triple_pole
 from uvm_correction.core.rotation import matrix_from_quaternion, rotation_matrix
 from uvm_correction.core.runners import world_run
 from uvm_correction.core.runners.online_sensors import loop_safe_angular_jerk_psd, quaternion_xyzw
@@ -48,12 +50,12 @@ def test_the_paper_drive_runs_on_a_prescribed_vehicle() -> None:
     assert result.point_summary().maximum < 0.5e-3
 
 
-def _paper_engine_second(load_feedforward: str) -> Scenario:
+def _paper_engine_second(load_feedforward: str, cs_integral: bool = False) -> Scenario:
+    """One second of the paper's scenario on the engine, with the load model and CS given."""
     scenario = load_scenario(CONFIG / "paper_engine_scenario.yaml").with_changes(duration=1.0)
     assert scenario.world is not None
-    return dataclasses.replace(
-        scenario, world=dataclasses.replace(scenario.world, load_feedforward=load_feedforward)
-    )
+    world = dataclasses.replace(scenario.world, load_feedforward=load_feedforward, cs_integral=cs_integral)
+    return dataclasses.replace(scenario, world=world)
 
 
 def test_the_load_feedforward_removes_what_the_links_add_to_w_of_s() -> None:
@@ -85,6 +87,31 @@ def test_without_the_waters_forces_the_rigid_feedforward_meets_the_builtin_figur
     result, _ = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
     # measured over 1 s: 0.023 mm (0.542 mm with no feedforward; 0.036 mm over the 10 s run)
     assert result.point_summary().maximum < 0.07e-3
+
+
+def test_the_cs_with_its_integral_meets_the_paper_target_on_the_engine() -> None:
+    """The shipped set-up (drag feedforward, the CS's integral): the water's model error left to the
+    integral's three poles at the CS's bandwidth."""
+    scenario = _paper_engine_second("drag", cs_integral=True)
+    result, _ = simulate_on_world(scenario, corrected=True, arm=load_arm(scenario))
+    # measured over 1 s: 0.033 mm (0.251 mm with the PD CS; 0.036 mm over the 10 s run)
+    assert result.point_summary().maximum < 0.1e-3
+
+
+def test_the_integrals_gains_put_every_pole_at_the_bandwidth() -> None:
+    params, period, bandwidth = ActuatorParameters(), 1e-3, 20.0
+    kp, kd, ki = place_triple_pole(params, period, bandwidth)
+    a2, b2 = discretize(params, period)
+    closed = np.zeros((3, 3))
+    closed[:2, :2] = a2 - np.outer(b2, [kp, kd])
+    closed[:2, 2] = b2 * ki
+    closed[2] = (-period, 0.0, 1.0)
+    poles = np.linalg.eigvals(closed)
+    # a triple eigenvalue is sensitive: 1e-5 relative is what double precision gives it
+    assert np.allclose(poles, np.exp(-bandwidth * period), atol=1e-4)
+    assert kp == pytest.approx(120.0, rel=0.02) and ki == pytest.approx(
+        800.0, rel=0.03
+    )  # continuous (s + p)^3
 
 
 @pytest.mark.parametrize(

@@ -17,6 +17,20 @@ puts them. The model's terms are chosen by ``water``: ``None`` with ``buoyancy_r
 rigid body with its net weight; a :class:`~uvm_correction.core.arm.dynamics.WaterProperties`
 adds the package's strip-theory drag and added mass.
 
+The integral (``integral=True``, with the feedforward CS)
+    What no model of the water gives exactly (the engine's ellipsoid drag and lift against the
+    package's strip theory: on puma3's waist 0.21 N m RMS in the engine, 0.11 N m in the model,
+    0.115 N m RMS apart) stays a disturbance at the vehicle's and the path's frequencies, 1 to
+    2.5 rad/s. Against it the PD CS has only its stiffness, ``e/d = 1 / (J (s + p)^2)``. The CS
+    with an integral, placed by the paper CS's own rule (every pole of the exact discrete loop on
+    W(s) at ``exp(-bandwidth h)``, now three: :func:`place_triple_pole`), has
+    ``e/d = s / (J (s + p)^3)``: ``omega / p`` of the PD's at ``omega``, a tenth at 2 rad/s for
+    the CS's 20 rad/s. The same structure as the arm firmware's servo
+    (:mod:`~uvm_correction.core.drives.servo`, triple pole and integral). The feedforward is the
+    CS's own (``FeedforwardControl.feedforward``); the sum is frozen while the voltage is clipped.
+    (A PI corner a decade below the bandwidth on the PD's gains, the station keeping's rule, was
+    measured worse: 0.34 against 0.30 mm; its slow pole sits in the disturbance's band.)
+
 """
 
 from __future__ import annotations
@@ -28,13 +42,29 @@ from numpy.typing import NDArray
 
 from uvm_correction.core.arm.dynamics import BaseMotion, WaterProperties, inverse_dynamics
 from uvm_correction.core.arm.serial_arm import SerialArm
-from uvm_correction.core.drives.control import Controller, Reference
+from uvm_correction.core.drives.actuator import ActuatorParameters, discretize
+from uvm_correction.core.drives.control import Controller, FeedforwardControl, Reference
 
 FloatArray = NDArray[np.float64]
 
 LOAD_MODELS = ("none", "rigid", "drag", "water")
 """The load models: none; the rigid body (inertia, Coriolis, the base's motion, net weight); and the
 package's strip-theory drag; and its added mass too."""
+
+
+def place_triple_pole(params: ActuatorParameters, period: float, bandwidth: float) -> FloatArray:
+    """``(Kp, Kd, Ki)`` [V/rad, V s/rad, V/(rad s)] putting the three poles of the exact discrete loop
+    of W(s) with the integral ``z_{k+1} = z_k + h (q* - q)`` at ``exp(-bandwidth h)`` (Ackermann)."""
+    a2, b2 = discretize(params, period)
+    a = np.zeros((3, 3))
+    a[:2, :2] = a2
+    a[2] = (-period, 0.0, 1.0)
+    b = np.array([b2[0], b2[1], 0.0])
+    controllability = np.column_stack([b, a @ b, a @ a @ b])
+    pole = np.exp(-bandwidth * period)
+    shifted = a - pole * np.eye(3)
+    gains = np.linalg.solve(controllability, np.eye(3))[2] @ (shifted @ shifted @ shifted)
+    return np.array([gains[0], gains[1], -gains[2]])
 
 
 class LoadFeedforward:
@@ -53,6 +83,8 @@ class LoadFeedforward:
         model: str = "rigid",
         buoyancy_ratio: float = 1.0,
         gravity: float = 9.81,
+        integral: bool = False,
+        actuators: tuple[ActuatorParameters, ...] = (),
     ) -> None:
         self.controller = controller
         self.arm = arm
@@ -70,12 +102,37 @@ class LoadFeedforward:
         )
         # The links' weight less their buoyancy (gravcomp in the engine): the net gravity the model sees.
         self._gravity = np.array([0.0, 0.0, -(1.0 - buoyancy_ratio) * gravity])
+        self.integral = integral
+        if integral:
+            if not isinstance(controller, FeedforwardControl):
+                raise ValueError("the CS's integral goes with the feedforward CS (control.law: feedforward)")
+            if len(actuators) != arm.dof:
+                raise ValueError(f"the integral needs one actuator per joint, got {len(actuators)}")
+            gains = np.array(
+                [place_triple_pole(p, controller.period, controller.bandwidth) for p in actuators]
+            )
+            self.gains: FloatArray = gains
+            """(joints, 3): each joint's ``Kp, Kd, Ki`` (the integral's placement)."""
+        self._period = controller.period if isinstance(controller, FeedforwardControl) else 0.0
+        self._error_integral: FloatArray = np.zeros(arm.dof)
         self.load_torque: FloatArray = np.zeros(arm.dof)
         """[N m] the model's load torque of the last call."""
         self.saturated: NDArray[np.bool_] = np.zeros(arm.dof, dtype=bool)
 
     def voltage(self, reference: Reference, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        u = np.asarray(self.controller.voltage(reference, position, velocity), dtype=float)
+        q, w = np.asarray(position, dtype=float), np.asarray(velocity, dtype=float)
+        error = reference.position - q
+        if self.integral:
+            assert isinstance(self.controller, FeedforwardControl)
+            kp, kd, ki = self.gains.T
+            u = (
+                self.controller.feedforward(reference)
+                + kp * error
+                + kd * (reference.velocity - w)
+                + ki * self._error_integral
+            )
+        else:
+            u = np.asarray(self.controller.voltage(reference, q, w), dtype=float)
         if self.model == "none":
             tau = self.load_torque
         else:
@@ -91,5 +148,7 @@ class LoadFeedforward:
             self.load_torque = tau
         total = u + tau / self.torque_per_volt
         self.saturated = np.abs(total) > self.voltage_limit
+        if self.integral and not self.saturated.any():  # anti-windup: frozen while clipped
+            self._error_integral += error * self._period
         clipped: FloatArray = np.minimum(np.maximum(total, -self.voltage_limit), self.voltage_limit)
         return clipped

@@ -201,7 +201,7 @@ def simulate_on_world(
         scenario, actuators
     )
     tick = [0]
-    if not servo_drive and section.load_feedforward != "none":
+    if not servo_drive and (section.load_feedforward != "none" or section.cs_integral):
         controller = LoadFeedforward(
             controller,
             arm,
@@ -211,6 +211,8 @@ def simulate_on_world(
             model=section.load_feedforward,
             buoyancy_ratio=section.arm_buoyancy,
             gravity=world.config.gravity,
+            integral=section.cs_integral and isinstance(controller, FeedforwardControl),
+            actuators=tuple(actuators),
         )
     estimator = ReferenceEstimator(joints=n)
     servo = None

@@ -9,6 +9,8 @@ Keys (every one optional; unknown keys are refused, naming them)::
       load_feedforward: drag      # paper drive: the arm's load from the package's model added to the CS
                                   # (none; rigid: links' inertia, Coriolis, base motion, net weight;
                                   # drag: and the package's strip-theory drag; water: and its added mass)
+      cs_integral: true           # paper drive: the feedforward CS with an integral, its three poles at the
+                                  # CS's bandwidth (false: the paper's PD CS)
       servo_rate: 100.0           # [Hz] the servo's command rate (Alpha class 100, Bravo class 400)
       servo_bandwidth: 30.0       # [rad/s] the servo's closed-loop triple pole
       timestep: 0.001             # [s] physics step
@@ -35,6 +37,7 @@ DRIVES = ("paper", "servo")
 LOAD_FEEDFORWARDS = ("none", "rigid", "drag", "water")
 KEYS = {
     "load_feedforward",
+    "cs_integral",
     "engine",
     "vehicle",
     "drive",
@@ -67,6 +70,9 @@ class WorldSection:
     """The paper drive's load feedforward (core/drives/load_feedforward.py): ``none``, ``rigid`` (the
     links' inertia, Coriolis terms, the base's motion, net weight), ``drag`` (and the package's
     strip-theory drag: the terms the engine's water has) or ``water`` (and its added mass too)."""
+    cs_integral: bool = True
+    """The paper drive's feedforward CS with an integral on the engine, the loop's three poles at the
+    CS's bandwidth (core/drives/load_feedforward.py); false: the paper's PD CS."""
     servo_rate: float = 100.0
     """[Hz] the servo's command rate (Alpha class 100, Bravo class 400)."""
     servo_bandwidth: float = 30.0
@@ -136,6 +142,9 @@ def world_section(data: object) -> WorldSection | None:
         raise WorldSectionError(
             f"world.load_feedforward: {load_feedforward!r} is not one of {', '.join(LOAD_FEEDFORWARDS)}"
         )
+    cs_integral = data.get("cs_integral", True)
+    if not isinstance(cs_integral, bool):
+        raise WorldSectionError(f"world.cs_integral: expected true or false, got {cs_integral!r}")
     plain = {}
     for key in (
         "vehicle",
@@ -155,6 +164,7 @@ def world_section(data: object) -> WorldSection | None:
         engine=str(engine),
         drive=str(drive),
         load_feedforward=str(load_feedforward),
+        cs_integral=cs_integral,
         vehicle_model=_dataclass_section(VehicleModel, data.get("vehicle_model"), "vehicle_model"),
         sea=_dataclass_section(SeaState, data.get("sea"), "sea"),
         station_keeping=_dataclass_section(StationKeeping, data.get("station_keeping"), "station_keeping"),
