@@ -32,6 +32,7 @@ def test_the_shipped_world_scenarios_load() -> None:
         ({"sea": {"significant_height": -1.0}}, "sea.significant_height"),
         ({"vehicle": "towed"}, "world.vehicle"),
         ({"load_feedforward": "guess"}, "world.load_feedforward"),
+        ({"cs_integral": "yes"}, "world.cs_integral"),
         ({"colour": "red"}, "world.colour"),
     ],
 )
