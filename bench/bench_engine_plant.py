@@ -4,7 +4,8 @@ Starts the paper graph (nav_gyro_sim, fps, cmt, ipk, arm_plant), one process per
 run: with ``config/paper_graph.yaml`` (the builtin plant) and ``config/paper_engine_graph.yaml``
 (``engine: mujoco``, prescribed vehicle, paper drive), alternating which comes first. Over the
 same window of each graph it reads arm_plant's CPU time (``/proc/<pid>/stat``) and the
-``joint_states`` it published (its status count ``published``). Targets: the plant on the engine
+``joint_states`` it published (received by a probe over the window; a grid that falls behind the
+clock is printed). Targets: the plant on the engine
 keeps its publish rate (``publish_rate`` 100 Hz) and costs at most 1.5 times the builtin plant's
 CPU. The machine's two cores are shared, so every run is printed with the load average.
 
@@ -36,6 +37,10 @@ from common import (
     stop,
     write_json,
 )
+from sensor_msgs.msg import JointState
+
+from uvm_correction.ros.conversions import stamp_to_ns
+from uvm_correction.ros.qos import STATE_QOS
 
 PARAMS = {
     "builtin": REPO / "config" / "paper_graph.yaml",
@@ -68,26 +73,28 @@ def one_run(engine: str, settle: float, window: float, log_dir: Path) -> tuple[f
 
     watch = GraphWatch(namespace=ns, name="bench_engine_plant_watch")
 
-    def published() -> float | None:
-        value = watch.values.get("arm_plant", {}).get("published")
-        return None if value is None else float(value)
-
+    stamps: list[int] = []  # joint_states' stamps [ns]: the plant's grid times
+    watch.node.create_subscription(
+        JointState, "joint_states", lambda m: stamps.append(stamp_to_ns(m.header.stamp)), STATE_QOS
+    )
     try:
         watch.spin_for(settle)  # the benchmark's own fixed windows: it measures, it does not wait for a state
         for proc in procs:
             if proc.process.poll() is not None:
                 raise SystemExit(f"{proc.name} exited early; see {proc.log_path}")
-        watch.wait(lambda: published() is not None, 30.0, lambda: "arm_plant's status", lambda: None)
         plant = next(p for p in procs if p.name == "arm_plant")
-        count_before, cpu_before = published(), cpu_seconds(plant.pid)
+        first, cpu_before = len(stamps), cpu_seconds(plant.pid)
         watch.spin_for(window)
-        count_after, cpu_after = published(), cpu_seconds(plant.pid)
+        last, cpu_after = len(stamps), cpu_seconds(plant.pid)
     finally:
         watch.close()
         stop(procs)
-    assert count_before is not None and count_after is not None
-    # The status comes at 1 Hz: its count lags by up to a second at both ends, which cancels.
-    return (cpu_after - cpu_before) / window, (count_after - count_before) / window
+    if last - first < 2:
+        raise SystemExit(f"arm_plant published {last - first} joint_states in {window} s")
+    grid = (stamps[last - 1] - stamps[first]) / 1e9
+    if grid < 0.9 * window:  # the plant's grid fell behind the clock: it does not keep its rate
+        print(f"  arm_plant's grid advanced {grid:.2f} s in the {window:g} s window", flush=True)
+    return (cpu_after - cpu_before) / window, (last - first) / window
 
 
 def main(argv: list[str] | None = None) -> int:
