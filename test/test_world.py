@@ -194,8 +194,8 @@ def test_momentum_is_kept_while_the_arm_swings_the_free_vehicle() -> None:
     swing = float(np.abs(world.joint_positions() - [math.pi, 0.5, -0.5, 0.0]).max())
     # measured 7.4e-10 m with rk4 at 1 ms (first-order integrators: 1e-5 m); target 1e-6 m
     assert drift < 1e-6
-    assert swing > 0.5  # measured 1.2 rad at the elbow
-    assert tilt > 1e-3  # measured 0.02 rad: the arm turns the vehicle
+    assert swing > 0.4  # measured 1.14 rad
+    assert tilt > 0.045  # measured 0.136 rad: the arm turns the vehicle
 
 
 def test_the_free_vehicle_holds_station_in_calm_water() -> None:
@@ -205,6 +205,29 @@ def test_the_free_vehicle_holds_station_in_calm_water() -> None:
     while world.time < 1.0:
         world.step(np.zeros(4))
     position, _ = world.vehicle_pose()
-    # the thrusters' trim is preset to the weight and buoyancy at rest: measured < 1e-6 m
-    assert np.abs(position).max() < 1e-4
+    # the thrusters' trim is preset to the weight and buoyancy at rest: measured 1.7e-17 m
+    assert np.abs(position).max() < 1e-12
     assert world.thrust_saturated_for() == 0.0
+
+
+def test_thrust_held_at_its_limit_is_timed() -> None:
+    """Thrusters too weak for the current: saturation_for grows past the warning's second."""
+    import dataclasses
+
+    from uvm_correction.core.world.config import SeaState, VehicleModel
+
+    weak = VehicleModel()
+    weak = dataclasses.replace(
+        weak,
+        thrusters=tuple(dataclasses.replace(t, forward_limit=0.2, reverse_limit=0.2) for t in weak.thrusters),
+    )
+    world = MujocoWorld(
+        WorldConfig(arm=ALPHA, vehicle="free", vehicle_model=weak, sea=SeaState(current=(0.5, 0.0, 0.0)))
+    )
+    world.reset([math.pi, 0.5, -0.5, 0.0])
+    while world.time < 1.5:
+        world.step(np.zeros(4))
+    # 0.2 N per thruster against the trim of the 0.5 m/s current's drag: clipped from the start
+    assert world.thrust_saturated_for() > 1.0
+    assert np.abs(world.thrust()).max() == pytest.approx(0.2)
+    assert np.all(np.isfinite(world.vehicle_pose()[0]))

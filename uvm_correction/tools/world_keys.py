@@ -39,9 +39,9 @@ def field_docs(kind: type) -> dict[str, str]:
     body = tree.body[0].body  # type: ignore[attr-defined]
     docs: dict[str, str] = {}
     for item, after in zip(body, [*body[1:], None], strict=True):
-        if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name):
-            if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant):
-                docs[item.target.id] = " ".join(str(after.value.value).split())
+        named = isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name)
+        if named and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant):
+            docs[item.target.id] = " ".join(str(after.value.value).split())
     return docs
 
 
