@@ -13,7 +13,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_helpers import make_executor, ros_context, spin_until, start_node_process
+from ros_helpers import (
+    PROCESS_START,
+    make_executor,
+    ros_context,
+    spin_until,
+    start_node_process,
+    timer_period,
+)
 from sensor_msgs.msg import Imu
 
 from uvm_correction.core.rotation import angles_from_quaternion, rotation_matrix
@@ -41,7 +48,7 @@ class Probe:
             node.create_subscription(msg_type, topic, self._keeper(topic), SENSOR_QOS)
         node.create_subscription(DiagnosticArray, "status", self.status.append, STATE_QOS)
 
-    def _keeper(self, topic: str):  # type: ignore[no-untyped-def]
+    def _keeper(self, topic: str) -> Callable[[Any], None]:
         def keep(msg: Any) -> None:
             self.received[topic].append((msg, self.node.get_clock().now().nanoseconds))
 
@@ -55,14 +62,15 @@ class Probe:
 
 
 def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[NavGyroSim, Probe]:
-    """nav_gyro_sim with ``parameters`` spun beside a :class:`Probe` until ``until(probe)`` (8 s at most);
+    """nav_gyro_sim with ``parameters`` spun beside a :class:`Probe` until ``until(probe)`` (10 s at most);
     both nodes destroyed, what the probe received kept."""
     with ros_context() as ctx:
         sim = NavGyroSim(context=ctx, parameter_overrides=_params(**parameters))
         probe = Probe(Node("probe", context=ctx))
         executor = make_executor(ctx, sim, probe.node)
         try:
-            assert spin_until(executor, lambda: until(probe), timeout=8.0), f"received only {probe.counts()}"
+            # at most ~1 s: the first status (1 Hz) and a few dozen samples at 20-100 Hz
+            assert spin_until(executor, lambda: until(probe), timeout=10.0), f"received only {probe.counts()}"
         finally:
             executor.shutdown()
             sim.destroy_node()
@@ -71,11 +79,8 @@ def run_with_probe(until: Callable[[Probe], bool], **parameters: Any) -> tuple[N
 
 
 def _stamp_spacing(messages: list[tuple[Any, int]]) -> float:
-    """Mean spacing of the stamps [s] after the first three (the timers' start-up catch-up). Not
-    the median: interleaved timers alternate a stream's spacing (9.4 / 10.6 ms at 100 Hz
-    measured, wider on a slower machine), and the median picks one side of it."""
-    stamps = [stamp_to_ns(m.header.stamp) for m, _ in messages][3:]
-    return (stamps[-1] - stamps[0]) / (len(stamps) - 1) / NS_PER_S
+    """The timer period [s] the stamps show (:func:`ros_helpers.timer_period`)."""
+    return timer_period([stamp_to_ns(m.header.stamp) for m, _ in messages])
 
 
 def _expected(motion: VehicleMotion, t: float) -> dict[str, np.ndarray]:
@@ -102,9 +107,8 @@ def test_publishes_the_motion_law_at_its_rates_in_the_configured_frames() -> Non
     )
 
     assert sim.time_origin_ns == round(start_time * NS_PER_S)
-    assert _stamp_spacing(probe.received["nav/pose"]) == pytest.approx(1 / 20.0, rel=0.1)
-    assert _stamp_spacing(probe.received["gyro/imu"]) == pytest.approx(1 / 100.0, rel=0.1)
-    assert _stamp_spacing(probe.received["truth/imu"]) == pytest.approx(1 / 50.0, rel=0.1)
+    for topic, rate in (("nav/pose", 20.0), ("gyro/imu", 100.0), ("truth/imu", 50.0)):
+        assert _stamp_spacing(probe.received[topic]) == pytest.approx(1 / rate, rel=0.1), topic
 
     motion = VehicleMotion.paper()
     for msg, _ in probe.received["nav/pose"]:
@@ -207,8 +211,11 @@ def test_remapped_topic_in_a_separate_process() -> None:
             probe.create_subscription(PoseStamped, "/nav/pose", default.append, SENSOR_QOS)
             executor = make_executor(ctx, probe)
             try:
-                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=15.0), process.stderr
-                assert not default
+                # a process start, then 5 fixes at 50 Hz
+                assert spin_until(executor, lambda: len(remapped) >= 5, timeout=PROCESS_START), (
+                    "5 nav/pose from the process on the remapped /my/nav"
+                )
+                assert not default  # in the same time the default name would have had as many
                 assert remapped[0].header.frame_id == "world"
             finally:
                 executor.shutdown()
@@ -244,10 +251,11 @@ def test_timers_of_one_stamp_share_one_reading_and_keep_the_noise_off_the_truth(
         try:
             published: dict[str, list[Any]] = {topic: [] for topic in TOPICS}
             for publisher in (sim._nav_pub, sim._gyro_pub, sim._truth_pose_pub, sim._truth_imu_pub):
+                # Kept instead of sent: the test reads what one tick publishes, with no DDS in between.
                 publisher.publish = published[publisher.topic_name.lstrip("/")].append  # type: ignore[method-assign]
             stamp = 3 * NS_PER_S + 1234
             # One tick under sim time: every timer asks for the same stamp.
-            sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]
+            sim._stamp = lambda delay_ns: stamp  # type: ignore[method-assign]  # the tick's one stamp
             for _ in range(2):
                 sim._on_nav_timer()
                 sim._on_gyro_timer()

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -39,6 +40,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from ros_helpers import (
+    PROCESS_START,
     REPO_ROOT,
     make_executor,
     ros_context,
@@ -153,7 +155,12 @@ def mcap_counts(bag: Path) -> dict[str, list[int]]:
 
 def rosbags_stamps(bag: Path) -> dict[str, list[int]]:
     """Header stamps per topic, read with rosbags (through bag_io)."""
-    return {t: [m.header.stamp.nanosec for m in s.messages] for t, s in read_bag(bag).items()}  # type: ignore[attr-defined]
+    return {t: [_nanosec(m) for m in s.messages] for t, s in read_bag(bag).items()}
+
+
+def _nanosec(msg: Any) -> int:
+    """The nanosec field of a deserialised message's header stamp."""
+    return int(msg.header.stamp.nanosec)
 
 
 def check_metadata_qos(bag: Path) -> None:
@@ -236,7 +243,7 @@ def recorder_and_publisher(bag: Path, *extra: str) -> Iterator[tuple[subprocess.
             )
             executor = make_executor(ctx, node)
             try:
-                assert wait_for_subscribers(executor, list(publishers.values()), timeout=20.0), (
+                assert wait_for_subscribers(executor, list(publishers.values()), timeout=PROCESS_START), (
                     "recorder did not subscribe"
                 )
                 yield proc, Harness(node, executor, publishers, status)
@@ -321,9 +328,15 @@ def test_status_counts_received_and_written(tmp_path: Path) -> None:
             assert wait_for_subscribers(executor, [pub], timeout=10.0)
             for i in range(30):
                 pub.publish(make_message("/rf/pose", i))
-            assert spin_until(executor, lambda: recorder.received_counts["/rf/pose"] == 30, 5.0)
+            assert spin_until(executor, lambda: recorder.received_counts["/rf/pose"] == 30, 5.0), (
+                f"the recorder to receive the 30 messages; it has {recorder.received_counts}"
+            )
             recorder.status.publish()
-            assert spin_until(executor, lambda: any(s.get("/rf/pose received") == "30" for s in status), 5.0)
+
+            def said() -> bool:
+                return any(s.get("/rf/pose received") == "30" for s in status)
+
+            assert spin_until(executor, said, 5.0), "a recorder status saying /rf/pose received 30"
         finally:
             executor.shutdown()
             recorder.destroy_node()
@@ -364,9 +377,11 @@ def test_sigkill_while_streaming_then_bag_recover(tmp_path: Path) -> None:
         deadline = time.monotonic() + 15.0
         while time.monotonic() < deadline:
             h.publish_round()
-            h.spin(0.002)
+            h.spin(0.002)  # paced: a steady stream, not a burst
             if _mcap_file(bag).stat().st_size > 6 * CHUNK_SIZE:
                 break
+        else:
+            raise AssertionError(f"the bag to pass 6 chunks ({6 * CHUNK_SIZE} bytes) in 15 s of streaming")
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10.0)
         for _ in range(20):  # the stream goes on a little after the kill
@@ -392,15 +407,15 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     with recorder_and_publisher(bag, "-p", "flush_period:=0.0") as (proc, h):
         for _ in range(150):
             h.publish_round()
-            h.spin(0.001)
-        assert h.all_acked()
+            h.spin(0.001)  # paced: a steady stream, not a burst
+        assert h.all_acked(), "the recorder to acknowledge every message"
 
         def all_received() -> bool:
             return bool(h.recorder_status) and all(
                 h.recorder_status[-1].get(f"{t} written") == str(h.sent[t]) for t in TOPICS
             )
 
-        assert h.spin_until(all_received, 5.0), h.recorder_status[-1:]
+        assert h.spin_until(all_received, 5.0), f"a recorder status, all written: {h.recorder_status[-1:]}"
         chunks_in_status = int(h.recorder_status[-1]["chunks written"])
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10.0)
@@ -465,8 +480,8 @@ def test_bag_recover_cut_files(tmp_path: Path) -> None:
         result = bag_recover.recover(bag, tmp_path / f"out{i}")
         got = {t: n for t, n in result.counts.items() if n}
         assert got == expected, label
-        summary = bag_summary(tmp_path / f"out{i}")
-        assert summary == {t: (TYPES[t], n) for t, n in result.counts.items()}, label
+        recovered = bag_summary(tmp_path / f"out{i}")
+        assert recovered == {t: (TYPES[t], n) for t, n in result.counts.items()}, label
     # A complete file comes back whole, with its QoS.
     result = bag_recover.recover(clean, tmp_path / "copy")
     assert result.counts == dict.fromkeys(sorted(TOPICS), 120) and not result.files[0].stop_reason

@@ -77,17 +77,25 @@ def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     )
 
 
+def _link(joint: ET.Element, end: str) -> str:
+    """The link a URDF joint's ``<parent>`` or ``<child>`` names."""
+    element = joint.find(end)
+    link = None if element is None else element.get("link")
+    assert link is not None, f"joint {joint.get('name')} has no <{end} link=...>"
+    return link
+
+
 class UrdfChain:
     """The joints from ``base`` to ``tip`` of a URDF, each ``origin * motion(q)``."""
 
     def __init__(self, urdf: Path, base: str, tip: str) -> None:
-        by_child = {j.find("child").get("link"): j for j in ET.parse(urdf).getroot().iter("joint")}  # type: ignore[union-attr]
+        by_child = {_link(j, "child"): j for j in ET.parse(urdf).getroot().iter("joint")}
         chain = []
         link = tip
         while link != base:
             joint = by_child[link]
             chain.append(joint)
-            link = joint.find("parent").get("link")  # type: ignore[union-attr]
+            link = _link(joint, "parent")
         self.joints = list(reversed(chain))
 
     def tip_in_base(self, q: dict[str, float]) -> np.ndarray:
@@ -101,8 +109,9 @@ class UrdfChain:
             if kind == "fixed":
                 continue
             axis_element = joint.find("axis")
-            axis = np.array([float(v) for v in axis_element.get("xyz").split()])  # type: ignore[union-attr]
-            value = q[joint.get("name")]  # type: ignore[index]
+            axis_xyz = "1 0 0" if axis_element is None else axis_element.get("xyz", "1 0 0")  # URDF's default
+            axis = np.array([float(v) for v in axis_xyz.split()])
+            value = q[str(joint.get("name"))]
             if kind in ("revolute", "continuous"):
                 transform = transform @ homogeneous(axis_angle(axis, value), np.zeros(3))
             else:  # prismatic
@@ -189,7 +198,7 @@ def independent_eps(
     urdf = REPO_ROOT / "config" / str(section["urdf"])
     chain = UrdfChain(urdf, str(section["base_link"]), str(section["tip_link"]))
     mount = np.array(section["mount_position"], dtype=float)
-    mount_rotation = rpy_matrix(*[float(v) for v in section["mount_rpy"]])  # type: ignore[attr-defined]
+    mount_rotation = rpy_matrix(*np.array(section["mount_rpy"], dtype=float))
     vehicle, quaternion = vehicle_pose(t, constant_attitude)
     eps = np.empty(len(t))
     for i in range(len(t)):

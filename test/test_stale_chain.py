@@ -54,12 +54,11 @@ def test_stale_odometry_gives_one_forward_hold_and_nothing_until_it_is_fresh() -
         odom = probe.create_publisher(Odometry, "odom", SENSOR_QOS)
         fps = probe.create_publisher(PoseStamped, "fps/target", SENSOR_QOS)
         statuses: list[DiagnosticStatus] = []
-        probe.create_subscription(
-            DiagnosticArray,
-            "status",
-            lambda m: statuses.extend(s for s in m.status if s.name == "ipk"),
-            STATE_QOS,
-        )
+
+        def on_status(msg: DiagnosticArray) -> None:
+            statuses.extend(s for s in msg.status if s.name == "ipk")
+
+        probe.create_subscription(DiagnosticArray, "status", on_status, STATE_QOS)
         executor = make_executor(ctx, cmt, ipk, double, probe)
         try:
             assert wait_for_subscribers(executor, [odom, fps])
@@ -97,7 +96,9 @@ def test_stale_odometry_gives_one_forward_hold_and_nothing_until_it_is_fresh() -
             held = len(commands)
             published = double.published
             # Nothing more while the odometry is stale: watched over 50 joint_states of the double (0.5 s).
-            assert spin_until(executor, lambda: double.published >= published + 50, 5.0)
+            assert spin_until(executor, lambda: double.published >= published + 50, 5.0), (
+                "50 more joint_states of the double"
+            )
             assert len(commands) == held, "a command while the odometry was stale"
             assert ipk.counts["hold commands"] == 1
             state["odometry"] = True
