@@ -74,9 +74,11 @@ def one_run(engine: str, settle: float, window: float, log_dir: Path) -> tuple[f
     watch = GraphWatch(namespace=ns, name="bench_engine_plant_watch")
 
     stamps: list[int] = []  # joint_states' stamps [ns]: the plant's grid times
-    watch.node.create_subscription(
-        JointState, "joint_states", lambda m: stamps.append(stamp_to_ns(m.header.stamp)), STATE_QOS
-    )
+
+    def keep(msg: JointState) -> None:
+        stamps.append(stamp_to_ns(msg.header.stamp))
+
+    watch.node.create_subscription(JointState, "joint_states", keep, STATE_QOS)
     try:
         watch.spin_for(settle)  # the benchmark's own fixed windows: it measures, it does not wait for a state
         for proc in procs:
