@@ -39,8 +39,10 @@ class Case(NamedTuple):
 CASES = {
     # The issue's graph target is 0.5 mm and 200x; the physics does not allow it: on the engine the
     # paper's arm is no longer decoupled and its CS, built for W(s), meets the links' load as a
-    # disturbance: 1.12 mm corrected, 116 mm uncorrected (104x) offline (docs/world.md), and through
-    # the graph 1.118 mm, 116.0 mm, 104x (load average 4 to 7). Held within 3x of that.
+    # disturbance: 1.12 mm corrected, 116 mm uncorrected (104x) offline (docs/world.md). Through the
+    # graph: 1.118 mm, 116.0 mm, 104x at a load average of 4 to 6; 43.3 mm (median 0.49 mm), 115.4 mm
+    # at 7.8 (a stall: the plant at 1 kHz in Python needs its share of a core). Held within 3x of
+    # the quiet run.
     "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 3.4e-3, 35.0),
     # The issue's targets: 1 mm and 30x (offline on the same world: 0.011 mm, 50 mm uncorrected).
     "bluerov2_heavy_alpha5_sea": Case(
