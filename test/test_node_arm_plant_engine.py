@@ -195,8 +195,9 @@ def test_thrust_saturated_longer_than_the_warning_is_a_warn_status() -> None:
     )
     with free_vehicle_graph(overrides) as g:
         g.advance(0.5, skip=("truth/vehicle_pose", "truth/imu"))
-        status = g.last_status()
+        status = g.last_status()  # the one sent when the saturation passed 0.1 s, or a later one
         values = {v.key: v.value for v in status.values}
-        assert float(values["thrust saturated for [s]"]) > 0.1
+        assert float(values["thrust saturated for [s]"]) >= 0.1
+        assert g.node.world.thrust_saturated_for() > 0.3  # measured 0.5 s: from the start
         assert "thrust saturated for more than 0.1 s" in status.message
         assert np.isfinite(g.node.world.vehicle_pose()[0]).all()
