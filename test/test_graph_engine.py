@@ -39,7 +39,9 @@ class Case(NamedTuple):
 CASES = {
     # The issue's graph target is 0.5 mm and 200x; the physics does not allow it: on the engine the
     # paper's arm is no longer decoupled and its CS, built for W(s), meets the links' load as a
-    # disturbance: 1.12 mm corrected, 116 mm uncorrected (104x) offline (docs/world.md). Through the
+    # disturbance: 1.12 mm corrected, 116 mm uncorrected (104x) offline with that CS (docs/world.md;
+    # offline the CS now has the links' load fed forward and an integral: 0.037 mm, 3154x, which
+    # arm_plant's paper drive does not have yet). Through the
     # graph: 1.118 mm, 116.0 mm, 104x at a load average of 4 to 6; 43.3 mm (median 0.49 mm), 115.4 mm
     # at 7.8 (a stall: the plant at 1 kHz in Python needs its share of a core). Held within 3x of
     # the quiet run.
