@@ -13,9 +13,11 @@ package's own inverse dynamics (:func:`~uvm_correction.core.arm.dynamics.inverse
 the CS's reference ``(q*, q*', q*'')`` and the vehicle's motion, divided by the motor's torque
 per volt, added to the wrapped CS's voltage (clipped to the supply again). It uses the reference,
 not the measured state, so it adds no feedback path and leaves the loop's poles where the CS
-puts them. The model's terms are chosen by ``water``: ``None`` with ``buoyancy_ratio`` is the
-rigid body with its net weight; a :class:`~uvm_correction.core.arm.dynamics.WaterProperties`
-adds the package's strip-theory drag and added mass.
+puts them. The model's terms are chosen by ``model`` (:data:`LOAD_MODELS`): ``rigid`` is the
+rigid body with its net weight (``buoyancy_ratio``: the links' displaced mass over mass, as the
+engine's gravity compensation); ``drag`` adds the package's strip-theory drag
+(:class:`~uvm_correction.core.arm.dynamics.WaterProperties`, its added mass left out: the
+engine's fluid model has no added-mass inertia); ``water`` adds that added mass too.
 
 The integral (``integral=True``, with the feedforward CS)
     What no model of the water gives exactly (the engine's ellipsoid drag and lift against the
@@ -30,7 +32,6 @@ The integral (``integral=True``, with the feedforward CS)
     CS's own (``FeedforwardControl.feedforward``); the sum is frozen while the voltage is clipped.
     (A PI corner a decade below the bandwidth on the PD's gains, the station keeping's rule, was
     measured worse: 0.34 against 0.30 mm; its slow pole sits in the disturbance's band.)
-
 """
 
 from __future__ import annotations
