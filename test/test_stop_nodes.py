@@ -14,8 +14,8 @@ from uvm_correction.tools.graph_run import exit_failures, start_process, stop_no
 _CHILD = """
 import faulthandler, signal, sys, time
 faulthandler.register(signal.SIGUSR1, all_threads=True)
-if sys.argv[1] == "stubborn":
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+# Explicit either way: a test worker may have left SIGINT ignored for its children.
+signal.signal(signal.SIGINT, signal.SIG_IGN if sys.argv[1] == "stubborn" else signal.default_int_handler)
 def waiting_in_a_stubborn_teardown():
     print("ready", flush=True)
     while True:
