@@ -145,7 +145,12 @@ Physics engine (``engine: mujoco``, issue 21; the builtin plant above is the def
     mirroring the scenario's ``world:`` section), and stepped at ``period`` inside the same
     fixed grid (:class:`~uvm_correction.core.drives.engine_plant.EngineArmPlant`: the commands,
     hold, horizon and catch-up as above). ``drive: paper``: the CS's voltage as the paper
-    motor's torque, its rotor inertia and back-EMF the engine's joint armature and damping;
+    motor's torque, its rotor inertia and back-EMF the engine's joint armature and damping,
+    with the offline runner's CS on the engine (one construction,
+    :func:`~uvm_correction.core.drives.load_feedforward.paper_engine_controller`): the links' load
+    from the package's model fed forward (``world.load_feedforward``) and, with the feedforward
+    CS, its integral (``world.cs_integral``), the base's motion the world's vehicle state at the
+    step (prescribed: the truth placed on it below; free: the engine's own);
     ``drive: servo``: the arm's firmware servo (``world.servo_*``: command rate, bandwidth, the
     URDF's velocity and effort limits, or ``world.servo_torque_limits``), gains from each joint's
     inertia in the engine at ``initial_positions`` (else at the joints' zero, clipped).
@@ -199,6 +204,7 @@ from uvm_correction.core.drives.actuator import (
 )
 from uvm_correction.core.drives.control import Controller, FeedforwardControl, ProportionalControl
 from uvm_correction.core.drives.engine_plant import EngineArmPlant, PaperMotorDrive
+from uvm_correction.core.drives.load_feedforward import paper_engine_controller
 from uvm_correction.core.drives.plant import (
     ArmPlant,
     HoldReason,
@@ -543,6 +549,17 @@ class ArmPlantNode(Node):
         if self.engine == "mujoco":
             self.world, drive = self._engine_world(p, period, initial)
             before_step = self._prescribe_vehicle if self.vehicle == "prescribed" else None
+            if self.drive == "paper":
+                controller = paper_engine_controller(
+                    controller,
+                    self.arm,
+                    self.joint_actuators,
+                    self.world.base_motion,
+                    model=p.str("world.load_feedforward"),
+                    integral=p.bool("world.cs_integral"),
+                    buoyancy_ratio=p.float("world.arm_buoyancy"),
+                    gravity=self.world.config.gravity,
+                )
             self.plant = EngineArmPlant(
                 controller, self.world, drive, before_step=before_step, **plant_options
             )

@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 
 from uvm_correction.core.arm.description import ArmDescription
 from uvm_correction.core.drives.engine_plant import DRIVES
+from uvm_correction.core.drives.load_feedforward import LOAD_MODELS
 from uvm_correction.core.drives.servo import (
     ALPHA_COMMAND_RATE,
     DEFAULT_BANDWIDTH,
@@ -147,6 +148,22 @@ WORLD_PARAMETERS: tuple[ParameterSpec, ...] = (
         "engine mujoco: paper (the CS and W(s) motor as joint torque) or servo (the arm's firmware position "
         "servo taking the commands at world.servo_rate) [-]",
         choices=DRIVES,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "world.load_feedforward",
+        "drag",
+        "drive paper: the arm's load from the package's model added to the CS (none, rigid: the links' "
+        "inertia, Coriolis terms, the base's motion, net weight; drag: and the strip-theory drag; water: and "
+        "its added mass), as the scenario's world.load_feedforward [-]",
+        choices=LOAD_MODELS,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "world.cs_integral",
+        True,
+        "[bool] drive paper: the feedforward CS with an integral, the loop's three poles at "
+        "feedforward_bandwidth (false: the paper's PD CS), as the scenario's world.cs_integral",
         read_only=True,
     ),
     ParameterSpec(

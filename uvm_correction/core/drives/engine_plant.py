@@ -10,8 +10,9 @@ stamp), hold and restart, :meth:`~ArmPlant.horizon`, the reference limiter, the 
 The engine is anything with the joint side of the world's contract (:class:`JointEngine`:
 ``reset(q0)``, ``step(torque)``, ``joint_positions()``, ``joint_velocities()``), so this module
 stays below :mod:`uvm_correction.core.world` and is tested with a plain rigid-joint engine.
-``before_step(t)`` is called before each engine step with the step's grid time: where a caller
-sets a prescribed vehicle's state (``set_vehicle_state``).
+``before_step(t)`` is called at the start of each grid step with the step's grid time, before the
+drive: where a caller sets a prescribed vehicle's state (``set_vehicle_state``), which the paper
+drive's load feedforward then reads (``base_motion``) for the same step.
 
 Drives
     ``paper``: the paper's CS and W(s) motor (:class:`PaperMotorDrive`). The control law's
@@ -183,6 +184,8 @@ class EngineArmPlant(ArmPlant):
         assert self._q is not None
         now = self.time
         h = self.period
+        if self.before_step is not None:  # first: a drive may read the vehicle's state at ``now``
+            self.before_step(now)
         if isinstance(self.drive, JointServo):
             self._take_due_commands(now)
             command = None if self.holding else self._servo_command
@@ -195,8 +198,6 @@ class EngineArmPlant(ArmPlant):
             voltages = np.asarray(self.controller.voltage(reference, self._q, self._qd), dtype=float)
             applied = self._windowed(voltages)
             torque = self.drive.torque(applied)
-        if self.before_step is not None:
-            self.before_step(now)
         self.engine.step(torque)
         q = np.asarray(self.engine.joint_positions(), dtype=float)
         qd = np.asarray(self.engine.joint_velocities(), dtype=float)

@@ -36,15 +36,17 @@ The integral (``integral=True``, with the feedforward CS)
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from uvm_correction.core.arm.dynamics import BaseMotion, WaterProperties, inverse_dynamics
 from uvm_correction.core.arm.serial_arm import SerialArm
-from uvm_correction.core.drives.actuator import ActuatorParameters, discretize
+from uvm_correction.core.drives.actuator import ActuatorParameters, discretize, joint_array
 from uvm_correction.core.drives.control import Controller, FeedforwardControl, Reference
+from uvm_correction.core.drives.engine_plant import PaperMotorDrive
 
 FloatArray = NDArray[np.float64]
 
@@ -153,3 +155,40 @@ class LoadFeedforward:
             self._error_integral += error * self._period
         clipped: FloatArray = np.minimum(np.maximum(total, -self.voltage_limit), self.voltage_limit)
         return clipped
+
+
+WrappedController = TypeVar("WrappedController", bound=Controller)
+
+
+def paper_engine_controller(
+    controller: WrappedController,
+    arm: SerialArm,
+    actuators: Sequence[ActuatorParameters],
+    base: Callable[[], BaseMotion],
+    *,
+    model: str,
+    integral: bool,
+    buoyancy_ratio: float,
+    gravity: float,
+) -> WrappedController | LoadFeedforward:
+    """The paper drive's CS on a physics engine: ``controller`` (the scenario's or node's CS), with
+    the load feedforward of ``model`` and, for the feedforward CS, the integral, unless ``model`` is
+    ``none`` and ``integral`` false (the paper's CS as it is). The one construction the offline
+    runner (``world.load_feedforward`` / ``world.cs_integral`` scenario keys) and ``arm_plant``
+    (the parameters of the same names) share; ``base()`` gives the vehicle's motion at the tick
+    being computed (the world's :meth:`~uvm_correction.core.world.mujoco_world.MujocoWorld.base_motion`)."""
+    if model == "none" and not integral:
+        return controller
+    motor = PaperMotorDrive(actuators)
+    return LoadFeedforward(
+        controller,
+        arm,
+        motor.torque_per_volt,
+        joint_array(actuators, "voltage_limit"),
+        base,
+        model=model,
+        buoyancy_ratio=buoyancy_ratio,
+        gravity=gravity,
+        integral=integral and isinstance(controller, FeedforwardControl),
+        actuators=tuple(actuators),
+    )

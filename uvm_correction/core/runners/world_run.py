@@ -27,10 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from uvm_correction.core.arm.dynamics import BaseMotion
 from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.correction.transform import correct
-from uvm_correction.core.drives.actuator import joint_array
 from uvm_correction.core.drives.control import (
     Controller,
     FeedforwardControl,
@@ -39,7 +37,7 @@ from uvm_correction.core.drives.control import (
     ReferenceEstimator,
 )
 from uvm_correction.core.drives.engine_plant import PaperMotorDrive
-from uvm_correction.core.drives.load_feedforward import LoadFeedforward
+from uvm_correction.core.drives.load_feedforward import LoadFeedforward, paper_engine_controller
 from uvm_correction.core.drives.servo import JointServo, ServoLimits, ServoParameters, arm_joint_inertia
 from uvm_correction.core.rotation import rotation_matrix
 from uvm_correction.core.runners.metrics import point_deviation
@@ -50,7 +48,6 @@ from uvm_correction.core.runners.simulator import (
     WARM_UP,
     RunResult,
     VehicleTrack,
-    _Inputs,
     _inputs,
     make_controller,
 )
@@ -111,23 +108,6 @@ def _sensed(sensors: OnlineSensors, t: float, world: MujocoWorld) -> tuple[Float
     if pose is None:
         raise RuntimeError(f"the estimator has no state at t = {t:.3f} s (too few samples)")
     return pose
-
-
-def _base_motion(world: MujocoWorld, prescribed: _Inputs | None, k: int) -> BaseMotion:
-    """The vehicle's motion at tick ``k`` for the load feedforward: the prescribed motion's
-    (what the vehicle is put on), else the engine's vehicle at rest in acceleration."""
-    if prescribed is not None:
-        truth = prescribed.truth
-        return BaseMotion(
-            prescribed.true_rotation[k],
-            prescribed.body_rates[k],
-            prescribed.body_accelerations[k],
-            truth.velocity[k],
-            truth.acceleration[k],
-        )
-    _, rotation = world.vehicle_pose()
-    velocity, rate = world.vehicle_twist()
-    return BaseMotion(rotation, rate, np.zeros(3), rotation @ velocity, np.zeros(3))
 
 
 def _warm_up(
@@ -200,19 +180,16 @@ def simulate_on_world(
     controller: FeedforwardControl | ProportionalControl | LoadFeedforward = make_controller(
         scenario, actuators
     )
-    tick = [0]
-    if not servo_drive and (section.load_feedforward != "none" or section.cs_integral):
-        controller = LoadFeedforward(
+    if not servo_drive:
+        controller = paper_engine_controller(
             controller,
             arm,
-            motor.torque_per_volt,
-            joint_array(actuators, "voltage_limit"),
-            lambda: _base_motion(world, prescribed, tick[0]),
+            actuators,
+            world.base_motion,
             model=section.load_feedforward,
+            integral=section.cs_integral,
             buoyancy_ratio=section.arm_buoyancy,
             gravity=world.config.gravity,
-            integral=section.cs_integral and isinstance(controller, FeedforwardControl),
-            actuators=tuple(actuators),
         )
     estimator = ReferenceEstimator(joints=n)
     servo = None
@@ -241,7 +218,6 @@ def simulate_on_world(
         _warm_up(world, sensors, float(times[0]), q_start, servo, controller, motor, period)
     for k in range(count):
         t = float(times[k])
-        tick[0] = k
         if prescribed is not None:
             truth = prescribed.truth
             rotation = prescribed.true_rotation[k]

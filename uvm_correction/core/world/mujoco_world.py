@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from uvm_correction.core.arm.dynamics import BaseMotion
 from uvm_correction.core.arm.serial_arm import SerialArm
 from uvm_correction.core.world.config import WorldConfig
 from uvm_correction.core.world.model import BuiltModel, build_model
@@ -98,6 +99,7 @@ class MujocoWorld:
         self.keeper = StationKeeper(config.station_keeping, vehicle, config.timestep)
         self._fresh = False
         self._rotation_flat = np.zeros(9)
+        self._base_rotation = np.zeros(9)
         self._rate = 1.0 / config.timestep
         self._views = _Views(self.model, self.data, self._vehicle)
         self._acceleration_world = np.zeros(3)
@@ -167,6 +169,21 @@ class MujocoWorld:
         """(v_body [m/s], w_body [rad/s]) of C."""
         _, rotation = self.vehicle_pose()
         return rotation.T @ self.data.qvel[0:3], np.array(self.data.qvel[3:6])
+
+    def base_motion(self) -> BaseMotion:
+        """The vehicle's motion over the next step, as the arm's inverse dynamics takes it.
+
+        Prescribed: the state last given to :meth:`set_vehicle_state` (or placed by the node) with
+        its accelerations. Free: the engine's pose and velocities, accelerations zero (the next
+        step's are not known before it is taken). What the paper drive's load feedforward uses,
+        offline and in ``arm_plant`` alike.
+        """
+        if self._prescribed is not None and not self.free:
+            _, quat, v_world, w, a, dw = self._prescribed
+            mujoco.mju_quat2Mat(self._base_rotation, quat)
+            return BaseMotion(self._base_rotation.reshape(3, 3), w, dw, v_world, a)
+        _, rotation = self.vehicle_pose()
+        return BaseMotion(rotation, self.data.qvel[3:6], np.zeros(3), self.data.qvel[0:3], np.zeros(3))
 
     def vehicle_specific_force_body(self) -> FloatArray:
         """[m/s^2] what an accelerometer at C measures, body frame: ``R^T (a - g)`` over the last step."""
