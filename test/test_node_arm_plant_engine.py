@@ -24,6 +24,7 @@ from test_node_arm_plant import (
     ROTATION,
     SIM_START_NS,
     TIMEOUT,
+    VEHICLE_VELOCITY,
     Graph,
     plant_graph,
     stamp,
@@ -31,6 +32,8 @@ from test_node_arm_plant import (
 
 from uvm_correction.core.arm.closed_form import default_urdf_path
 from uvm_correction.core.correction.transform import uncorrect
+from uvm_correction.core.drives.control import FeedforwardControl
+from uvm_correction.core.drives.load_feedforward import LoadFeedforward
 from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.nodes.arm_plant import COMMAND, TARGET, ArmPlantNode
 from uvm_correction.ros.conversions import pose_from_msg
@@ -107,6 +110,23 @@ def test_paper_drive_on_a_prescribed_vehicle_tracks_and_the_engine_is_the_fk() -
         values = {v.key: v.value for v in g.last_status().values}
         assert values["engine"] == "mujoco" and values["drive"] == "paper"
         assert float(values["engine FK gap [m]"]) <= 1e-9
+        # The offline runner's CS on the engine (the defaults: drag feedforward, the integral), its
+        # base motion the truth the vehicle body was put on for the step.
+        controller = node.plant.controller
+        assert isinstance(controller, LoadFeedforward)
+        assert controller.model == "drag" and controller.integral
+        assert np.all(np.isfinite(controller.load_torque)) and np.abs(controller.load_torque).max() > 0.0
+        base = world.base_motion()
+        assert np.abs(base.linear_velocity - VEHICLE_VELOCITY).max() < 1e-9
+        assert np.abs(base.rotation - ROTATION).max() < 1e-9
+
+
+def test_paper_drive_without_the_load_feedforward_and_integral_is_the_papers_cs() -> None:
+    overrides = _params(engine="mujoco", **{"world.load_feedforward": "none", "world.cs_integral": False})
+    with plant_graph(overrides) as g:
+        g.advance(0.3)
+        assert isinstance(g.node.plant.controller, FeedforwardControl)
+        assert len(g.states()) >= 25
 
 
 def test_servo_drive_on_a_free_vehicle_publishes_the_vehicles_truth() -> None:
