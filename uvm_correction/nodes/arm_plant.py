@@ -559,6 +559,7 @@ class ArmPlantNode(Node):
                     integral=p.bool("world.cs_integral"),
                     buoyancy_ratio=p.float("world.arm_buoyancy"),
                     gravity=self.world.config.gravity,
+                    period=period,
                 )
             self.plant = EngineArmPlant(
                 controller, self.world, drive, before_step=before_step, **plant_options

@@ -151,6 +151,30 @@ class BaseMotion:
             object.__setattr__(self, name, _vector(getattr(self, name), name))
 
     @classmethod
+    def trusted(
+        cls,
+        rotation: FloatArray,
+        angular_velocity: FloatArray,
+        angular_acceleration: FloatArray,
+        linear_velocity: FloatArray,
+        linear_acceleration: FloatArray,
+    ) -> BaseMotion:
+        """A motion from values known to be a proper rotation and finite vectors (a physics engine's
+        own state, at 1 kHz), copied without the checks (which cost more than the rest of the call)."""
+        motion = object.__new__(cls)
+        for name, value in (
+            ("rotation", rotation),
+            ("angular_velocity", angular_velocity),
+            ("angular_acceleration", angular_acceleration),
+            ("linear_velocity", linear_velocity),
+            ("linear_acceleration", linear_acceleration),
+        ):
+            copy = np.array(value, dtype=float)
+            copy.setflags(write=False)
+            object.__setattr__(motion, name, copy)
+        return motion
+
+    @classmethod
     def still(cls) -> BaseMotion:
         """The vehicle at rest in its initial attitude."""
         return cls()
@@ -323,12 +347,18 @@ def _water_forces(
     ``rotation``: (n, 3, 3) link-to-world.
     """
     lin = v[:, :3]
-    S_ang, S_lin = _skews(v[:, 3:]), _skews(lin)
-    # Added mass (Kirchhoff): -(M a + v x* (M v)).
-    h = np.einsum("nij,nj->ni", M_A, v)
-    Ma = np.einsum("nij,nj->ni", M_A, a)
-    f_lin = -(Ma[:, :3] + np.einsum("nij,nj->ni", S_ang, h[:, :3]))
-    f_ang = -(Ma[:, 3:] + np.einsum("nij,nj->ni", S_ang, h[:, 3:]) + np.einsum("nij,nj->ni", S_lin, h[:, :3]))
+    S_ang = _skews(v[:, 3:])
+    if M_A.any():
+        # Added mass (Kirchhoff): -(M a + v x* (M v)).
+        S_lin = _skews(lin)
+        h = np.einsum("nij,nj->ni", M_A, v)
+        Ma = np.einsum("nij,nj->ni", M_A, a)
+        f_lin = -(Ma[:, :3] + np.einsum("nij,nj->ni", S_ang, h[:, :3]))
+        f_ang = -(
+            Ma[:, 3:] + np.einsum("nij,nj->ni", S_ang, h[:, 3:]) + np.einsum("nij,nj->ni", S_lin, h[:, :3])
+        )
+    else:  # no added mass (the load feedforward's drag model at 1 kHz): its terms are zeros, not computed
+        f_lin, f_ang = np.zeros_like(lin), np.zeros_like(lin)
     if water.buoyancy:
         lift = np.einsum("nji,j->ni", rotation, -gravity) * links.mass[:, None]
         f_lin += lift

@@ -190,6 +190,7 @@ def simulate_on_world(
             integral=section.cs_integral,
             buoyancy_ratio=section.arm_buoyancy,
             gravity=world.config.gravity,
+            period=period,
         )
     estimator = ReferenceEstimator(joints=n)
     servo = None

@@ -176,14 +176,16 @@ class MujocoWorld:
         Prescribed: the state last given to :meth:`set_vehicle_state` (or placed by the node) with
         its accelerations. Free: the engine's pose and velocities, accelerations zero (the next
         step's are not known before it is taken). What the paper drive's load feedforward uses,
-        offline and in ``arm_plant`` alike.
+        offline and in ``arm_plant`` alike. Without BaseMotion's checks: the rotation is the unit
+        quaternion's (the world's own, or one the caller normalised), the vectors the world's state.
         """
         if self._prescribed is not None and not self.free:
             _, quat, v_world, w, a, dw = self._prescribed
             mujoco.mju_quat2Mat(self._base_rotation, quat)
-            return BaseMotion(self._base_rotation.reshape(3, 3), w, dw, v_world, a)
+            return BaseMotion.trusted(self._base_rotation.reshape(3, 3), w, dw, v_world, a)
         _, rotation = self.vehicle_pose()
-        return BaseMotion(rotation, self.data.qvel[3:6], np.zeros(3), self.data.qvel[0:3], np.zeros(3))
+        velocity, rate = self.data.qvel[0:3], self.data.qvel[3:6]
+        return BaseMotion.trusted(rotation, rate, np.zeros(3), velocity, np.zeros(3))
 
     def vehicle_specific_force_body(self) -> FloatArray:
         """[m/s^2] what an accelerometer at C measures, body frame: ``R^T (a - g)`` over the last step."""
