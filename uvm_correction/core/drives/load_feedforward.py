@@ -124,9 +124,11 @@ class LoadFeedforward:
             )
             self.gains: FloatArray = gains
             """(joints, 3): each joint's ``Kp, Kd, Ki`` (the integral's placement)."""
+            self._gain_columns = tuple(gains.T.copy())
         self._period = controller.period if isinstance(controller, FeedforwardControl) else 0.0
         self._error_integral: FloatArray = np.zeros(arm.dof)
         self.load_torque: FloatArray = np.zeros(arm.dof)
+        self._load_voltage: FloatArray = np.zeros(arm.dof)
         """[N m] the model's load torque of the last call."""
         self.saturated: NDArray[np.bool_] = np.zeros(arm.dof, dtype=bool)
         if update_every < 1:
@@ -140,7 +142,7 @@ class LoadFeedforward:
         error = reference.position - q
         if self.integral:
             assert isinstance(self.controller, FeedforwardControl)
-            kp, kd, ki = self.gains.T
+            kp, kd, ki = self._gain_columns
             u = (
                 self.controller.feedforward(reference)
                 + kp * error
@@ -164,7 +166,8 @@ class LoadFeedforward:
                 gravity=self._gravity,
             )
             self.load_torque = tau
-        total = u + tau / self.torque_per_volt
+            self._load_voltage = tau / self.torque_per_volt
+        total = u + self._load_voltage
         self.saturated = np.abs(total) > self.voltage_limit
         if self.integral and not self.saturated.any():  # anti-windup: frozen while clipped
             self._error_integral += error * self._period

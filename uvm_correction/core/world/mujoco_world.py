@@ -100,6 +100,8 @@ class MujocoWorld:
         self._fresh = False
         self._rotation_flat = np.zeros(9)
         self._base_rotation = np.zeros(9)
+        self._base_unit = np.eye(6, self.model.nv)  # the free joint's unit forces, solved each step
+        self._base_columns = np.zeros((6, self.model.nv))
         self._rate = 1.0 / config.timestep
         self._views = _Views(self.model, self.data, self._vehicle)
         self._acceleration_world = np.zeros(3)
@@ -330,10 +332,8 @@ class MujocoWorld:
         force = data.qfrc_passive - data.qfrc_bias + data.qfrc_applied
         free_acc = np.zeros(model.nv)
         mujoco.mj_solveM(model, data, free_acc.reshape(1, -1), force.reshape(1, -1))
-        unit = np.zeros((6, model.nv))
-        unit[np.arange(6), np.arange(6)] = 1.0
-        columns = np.zeros((6, model.nv))
-        mujoco.mj_solveM(model, data, columns, unit)
+        columns = self._base_columns
+        mujoco.mj_solveM(model, data, columns, self._base_unit)
         block = columns[:, BASE]
         wanted = np.concatenate([a, dw])
         data.qfrc_applied[BASE] = np.linalg.solve(block, wanted - free_acc[BASE])
