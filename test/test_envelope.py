@@ -51,13 +51,14 @@ def test_paper_cell_at_scale_one_is_offline_sims_run(paper: Scenario) -> None:
     assert cell.holds and cell.binding_limit == "none" and cell.limits == {}
 
 
-# eps_max, eps_rms [m] of paper cells as the sweep computed them before its speed-ups (commit 4d21a20,
-# CellRunner(load_scenario(None), 1e-3).run(a, f), printed with repr): the speed-ups (BLAS on one
-# thread, chunks on the pool) must leave every bit. Measured after them: identical (difference 0.0).
+# eps_max, eps_rms [m] of paper cells as the sweep computed them (CellRunner(load_scenario(None),
+# 1e-3).run(a, f), printed with repr), re-pinned when the envelope took CMT's weighted correction law
+# (core/correction/law.py): it moved them by 7e-10 m at most (the weight is within 1e-8 of 1 with
+# these sensors). The speed-ups (BLAS on one thread, chunks on the pool) must leave every bit.
 PINNED_CELLS = [
-    (0.5, 2.0, 4.6750758260633276e-05, 2.78414418103996e-05, "none"),
-    (1.25, 0.75, 8.852569107703835e-06, 3.318595324466004e-06, "none"),
-    (2.0, 1.0, 0.06486364786721989, 0.004170499205926033, "acceleration:joint_1"),
+    (0.5, 2.0, 4.675004474595179e-05, 2.784105281487968e-05, "none"),
+    (1.25, 0.75, 8.852743603137891e-06, 3.3185749525580635e-06, "none"),
+    (2.0, 1.0, 0.06486364713600193, 0.0041704991501428194, "acceleration:joint_1"),
 ]
 
 
@@ -87,16 +88,18 @@ def test_estimator_pose_series_is_the_tick_loop(paper: Scenario, preset: str) ->
         measurement=MeasurementModel.from_sensors(load_sensor_preset(preset), preset=preset, estimator=True)
     )
     times = np.arange(-1000, 3001) * scenario.control_period
-    position, rotation, *_ = simulator._estimate(scenario, times, 9.81)
+    position, rotation, position_std, attitude_std, *_ = simulator._estimate(scenario, times, 9.81)
     params = scenario.measurement.sensor_parameters()
     streams = sensor_streams(params, scenario.vehicle_motion, times[0] - simulator.WARM_UP, times[-1], 9.81)
     estimator = VehicleEstimator(EstimatorConfig.for_sensors(params, gravity=9.81))
-    series_position, quaternion = estimator.pose_series(
+    series_position, quaternion, series_pstd, series_astd = estimator.state_series(
         streams.deliveries(), np.round(times * NS_PER_S).astype(np.int64)
     )
-    # Measured: identical (0.0) for both presets.
+    # Measured: identical (0.0) for both presets, the std too.
     assert np.max(np.abs(series_position - position)) <= 1e-12
     assert np.max(np.abs(matrix_from_quaternion(quaternion) - rotation)) <= 1e-12
+    assert np.max(np.abs(series_pstd - position_std)) <= 1e-15
+    assert np.max(np.abs(series_astd - attitude_std)) <= 1e-15
 
 
 @pytest.mark.parametrize(

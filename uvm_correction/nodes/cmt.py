@@ -60,8 +60,10 @@ Vehicle state (``vehicle_state``)
     size of the correction ``|R^T (P - Pc) - P|``, the published target is
     ``P + w (R^T (P - Pc) - P)`` with ``w = d^2 / (d^2 + sigma^2)``, the weight
     that minimises the expected squared error (1 to 1e-3 when the estimate is
-    good), changing by at most :data:`WEIGHT_RATE` per second so that the target
-    never jumps. Below :data:`WEIGHT_WARN` the status is WARN with the numbers.
+    good), changing by at most ``WEIGHT_RATE`` per second so that the target
+    never jumps. Below ``WEIGHT_WARN`` the status is WARN with the numbers. The law is
+    :mod:`uvm_correction.core.correction.law`, the one the offline simulator and the
+    envelope apply too.
 
     ``interpolate``: the raw fixes and attitudes paired at the target stamp as
     described below (no estimation, no weighting): for exact, fast sensors and
@@ -117,6 +119,7 @@ from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
 from uvm_correction.core.arm.description import TARGET_MODES
+from uvm_correction.core.correction.law import CorrectionLaw
 from uvm_correction.core.correction.transform import correct, correct_orientation
 from uvm_correction.core.rotation import (
     matrix_from_quaternion,
@@ -170,12 +173,6 @@ after a fix fell by less than SETTLED_DROP over it: the estimator starts from an
 and settles in ~0.1 s at 50 Hz fixes, in ~10 s with 4 Hz acoustic fixes."""
 SETTLED_DROP = 0.1
 
-WEIGHT_RATE = 2.0
-"""[1/s] fastest change of the correction weight: a jump of the estimate's std (a re-initialised
-filter) must not turn into a jump of the target (from corrected to uncorrected is ~0.1 m)."""
-
-WEIGHT_WARN = 0.9
-"""Below this correction weight (uncertain vehicle state) the status is WARN."""
 
 ODOMETRY_FIRST_VARIANCE = 1.0
 """[m^2/s^4] the acceleration variance of an odom sample with no previous one to difference."""
@@ -337,9 +334,8 @@ class Cmt(Node):
         }
         self.use_estimator = p.str("vehicle_state") == "estimator"
         self.estimator, self._fix_variance = estimator_from_parameters(p)
-        self._last_weight = 1.0
-        self._weight_stamp_ns: int | None = None
-        self._weight_target = 1.0
+        self.law = CorrectionLaw()
+        """The correction law (core/correction/law.py): eq. (2) weighted by the estimate's certainty."""
         self._horizon_max = 0.0
         self._fix_stds: collections.deque[tuple[int, float]] = collections.deque()
         """(node clock [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
@@ -737,33 +733,27 @@ class Cmt(Node):
             )
             self.state.set(DiagnosticStatus.STALE, f"vehicle state unknown ({why}): not correcting")
             return
-        position = np.asarray(state.position)
-        full = correct(target, position, matrix_from_quaternion(state.quaternion))
-        lever = float(np.linalg.norm(target - position))
-        position_var = sum(v * v for v in state.position_std)
-        attitude_var = sum(v * v for v in state.attitude_std)
-        sigma2 = position_var + lever * lever * attitude_var
-        step = full - target
-        d2 = float(step @ step)
-        weight = d2 / (d2 + sigma2) if d2 > 0.0 else 1.0
-        self._weight_target = weight
-        if self._weight_stamp_ns is not None:  # the weight moves at most WEIGHT_RATE per second
-            step_max = WEIGHT_RATE * max(0.0, (stamp_ns - self._weight_stamp_ns) / NS_PER_S)
-            weight = min(max(weight, self._last_weight - step_max), self._last_weight + step_max)
-        self._weight_stamp_ns = stamp_ns
-        self._last_weight = weight
-        self._last_std = (math.sqrt(position_var), math.sqrt(attitude_var))
+        applied = self.law.apply(
+            stamp_ns,
+            target,
+            np.asarray(state.position),
+            matrix_from_quaternion(state.quaternion),
+            state.position_std,
+            state.attitude_std,
+        )
+        self._last_std = (
+            math.sqrt(sum(v * v for v in state.position_std)),
+            math.sqrt(sum(v * v for v in state.attitude_std)),
+        )
         self._horizon_max = max(self._horizon_max, state.horizon)
-        if weight < WEIGHT_WARN:
+        if applied.uncertain:
             message = (
-                f"uncertain vehicle state: std {math.sqrt(sigma2) * 1000:.1f} mm against a correction of "
-                f"{math.sqrt(d2) * 1000:.1f} mm: correction weighted {weight:.2f}"
+                f"uncertain vehicle state: std {applied.sigma * 1000:.1f} mm against a correction of "
+                f"{applied.correction * 1000:.1f} mm: correction weighted {applied.weight:.2f}"
             )
-            self._publish(
-                stamp_ns, target + weight * step, message, DiagnosticStatus.WARN, vehicle=state.quaternion
-            )
+            self._publish(stamp_ns, applied.target, message, DiagnosticStatus.WARN, vehicle=state.quaternion)
         else:
-            self._publish(stamp_ns, target + weight * step, "correcting", vehicle=state.quaternion)
+            self._publish(stamp_ns, applied.target, "correcting", vehicle=state.quaternion)
 
     # -- output -------------------------------------------------------------------------------
 
@@ -838,7 +828,7 @@ class Cmt(Node):
             values["vehicle state"] = "estimator"
             values["estimate position std [m]"] = f"{self._last_std[0]:.6f}"
             values["estimate attitude std [rad]"] = f"{self._last_std[1]:.6f}"
-            values["correction weight"] = f"{self._last_weight:.4f}"
+            values["correction weight"] = f"{self.law.weight.weight:.4f}"
             values["longest prediction since last status [s]"] = f"{self._horizon_max:.4f}"
             self._horizon_max = 0.0
         else:
@@ -859,8 +849,9 @@ class Cmt(Node):
             unsettled = self._settling()
             if unsettled:
                 return f"vehicle-state estimator settling: {unsettled}"
-            if abs(self._weight_target - self._last_weight) > 0.01:
-                return f"correction weight moving to {self._weight_target:.2f} (now {self._last_weight:.2f})"
+            weight = self.law.weight
+            if weight.ramping():
+                return f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})"
         if self._publisher.get_subscription_count() == 0:
             return "no subscriber on cmt/target"
         return None

@@ -60,6 +60,7 @@ from threadpoolctl import threadpool_limits
 from uvm_correction.core.arm.closed_form import WAIST_AXIS_TOLERANCE, ArmModel
 from uvm_correction.core.arm.dynamics import WaterProperties
 from uvm_correction.core.arm.serial_arm import SerialArm, UnreachableTargetError, extrapolated_guess
+from uvm_correction.core.correction.law import weighted_series
 from uvm_correction.core.correction.transform import correct, uncorrect
 from uvm_correction.core.drives.actuator import DiscreteActuator
 from uvm_correction.core.drives.control import FeedforwardControl, ReferenceEstimator
@@ -255,8 +256,7 @@ class CellRunner:
         scenario = self.scenario.with_changes(vehicle_motion=motion)
         truth = motion.sample(self.times)
         true_rotation = truth.rotation()
-        position, rotation = self._measured(scenario)
-        target_body = correct(self.program, position, rotation)
+        _, rotation, target_body = self._measured(scenario)
         rotations = None
         if self.target_rotation is not None:
             rotations = np.einsum("nji,jk->nik", rotation, self.target_rotation)
@@ -301,11 +301,13 @@ class CellRunner:
             tracking_error_max_m=tracking_error,
         )
 
-    def _measured(self, scenario: Scenario) -> tuple[FloatArray, FloatArray]:
-        """(Pc, R) the correction used at each tick: the estimator's output, or the direct path."""
+    def _measured(self, scenario: Scenario) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(Pc, R, P*) the correction used at each tick: the estimator's output with the correction
+        law's weight (as offline_sim), or the direct path (unweighted)."""
         measurement = scenario.measurement
         if not measurement.estimator:
-            return measured_vehicle(scenario, self.times)
+            position, rotation = measured_vehicle(scenario, self.times)
+            return position, rotation, correct(self.program, position, rotation)
         gravity = WaterProperties().gravity
         params = measurement.sensor_parameters()
         streams = sensor_streams(
@@ -313,8 +315,14 @@ class CellRunner:
         )
         changes = {} if measurement.blend_time is None else {"blend_time": measurement.blend_time}
         estimator = VehicleEstimator(EstimatorConfig.for_sensors(params, gravity=gravity, **changes))
-        position, quaternion = estimator.pose_series(streams.deliveries(), self.ticks_ns)
-        return position, matrix_from_quaternion(quaternion)
+        position, quaternion, position_std, attitude_std = estimator.state_series(
+            streams.deliveries(), self.ticks_ns
+        )
+        rotation = matrix_from_quaternion(quaternion)
+        target_body, _ = weighted_series(
+            self.ticks_ns, self.program, position, rotation, position_std, attitude_std
+        )
+        return position, rotation, target_body
 
     def _joint_targets(
         self, target_body: FloatArray, rotations: FloatArray | None

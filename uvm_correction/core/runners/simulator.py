@@ -65,6 +65,7 @@ from uvm_correction.core.arm.dynamics import (
     inverse_dynamics,
 )
 from uvm_correction.core.arm.serial_arm import SerialArm
+from uvm_correction.core.correction.law import weighted_series
 from uvm_correction.core.correction.transform import correct, uncorrect
 from uvm_correction.core.drives.actuator import ActuatorParameters, DiscreteActuator, joint_array
 from uvm_correction.core.drives.control import (
@@ -277,7 +278,17 @@ def _inputs(scenario: Scenario, corrected: bool, arm: SerialArm, fast: bool) -> 
         vehicle = VehicleTrack(
             measured_position, measured_rotation, truth.position, true_rotation, pstd, astd, rejected, replays
         )
-        target_body = correct(program.position, measured_position, measured_rotation)
+        if scenario.measurement.estimator:  # CMT's law: weighted by the estimate's certainty
+            target_body, _ = weighted_series(
+                np.round(times * NS_PER_S).astype(np.int64),
+                program.position,
+                measured_position,
+                measured_rotation,
+                pstd,
+                astd,
+            )
+        else:
+            target_body = correct(program.position, measured_position, measured_rotation)
     else:
         target_body = program.position.copy()
     target_rotation = scenario.target_rotation() if arm.target_mode == "pose" else None

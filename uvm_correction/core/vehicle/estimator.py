@@ -1008,7 +1008,15 @@ class VehicleEstimator:
         """(position (N, 3) [m], quaternion (N, 4) x y z w) of :meth:`output` at each of the
         non-decreasing ``stamps_ns``, each stamp seeing every sample of ``deliveries`` (in
         delivery order) delivered by then, as a control loop calling :meth:`add` and
-        :meth:`output` tick by tick would.
+        :meth:`output` tick by tick would (:meth:`state_series` adds the std)."""
+        position, quaternion, _, _ = self.state_series(deliveries, stamps_ns)
+        return position, quaternion
+
+    def state_series(
+        self, deliveries: Sequence[PositionFix | ImuSample], stamps_ns: Sequence[int] | NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`pose_series` with the position and attitude std (N, 3) [m], [rad] of :meth:`output`
+        at each stamp (the same formulas as :meth:`_predicted_std`, on whole arrays).
 
         The first stamp after a sample is :meth:`output` itself; the stamps up to the next
         sample share its state and blend, so they are predicted afterwards, all runs on whole
@@ -1027,12 +1035,23 @@ class VehicleEstimator:
         run_starts: list[int] = []  # each run's rows [start, end)
         run_ends: list[int] = []
         j, total, k = 0, len(deliveries), 0
+        covariances: list[float] = []  # per state used: _COV_FIELDS' floats
+        cov_of = np.empty(count, dtype=np.intp)  # per row its state's entry in covariances
+        cov_version = -1
         while k < count:
             while j < total and due[j] <= k:
                 add(deliveries[j])
                 j += 1
             stamp = tick_list[k]
             s = self._s
+            if keys and stamp < keys[-1][0]:  # a stamp before the newest sample: an older state
+                used = self._state_for(stamp)
+                covariances += _covariance_fields(used if used is not None else s)
+                cov_version = -1
+            elif self.version != cov_version:
+                covariances += _covariance_fields(s)
+                cov_version = self.version
+            cov_of[k] = len(covariances) // _COV_SIZE - 1
             if (
                 w != 0.0
                 and (not keys or stamp >= keys[-1][0])
@@ -1067,6 +1086,10 @@ class VehicleEstimator:
                 run_blends.append(len(blends) - 1)
                 run_starts.append(k + 1)
                 run_ends.append(end)
+                if cov_version != self.version:  # row k's state was an older one: the run's is s
+                    covariances += _covariance_fields(s)
+                    cov_version = self.version
+                cov_of[k + 1 : end] = len(covariances) // _COV_SIZE - 1
                 self._out_ns = tick_list[end - 1]
                 k = end
             else:
@@ -1088,7 +1111,11 @@ class VehicleEstimator:
             # per row, by columns: each column contiguous (the operations run at twice the speed)
             columns = np.ascontiguousarray(table.T)[:, run_of]
             self._predict_runs(columns, ticks[rows], position, quaternion, rows)
-        return position, quaternion
+        table = np.asarray(covariances, dtype=np.float64).reshape(-1, _COV_SIZE)[cov_of]
+        position_std, attitude_std = _predicted_std_columns(
+            np.ascontiguousarray(table.T), ticks.astype(np.float64), self._qba, self._qbg
+        )
+        return position, quaternion, position_std, attitude_std
 
     def _flush_firsts(
         self,
@@ -1268,6 +1295,39 @@ class _Firsts:
 
     def clear(self) -> None:
         self.__init__()  # type: ignore[misc]
+
+
+_COV_SIZE = 31  # _covariance_fields: translation (18), attitude (9) covariances, QA, QG, TT, TIMU
+
+
+def _covariance_fields(s: list[float]) -> list[float]:
+    """What :meth:`VehicleEstimator._predicted_std` reads of a state."""
+    return [*s[_CT : _CT + 18], *s[_CA : _CA + 9], s[_QA], s[_QG], s[_TT], s[_TIMU]]
+
+
+def _predicted_std_columns(
+    c: NDArray[np.float64], t: NDArray[np.float64], qb: float, qbg: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(position std (N, 3), attitude std (N, 3)) of ``VehicleEstimator._predicted_std`` from
+    :func:`_covariance_fields` columns ``c`` (31, N) at stamps ``t`` [ns], the same operations in
+    the same order (the axes of an isotropic state hold equal values, so every axis is computed)."""
+    tau, since = (t - c[29]) * 1e-9, (t - c[30]) * 1e-9
+    ahead = np.maximum(tau, 0.0)
+    t2 = ahead * ahead
+    t3 = t2 * ahead
+    hh = 0.5 * t2
+    add_pp = c[27] * t3 / 3.0 + qb * t3 * t2 / 20.0
+    position = np.empty((len(t), 3))
+    attitude = np.empty((len(t), 3))
+    late = np.maximum(since, 0.0)
+    add_tt = c[28] * late + qbg * late * late * late / 3.0
+    for i in range(3):
+        pp, pv, pb, vv, vb, bb = c[6 * i : 6 * i + 6]
+        var = pp + 2.0 * ahead * pv - 2.0 * hh * pb + t2 * vv - 2.0 * ahead * hh * vb + hh * hh * bb + add_pp
+        position[:, i] = np.sqrt(np.maximum(var, 0.0))
+        tt, tb, ab = c[18 + 3 * i : 21 + 3 * i]
+        attitude[:, i] = np.sqrt(np.maximum(tt - 2.0 * late * tb + late * late * ab + add_tt, 0.0))
+    return position, attitude
 
 
 def _predicted_columns(c: NDArray[np.float64], t: NDArray[np.float64]) -> tuple[list[Any], ...]:
