@@ -57,7 +57,7 @@ def test_no_import_runs_from_a_lower_block_to_a_higher_one(module: Path) -> None
 def test_every_block_says_which_block_it_is() -> None:
     for block in BLOCKS[1:]:
         doc = ast.get_docstring(ast.parse((CORE / block / "__init__.py").read_text()))
-        assert doc and "Fig. 3" in doc or block in {"world", "runners"}, block
+        assert (doc and "Fig. 3" in doc) or block in {"world", "runners"}, block
 
 
 def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
