@@ -500,7 +500,7 @@ def test_the_filters_covariance_is_the_riccati_optimum_for_its_model_and_near_th
     these sensors (measured per axis: 3.239 mm reported, 3.231 mm Riccati for the filter's own
     noise, 3.105 mm for the sensor's: 4 % above the limit)."""
     sensors = load_sensor_preset("paper_accuracy")
-    config = EstimatorConfig.for_sensors(sensors)
+    config = EstimatorConfig.for_sensors(sensors, learn_noise=False)  # noise-free samples, stated figures
     imu_dt, every = 1.0 / sensors.gyro_rate, round(sensors.gyro_rate / sensors.nav_rate)
     force_var, fix_var = sensors.acceleration_noise**2, sensors.position_noise**2
     estimator = VehicleEstimator(config)

@@ -100,6 +100,7 @@ class MeasurementModel:
     nav_latency: float | None = None
     gyro_latency: float | None = None
     latency_jitter: float = 0.0
+    stated_position_noise: float | None = None
     preset: str | None = None
     estimator: bool = False
     blend_time: float | None = None

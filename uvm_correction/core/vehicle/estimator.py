@@ -98,6 +98,8 @@ from uvm_correction.core.rotation import (
     quaternion_product,
     quaternion_rotate,
 )
+from uvm_correction.core.vehicle import noise_learning as _nl
+from uvm_correction.core.vehicle.noise_learning import FIX_SIZE, IMU_SIZE, Learned
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     GRAVITY,
@@ -112,6 +114,12 @@ Vector3 = tuple[float, float, float]
 
 CHI2_3DOF_999 = 16.266
 """Chi-square quantile, 3 degrees of freedom, p = 0.999."""
+
+BLEND_LEARNED = -1.0
+"""``EstimatorConfig.blend_time``: ``max(MIN_BLEND_TIME, sqrt(fix std / blend_acceleration))`` with the
+fixes' std the filter uses (learned), re-chosen at each restart of the blend."""
+MIN_BLEND_TIME = 0.01
+"""[s] the least learned blend time (perfect sensors: each IMU sample's change passed on in 10 ms)."""
 
 
 @dataclass(frozen=True)
@@ -144,26 +152,29 @@ class EstimatorConfig:
     gap_after: float = 0.05  # [s] a propagation longer than this adds the held model's error (module text)
     gap_jerk_psd: float = 0.005  # [m^2/s^5] white jerk standing for the acceleration held over a gap
     history: float = 2.0  # [s]
-    blend_time: float = 0.01  # [s] 0: no blending
+    blend_time: float = 0.01  # [s] 0: no blending; BLEND_LEARNED: from the fixes' noise as learned
     blend_acceleration: float = 2.0  # [m/s^2] for_sensors: what a fix-noise-sized jump may cost (the
     # arm follows it through its own joint acceleration limits: 2 m/s^2 at a 1 m lever is ~2 rad/s^2)
     blend_limit_position: float = 0.5  # [m] larger jumps are passed on at once
     blend_limit_attitude: float = 0.2  # [rad]
     max_interval: float = 0.1  # [s] longest IMU interval taken as a noise density's period
+    learn_noise: bool = True  # False: each sample's stated variance is the truth (0 taken as exact)
 
     @classmethod
     def for_sensors(cls, params: SensorParameters, **changes: Any) -> EstimatorConfig:
         """The tuning for a sensor set's datasheet figures: bias priors and walks, and a blend
         time long enough that a jump of the fix noise's size is blended in at no more than
         ``blend_acceleration``, ``blend_time = max(0.01 s, sqrt(position_noise / blend_acceleration))``
-        (0.032 s for dvl_ins, 0.071 s for paper_accuracy, 0.16 s for usbl)."""
+        (0.032 s for dvl_ins, 0.071 s for paper_accuracy, 0.16 s for usbl). Unless ``blend_time`` is
+        among ``changes`` that figure is the fixes' std as the estimator learns it
+        (:data:`BLEND_LEARNED`), not the datasheet's: the same rule, re-evaluated at each blend restart."""
         base = dataclasses.replace(cls(), **{k: v for k, v in changes.items() if k == "blend_acceleration"})
         values: dict[str, Any] = {
             "accel_bias_walk": max(base.accel_bias_walk, params.accel_bias_walk),
             "gyro_bias_walk": max(base.gyro_bias_walk, params.gyro_bias_walk),
             "accel_bias_std": max(base.accel_bias_std, 2.0 * params.accel_bias),
             "gyro_bias_std": max(base.gyro_bias_std, 2.0 * params.gyro_bias),
-            "blend_time": max(base.blend_time, math.sqrt(params.position_noise / base.blend_acceleration)),
+            "blend_time": BLEND_LEARNED,
         }
         values.update(changes)
         return dataclasses.replace(base, **values)
@@ -185,6 +196,16 @@ class VehicleState(NamedTuple):
     horizon: float  # [s] how far past the newest sample of the state the prediction started from
 
 
+class LearnedNoise(NamedTuple):
+    """:meth:`VehicleEstimator.learned_noise`: per quantity the learned std per axis and its std."""
+
+    fix: Learned | None  # [m] world axes
+    attitude: Learned | None  # [rad] body axes
+    rate: Learned | None  # [rad/s]
+    force: Learned | None  # [m/s^2]
+    fix_std_used: float  # [m] the largest per-axis std the last fix was fused with (prior and data)
+
+
 class Admission(NamedTuple):
     """What became of an offered sample."""
 
@@ -203,7 +224,9 @@ _CW = 52  # rate tracker covariance, per axis 3: ww wd dd
 _TT, _TIMU, _QA, _QG = 61, 62, 63, 64  # translation's time, attitude's (the newest IMU stamp)
 _POS_ON, _ATT_ON, _POS_REJ, _ATT_REJ, _NEWEST = 65, 66, 67, 68, 69
 _ISO_T, _ISO_A, _ISO_W = 70, 71, 72  # 1.0 while the axes' covariances are equal
-_SIZE = 73
+_NF = 73  # the fixes' noise learner (noise_learning.py's layout)
+_NI = _NF + FIX_SIZE  # the IMU's
+_SIZE = _NI + IMU_SIZE
 
 _IMU, _FIX = 0, 1
 
@@ -236,7 +259,8 @@ def _floats3(values: Sequence[float], name: str) -> Vector3:
 
 
 def _variances3(values: Sequence[float] | float, name: str) -> Vector3:
-    """Per-axis variances from 3 values, a row-major 3x3 covariance (its diagonal) or one number."""
+    """Per-axis variances from 3 values, a row-major 3x3 covariance (its diagonal) or one number
+    (a stated figure: 0 is unknown, see noise_learning.py)."""
     if type(values) is tuple and len(values) == 3:
         x, y, z = values
         if (
@@ -244,9 +268,9 @@ def _variances3(values: Sequence[float] | float, name: str) -> Vector3:
             and type(y) is float
             and type(z) is float
             and (
-                EXACT_VARIANCE <= x < math.inf
-                and EXACT_VARIANCE <= y < math.inf
-                and EXACT_VARIANCE <= z < math.inf
+                0.0 <= x < math.inf
+                and 0.0 <= y < math.inf
+                and 0.0 <= z < math.inf
             )
         ):
             return values
@@ -259,7 +283,7 @@ def _variances3(values: Sequence[float] | float, name: str) -> Vector3:
         out = _floats3(values, name)
     if not all(math.isfinite(v) and v >= 0.0 for v in out):
         raise ValueError(f"{name} must be finite and >= 0, got {out}")
-    return (max(out[0], EXACT_VARIANCE), max(out[1], EXACT_VARIANCE), max(out[2], EXACT_VARIANCE))
+    return out  # 0: unknown (the noise learner's figure is used)
 
 
 class VehicleEstimator:
@@ -269,7 +293,7 @@ class VehicleEstimator:
     def __init__(self, config: EstimatorConfig | None = None) -> None:
         self.config = c = config if config is not None else EstimatorConfig()
         if not (
-            c.blend_time >= 0.0
+            (c.blend_time >= 0.0 or c.blend_time == BLEND_LEARNED)
             and c.history > 0.0
             and c.gate > 0.0
             and c.max_rejections >= 1
@@ -299,7 +323,12 @@ class VehicleEstimator:
         self._checked: list[Vector3] = [unset, unset, unset, unset]
         self._qbg = c.gyro_bias_walk * c.gyro_bias_walk
         # output blending
-        self._blend_w = 1.0 / c.blend_time if c.blend_time > 0.0 else 0.0
+        self._blend_learned = c.blend_time == BLEND_LEARNED
+        self._fix_std = _nl.DEFAULT_FIX_STD  # [m] the largest per-axis std the last fix was fused with
+        if self._blend_learned:
+            self._blend_w = 1.0 / self._learned_blend_time()
+        else:
+            self._blend_w = 1.0 / c.blend_time if c.blend_time > 0.0 else 0.0
         self._out_ns: int | None = None
         self._out_version = -1
         self._out_state: list[float] = []
@@ -436,6 +465,7 @@ class VehicleEstimator:
             kept = list(states[i])
             kept[0:9] = s[0:9]
             kept[_CT : _CT + 18] = s[_CT : _CT + 18]
+            kept[_NF:_NI] = s[_NF:_NI]  # the fixes' learner: changed only by fixes
             kept[_TT], kept[_POS_ON], kept[_POS_REJ], kept[_ISO_T] = (
                 s[_TT],
                 s[_POS_ON],
@@ -564,7 +594,16 @@ class VehicleEstimator:
 
     def _imu(self, s: list[float], stamp_ns: int, m: _Imu) -> Admission:
         c = self.config
-        rate_var, orientation_var = m.rate_variance, m.orientation_variance
+        if c.learn_noise:
+            _nl.imu_sample(s, _NI, stamp_ns, m.quaternion, m.angular_velocity, m.specific_force)
+            orientation_var, rate_var, force_var = _nl.imu_variances(
+                s, _NI, m.orientation_variance, m.rate_variance, m.force_variance
+            )
+            orientation_var, rate_var, force_var = _used(orientation_var), _used(rate_var), _used(force_var)
+        else:
+            orientation_var, rate_var, force_var = m.orientation_variance, m.rate_variance, m.force_variance
+            orientation_var, rate_var = _floored(orientation_var), _floored(rate_var)
+            force_var = _floored(force_var)
         outage = self._outage(s, stamp_ns)
         if not s[_ATT_ON]:
             s[_NEWEST] = stamp_ns
@@ -580,7 +619,7 @@ class VehicleEstimator:
             s[_ISO_W] = float(rate_var[0] == rate_var[1] == rate_var[2])
             s[_TT] = s[_TIMU] = stamp_ns
             s[_QG] = max(rate_var) * 0.01 + c.rate_psd_floor
-            s[_QA] = max(m.force_variance) * 0.01 + c.acceleration_psd_floor
+            s[_QA] = max(force_var) * 0.01 + c.acceleration_psd_floor
             s[_ATT_ON] = 1.0
             self._world_acceleration(s, m.specific_force)
             if outage:
@@ -623,7 +662,7 @@ class VehicleEstimator:
         )
         s[_TIMU] = stamp_ns
         s[_QG] = (rv0 + rv1 + rv2) * (period / 3.0) + c.rate_psd_floor
-        fv = m.force_variance
+        fv = force_var
         s[_QA] = (fv[0] + fv[1] + fv[2]) * (period / 3.0) + c.acceleration_psd_floor
         # the orientation
         qx, qy, qz, qw = s[9], s[10], s[11], s[12]
@@ -661,7 +700,6 @@ class VehicleEstimator:
         return _ACCEPTED
 
     def _fix(self, s: list[float], stamp_ns: int, m: _Fix) -> Admission:
-        c = self.config
         outage = self._outage(s, stamp_ns)
         if outage:
             return Admission(False, f"no IMU sample for {outage:.3f} s: the filter starts again")
@@ -670,9 +708,22 @@ class VehicleEstimator:
         self._propagate_translation(s, stamp_ns)
         if stamp_ns > s[_NEWEST]:
             s[_NEWEST] = stamp_ns
-        variance = m.variance
         if not s[_POS_ON]:
-            self._initialise_position(s, m)
+            _nl.restart(s, _NF)
+        if self.config.learn_noise:
+            _nl.fix_sample(s, _NF, stamp_ns, m.position, s[0:3], s[3:6])
+            variance = _used(_nl.fix_variance(s, _NF, m.variance))
+        else:
+            variance = _floored(m.variance)
+        self._fix_std = _sqrt(max(variance))
+        decision = self._fix_update(s, m, variance)
+        _nl.fix_posterior(s, _NF, s[0:3], s[3:6])
+        return decision
+
+    def _fix_update(self, s: list[float], m: _Fix, variance: Vector3) -> Admission:
+        c = self.config
+        if not s[_POS_ON]:
+            self._initialise_position(s, m, variance)
             return Admission(True)
         va0, va1, va2 = variance
         iso = s[_ISO_T]
@@ -686,7 +737,7 @@ class VehicleEstimator:
             if s[_POS_REJ] < c.max_rejections:
                 return Admission(False, f"fix gated out (NIS {d2:.1f} > {c.gate:.1f})")
             s[_POS_REJ] = 0.0
-            self._initialise_position(s, m, keep_velocity=True)
+            self._initialise_position(s, m, variance, keep_velocity=True)
             return Admission(True, "position re-initialised after repeated rejections")
         s[_POS_REJ] = 0.0
         if iso:  # one axis computed, copied to the others
@@ -732,9 +783,10 @@ class VehicleEstimator:
         )
         return _ACCEPTED
 
-    def _initialise_position(self, s: list[float], m: _Fix, keep_velocity: bool = False) -> None:
+    def _initialise_position(
+        self, s: list[float], m: _Fix, variance: Vector3, keep_velocity: bool = False
+    ) -> None:
         c = self.config
-        variance = m.variance
         for i in (0, 1, 2):
             s[_P + i] = m.position[i]
             j = _CT + 6 * i
@@ -854,9 +906,27 @@ class VehicleEstimator:
         if self.version != self._out_version:
             old = self._blended(self._predict(self._out_state, stamp_ns, std=False), stamp_ns)
             e = self._jump(old, raw)
+            if self._blend_learned:  # a new time constant from the restart on: the output stays C1
+                self._blend_w = 1.0 / self._learned_blend_time()
             self._restart_blend(stamp_ns, s, e)
         self._out_ns = stamp_ns
         return self._blended(raw, stamp_ns)
+
+    def _learned_blend_time(self) -> float:
+        """[s] :data:`BLEND_LEARNED`'s blend time for the fixes' std in use."""
+        return max(MIN_BLEND_TIME, _sqrt(self._fix_std / self.config.blend_acceleration))
+
+    def learned_noise(self) -> LearnedNoise:
+        """The sensors' noise as learned so far (noise_learning.py); None where too few samples."""
+        s = self._s
+        imu = _nl.imu_learned(s, _NI)
+        attitude, rate, force = (None, None, None) if imu is None else imu
+        return LearnedNoise(_nl.fix_learned(s, _NF), attitude, rate, force, self._fix_std)
+
+    @property
+    def blend_time(self) -> float:
+        """[s] the output blend's time constant now (0: none)."""
+        return 1.0 / self._blend_w if self._blend_w > 0.0 else 0.0
 
     def _pose_output(self, stamp_ns: int) -> tuple[Vector3, Quaternion4] | None:
         """:meth:`output`'s position and quaternion for :meth:`pose_series`: the same operations in
@@ -1022,6 +1092,8 @@ class VehicleEstimator:
         sample share its state and blend, so they are predicted afterwards, all runs on whole
         arrays (the same formulas in the same order; numpy's sin, cos and exp may differ from
         ``math``'s in the last bit). RuntimeError if the filter has no state at a stamp."""
+        if self._blend_learned:
+            return self._state_series_per_tick(deliveries, stamps_ns)
         ticks = np.asarray(stamps_ns, dtype=np.int64)
         count = len(ticks)
         position, quaternion = np.empty((count, 3)), np.empty((count, 4))
@@ -1116,6 +1188,28 @@ class VehicleEstimator:
             np.ascontiguousarray(table.T), ticks.astype(np.float64), self._qba, self._qbg
         )
         return position, quaternion, position_std, attitude_std
+
+    def _state_series_per_tick(
+        self, deliveries: Sequence[PositionFix | ImuSample], stamps_ns: Sequence[int] | NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`state_series` by :meth:`output` tick by tick: a blend time that changes with the
+        learned noise (:data:`BLEND_LEARNED`) is not one the whole-array runs can share."""
+        ticks = np.asarray(stamps_ns, dtype=np.int64).tolist()
+        due = np.searchsorted(ticks, [d.delivery_ns for d in deliveries], side="left").tolist()
+        rows = []
+        j, total, add, output = 0, len(deliveries), self.add, self.output
+        for k, stamp in enumerate(ticks):
+            while j < total and due[j] <= k:
+                add(deliveries[j])
+                j += 1
+            state = output(stamp)
+            if state is None:
+                raise RuntimeError(
+                    f"the estimator has no state at t = {stamp * 1e-9:.3f} s (too few samples)"
+                )
+            rows.append((*state.position, *state.quaternion, *state.position_std, *state.attitude_std))
+        table = np.array(rows, dtype=np.float64).reshape(-1, 13)
+        return table[:, 0:3], table[:, 3:7], table[:, 7:10], table[:, 10:13]
 
     def _flush_firsts(
         self,
@@ -1374,6 +1468,22 @@ def _predicted_pose(s: list[float], stamp_ns: int) -> tuple[Vector3, Quaternion4
         (s[18] - s[15]) * since + s[21] * hs,
     )
     return position, q, tau, since
+
+
+def _used(variances: Sequence[float]) -> Vector3:
+    """A learned or stated variance per axis as the filter takes it: pooled over the axes when they
+    agree within a factor 2 (noise_learning.pooled), at least EXACT_VARIANCE."""
+    return _floored(_nl.pooled((variances[0], variances[1], variances[2])))
+
+
+def _floored(variances: Sequence[float]) -> Vector3:
+    """Per-axis variances, at least EXACT_VARIANCE (0, unknown, taken as exact)."""
+    a, b, c = variances[0], variances[1], variances[2]
+    return (
+        a if a > EXACT_VARIANCE else EXACT_VARIANCE,
+        b if b > EXACT_VARIANCE else EXACT_VARIANCE,
+        c if c > EXACT_VARIANCE else EXACT_VARIANCE,
+    )
 
 
 def _direct_update(

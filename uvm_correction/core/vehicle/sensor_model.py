@@ -40,7 +40,9 @@ Timing
     unless ``nav_latency`` or ``gyro_latency`` [s] sets that stream's own.
 
 Each sample carries the variance its source would report: the white noise's
-(``EXACT_VARIANCE`` for a noise-free quantity, since zero would mean "unknown").
+(``EXACT_VARIANCE`` for a noise-free quantity, since zero would mean "unknown"); for the fixes
+``stated_position_noise`` replaces the true figure when set (a wrong or missing figure, 0: none),
+which the estimator then has to learn past.
 
 Randomness: every error source has its own ``random.Random`` generator derived from
 ``seed`` (``numpy.random.SeedSequence``), so switching one source on leaves the others'
@@ -120,6 +122,8 @@ class SensorParameters:
     gyro_latency: float | None = None  # [s] the IMU's own delay (None: latency)
     latency_jitter: float = 0.0  # [s] std of each sample's delay
     seed: int = 1
+    stated_position_noise: float | None = None  # [m] the std the fixes report (None: position_noise;
+    # 0: none, as a PoseStamped): what an integrator tells the estimator, right or wrong
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -134,7 +138,7 @@ class SensorParameters:
                 if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                     raise SensorParameterError(f"seed: expected an integer >= 0, got {value!r}")
                 continue
-            if value is None and f.name in ("nav_latency", "gyro_latency"):
+            if value is None and f.name in ("nav_latency", "gyro_latency", "stated_position_noise"):
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise SensorParameterError(f"{f.name}: expected a finite number, got {value!r}")
@@ -287,7 +291,8 @@ class SensorModel:
             for name, child in zip(_STREAMS, children, strict=True)
         }
         p = params
-        self._position_variance = _variance(p.position_noise)
+        stated = p.position_noise if p.stated_position_noise is None else p.stated_position_noise
+        self._position_variance = _variance(stated)
         self._orientation_variance = _variance(p.attitude_noise)
         self._rate_variance = _variance(p.rate_noise)
         self._force_variance = _variance(p.acceleration_noise)
