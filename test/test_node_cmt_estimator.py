@@ -99,9 +99,10 @@ def test_an_outlier_fix_is_gated_and_does_not_move_the_correction() -> None:
 
 
 def test_an_uncertain_vehicle_state_weights_the_correction_down_and_warns() -> None:
-    # Fixes claimed to be 0.5 m accurate: the estimate's std (~0.1 m) is as large as the drift it
-    # would remove (~0.1 m), so the correction is shrunk towards none.
-    sensors = SensorParameters(nav_rate=10.0, gyro_rate=100.0)
+    # Fixes 0.5 m accurate (and said to be: the estimator learns the fixes' noise, so a figure the
+    # data contradict would not do): the estimate's std (~0.1 m) is as large as the drift it would
+    # remove (~0.1 m), so the correction is shrunk towards none.
+    sensors = SensorParameters(nav_rate=10.0, gyro_rate=100.0, position_noise=0.5)
     with harness(vehicle_state="estimator", position_noise=0.5) as h:
         feed(h, sensors, 1.0)
         out = h.send_target(1_005 * MS, position=TARGET)

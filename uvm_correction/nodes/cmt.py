@@ -130,6 +130,7 @@ from uvm_correction.core.rotation import (
 from uvm_correction.core.vehicle.estimator import Admission as EstimatorAdmission
 from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
+from uvm_correction.core.vehicle.noise_learning import SETTLED_FIX_SAMPLES, DisagreementWatch, Learned
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     SensorParameterError,
@@ -166,6 +167,13 @@ FAULT_WINDOW = 1.0
 
 NO_IMU_YET = "no IMU sample yet"
 """The estimator's answer to a fix that comes before any IMU sample."""
+
+READY_DEADLINE = 10.0
+"""[s] after the first fused fix the estimate's settling, the noise learning and the weight's ramp no
+longer hold the start (the chain then starts, and a warning names what was still unsettled)."""
+
+NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 1e-5}
+"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors)."""
 
 ESTIMATOR_SETTLE = 1.0
 """[s] cmt reports ready once it has fused fixes for this long and the estimate's position std
@@ -334,12 +342,24 @@ class Cmt(Node):
         }
         self.use_estimator = p.str("vehicle_state") == "estimator"
         self.estimator, self._fix_variance = estimator_from_parameters(p)
+        preset = p.str("sensor_preset")
+        self._fix_source = (
+            f"parameter sensor_preset ({preset}) position_noise" if preset else "parameter position_noise"
+        )
         self.law = CorrectionLaw()
         """The correction law (core/correction/law.py): eq. (2) weighted by the estimate's certainty."""
         self._horizon_max = 0.0
         self._fix_stds: collections.deque[tuple[int, float]] = collections.deque()
         """(node clock [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
         self._last_std = (0.0, 0.0)
+        self._first_fix_ns: int | None = None
+        """Node clock [ns] of the first fix the estimator fused (READY_DEADLINE runs from it)."""
+        self._deadline_warned = False
+        self.noise_watch = DisagreementWatch()
+        """Stated noise figures against the learned ones (warned about once each)."""
+        self._stated: dict[str, tuple[str, float]] = {}
+        """Per quantity (fix, attitude, rate) where its stated variance came from and the variance
+        (the largest axis's) [m^2], [rad^2], [rad^2/s^2]; 0: nothing stated."""
         self.faults = FaultLog(self.get_logger().warning, throttle=THROTTLE_S)
         """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._last_ages: dict[str, float | None] = {"position": None, "attitude": None}
@@ -458,10 +478,16 @@ class Cmt(Node):
         """A position fix of C (z-up world) into the estimator or the pairing buffer; ``variance``
         None: the ``position_noise`` / ``sensor_preset`` one."""
         if self.use_estimator:
+            if variance is None:
+                self._stated["fix"] = (self._fix_source, self._fix_variance)
+            else:
+                self._stated["fix"] = (f"{topic} pose.covariance", max(variance))
             fix = self.estimator.add_fix(
                 stamp_ns, position, self._fix_variance if variance is None else variance
             )
             if fix.accepted:
+                if self._first_fix_ns is None:
+                    self._first_fix_ns = self._now_ns()
                 self._track_settling(stamp_ns)
             self._estimated(topic, fix)
             return
@@ -496,6 +522,8 @@ class Cmt(Node):
                 )
                 ox, oy, oz = odom.orientation_variance.tolist()
                 ax, ay, az = odom.angular_velocity_variance.tolist()
+                self._stated["attitude"] = (f"{topic} pose.covariance (orientation)", max(ox, oy, oz, 0.0))
+                self._stated["rate"] = (f"{topic} twist.covariance (angular)", max(ax, ay, az, 0.0))
                 added = self.estimator.add_imu(
                     stamp, q, _variances((ox, oy, oz)), rates, _variances((ax, ay, az)), force, force_variance
                 )
@@ -540,6 +568,14 @@ class Cmt(Node):
         q, rates = self._attitude(quaternion, imu.angular_velocity)
         if self.use_estimator:
             fx, fy, fz = imu.linear_acceleration.tolist()
+            self._stated["attitude"] = (
+                f"{topic} orientation_covariance",
+                max(float(np.max(_diagonal(imu.orientation_covariance))), 0.0),
+            )
+            self._stated["rate"] = (
+                f"{topic} angular_velocity_covariance",
+                max(float(np.max(_diagonal(imu.angular_velocity_covariance))), 0.0),
+            )
             estimated = self.estimator.add_imu(
                 imu.stamp_ns,
                 q,
@@ -715,6 +751,22 @@ class Cmt(Node):
             return f"position std {older[-1] * 1000:.1f} -> {std_now * 1000:.1f} mm in {ESTIMATOR_SETTLE:g} s"
         return ""
 
+    def _unsettled(self) -> str:
+        """What of the estimate is not settled yet ("" once all is): its std, the fixes' noise learned,
+        the correction weight's ramp. A weight that only follows the noise does not count (ramping)."""
+        unsettled = self._settling()
+        if unsettled:
+            return f"vehicle-state estimator settling: {unsettled}"
+        fix = self.estimator.learned_noise().fix
+        if fix is None or not fix.settled:
+            samples = 0 if fix is None else fix.samples
+            topic = self._nav_topic
+            return f"learning the noise of the {topic} fixes ({samples} of {SETTLED_FIX_SAMPLES} samples)"
+        weight = self.law.weight
+        if weight.ramping():
+            return f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})"
+        return ""
+
     def _correct_estimated(self, stamp_ns: int, target: np.ndarray) -> None:
         """Eq. (2) with the estimator's vehicle state at the target stamp, weighted by its certainty."""
         state = self.estimator.output(stamp_ns)
@@ -829,6 +881,7 @@ class Cmt(Node):
             values["estimate position std [m]"] = f"{self._last_std[0]:.6f}"
             values["estimate attitude std [rad]"] = f"{self._last_std[1]:.6f}"
             values["correction weight"] = f"{self.law.weight.weight:.4f}"
+            values.update(self._noise_values())
             values["longest prediction since last status [s]"] = f"{self._horizon_max:.4f}"
             self._horizon_max = 0.0
         else:
@@ -836,6 +889,33 @@ class Cmt(Node):
         rejection = self.state.last_rejection()
         if rejection is not None:
             values["last rejected input"] = rejection
+        return values
+
+    def _noise_values(self) -> dict[str, str]:
+        """The learned noise with its uncertainty and the stated figures, for the status; each stated
+        figure that disagrees with the data (noise_learning.DisagreementWatch) warned about once."""
+        learned = self.estimator.learned_noise()
+        values = {"blend time [s]": f"{self.estimator.blend_time:.4f}"}
+        now = self._now_ns()
+        for name, unit, figure in (
+            ("fix", "m", learned.fix),
+            ("attitude", "rad", learned.attitude),
+            ("rate", "rad/s", learned.rate),
+            ("force", "m/s^2", learned.force),
+        ):
+            values[f"{name} noise learned [{unit}]"] = _learned_text(figure)
+            if name not in self._stated:
+                continue
+            source, variance = self._stated[name]
+            values[f"{name} noise stated [{unit}]"] = (
+                f"{math.sqrt(variance):.6g} ({source})" if variance > 0.0 else f"none ({source})"
+            )
+            ratio = self.noise_watch.check(name, variance, figure, NOISE_RESOLUTION[name], now)
+            if ratio and figure is not None:
+                self.get_logger().warning(
+                    f"{source} states a {name} noise of {math.sqrt(variance):.3g} {unit}, the data show "
+                    f"{_learned_text(figure)} ({ratio:.1f}x apart): the learned figure is used"
+                )
         return values
 
     def _not_ready(self) -> str | None:
@@ -846,29 +926,39 @@ class Cmt(Node):
         if not self.engaged:
             return "disengaged"
         if self.use_estimator and self.correction_enabled:
-            unsettled = self._settling()
+            unsettled = self._unsettled()
             if unsettled:
-                return f"vehicle-state estimator settling: {unsettled}"
-            weight = self.law.weight
-            if weight.ramping():
-                return f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})"
+                first = self._first_fix_ns
+                if first is None or (self._now_ns() - first) / NS_PER_S < READY_DEADLINE:
+                    return unsettled
+                if not self._deadline_warned:
+                    self._deadline_warned = True
+                    self.get_logger().warning(
+                        f"ready {READY_DEADLINE:g} s after the first {self._nav_topic} fix with {unsettled}"
+                    )
         if self._publisher.get_subscription_count() == 0:
             return "no subscriber on cmt/target"
         return None
 
 
 def _variances(values: Vector3) -> Vector3:
-    """Per-axis variances; unknown (<= 0) taken as exact."""
-    return (max(values[0], EXACT_VARIANCE), max(values[1], EXACT_VARIANCE), max(values[2], EXACT_VARIANCE))
+    """Per-axis variances; unknown (<= 0) as 0, which the estimator learns (noise_learning.py)."""
+    return (max(values[0], 0.0), max(values[1], 0.0), max(values[2], 0.0))
 
 
 def _diagonal(covariance: np.ndarray) -> tuple[float, float, float]:
-    """The per-axis variances of a row-major 3x3 covariance; unknown (<= 0) taken as exact."""
-    return (
-        max(float(covariance[0]), EXACT_VARIANCE),
-        max(float(covariance[4]), EXACT_VARIANCE),
-        max(float(covariance[8]), EXACT_VARIANCE),
-    )
+    """The per-axis variances of a row-major 3x3 covariance; unknown (<= 0) as 0 (learned)."""
+    return (max(float(covariance[0]), 0.0), max(float(covariance[4]), 0.0), max(float(covariance[8]), 0.0))
+
+
+def _learned_text(figure: Learned | None) -> str:
+    """A learned std per axis with its uncertainty, for the status and the warnings."""
+    if figure is None:
+        return "learning (too few samples)"
+    x, y, z = figure.std
+    u = max(figure.uncertainty)
+    settled = "" if figure.settled else ", settling"
+    return f"{x:.3g} {y:.3g} {z:.3g} +- {u:.2g} ({figure.samples} samples{settled})"
 
 
 def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator, float]:
@@ -881,7 +971,7 @@ def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator
             raise ParameterError(f"parameter 'sensor_preset' = {preset!r}: {exc}") from None
     else:
         sensors = SensorParameters(position_noise=values.float("position_noise"))
-    variance = max(sensors.position_noise**2, EXACT_VARIANCE)
+    variance = sensors.position_noise**2  # 0: nothing stated, the estimator learns it
     blend = values.float("blend_time")
     changes = {"blend_time": blend} if blend >= 0.0 else {}
     return VehicleEstimator(EstimatorConfig.for_sensors(sensors, **changes)), variance

@@ -374,3 +374,36 @@ def disagreement(stated_variance: float, learned_std: float, resolution: float) 
         return 1.0
     ratio = stated / learned_std
     return ratio if ratio >= 1.0 else 1.0 / ratio
+
+
+WARN_AFTER = 3.0
+"""[s] a disagreement beyond DISAGREEMENT held this long is warned about (once per figure)."""
+
+
+class DisagreementWatch:
+    """Which stated figures disagree with the learned ones: each for more than :data:`WARN_AFTER`
+    seconds by more than :data:`DISAGREEMENT` is reported once (the caller names the parameter
+    or topic field the figure came from)."""
+
+    def __init__(self, warn_after: float = WARN_AFTER) -> None:
+        self.warn_after_ns = round(warn_after * 1e9)
+        self._since: dict[str, int] = {}
+        self.warned: set[str] = set()
+
+    def check(
+        self, name: str, stated_variance: float, learned: Learned | None, resolution: float, now_ns: int
+    ) -> float:
+        """The ratio of ``name``'s stated std to the learned one (pooled over the axes) when it is time
+        to warn about it (once), else 0.0."""
+        if learned is None or not learned.settled or name in self.warned:
+            return 0.0
+        std = math.sqrt(sum(v * v for v in learned.std) / 3.0)
+        ratio = disagreement(stated_variance, std, resolution)
+        if ratio <= DISAGREEMENT:
+            self._since.pop(name, None)
+            return 0.0
+        since = self._since.setdefault(name, now_ns)
+        if now_ns - since < self.warn_after_ns:
+            return 0.0
+        self.warned.add(name)
+        return ratio
