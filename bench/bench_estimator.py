@@ -10,9 +10,10 @@ floats, the same filter's algebra as one 15-state numpy EKF step (predict + a 3-
 estimate's own error against the true pose, the filter's reported position std, and the
 position error of a Rauch-Tung-Striebel smoother run over the same samples (all of them, in
 stamp order: the non-causal lower bound of the sensor set). ``--blend``: the blend time's
-trade-off. Run from the repository root::
+trade-off. ``--told``: the fixes' stated noise against the learned (noise_learning.py). Run from
+the repository root::
 
-    .venv/bin/python bench/bench_estimator.py [--table] [--blend] [--seeds 1,2,3]
+    .venv/bin/python bench/bench_estimator.py [--table] [--blend] [--told] [--seeds 1,2,3]
 """
 
 from __future__ import annotations
@@ -311,10 +312,77 @@ def blend(seeds: list[int]) -> None:
             )
 
 
+DVL_INS_CLASS = SensorParameters(
+    nav_rate=10.0,
+    gyro_rate=100.0,
+    position_noise=0.002,
+    attitude_noise=0.0002,
+    latency=0.05,
+    acceleration_noise=0.02,
+)
+"""The DVL-aided-INS class stream of docs/estimator.md's noise table (nav_gyro_sim's keys on the
+paper graph's 100 Hz IMU)."""
+CM_CLASS = replace(DVL_INS_CLASS, position_noise=0.01, attitude_noise=0.001)
+"""The 1 cm class of the same table."""
+
+
+def told(seeds: list[int]) -> None:
+    """The noise table: what the estimator is told about the fixes' noise against what it learns."""
+    scenario = load_scenario()
+    arm = load_arm(scenario)
+    cases = [
+        ("DVL-aided-INS class", DVL_INS_CLASS, "the truth", None),
+        ("DVL-aided-INS class", DVL_INS_CLASS, "5x too high", 0.01),
+        ("DVL-aided-INS class", DVL_INS_CLASS, "5x too low", 0.0004),
+        ("DVL-aided-INS class", DVL_INS_CLASS, "nothing", 0.0),
+        ("DVL-aided-INS class", DVL_INS_CLASS, "placeholder 1e-9 m^2", math.sqrt(1e-9)),
+        ("DVL-aided-INS class", DVL_INS_CLASS, "placeholder 1.0 m^2", 1.0),
+        ("1 cm class", CM_CLASS, "the truth", None),
+        ("1 cm class", CM_CLASS, "nothing", 0.0),
+        ("paper (perfect)", load_sensor_preset("paper"), "nothing", 0.0),
+    ]
+    print(
+        "| stream | told | seed | corrected eps_max / eps_rms [mm] | learned fix std after 10 s of fixes "
+        "[mm] (per axis) | C error RMS [mm] |"
+    )
+    print("|---|---|---:|---:|---:|---:|")
+    for label, base, what, stated in cases:
+        for seed in seeds if base.position_noise > 0.0 else seeds[:1]:
+            params = replace(base, seed=seed, stated_position_noise=stated)
+            run = simulate(
+                scenario.with_changes(measurement=MeasurementModel.from_sensors(params, estimator=True)),
+                arm=arm,
+            )
+            s, v = run.point_summary(), run.vehicle
+            assert v is not None
+            learned = _learned_after(params, 10.0)
+            cells = " ".join(f"{x * 1e3:.2f}" for x in learned) if learned else "-"
+            print(
+                f"| {label} | {what} | {seed} | {s.maximum * 1e3:.3f} / {s.rms * 1e3:.3f} | {cells} | "
+                f"{np.sqrt(np.mean(v.position_error() ** 2)) * 1e3:.3f} |",
+                flush=True,
+            )
+
+
+def _learned_after(params: SensorParameters, seconds: float) -> tuple[float, ...] | None:
+    """The fixes' learned std per axis [m] once ``seconds`` of fixes were fused (stamp order)."""
+    estimator = VehicleEstimator(EstimatorConfig.for_sensors(params))
+    first = None
+    for sample in sensor_streams(params, VehicleMotion.paper(), -6.0, 10.0).deliveries():
+        estimator.add(sample)
+        if isinstance(sample, PositionFix):
+            first = sample.stamp_ns if first is None else first
+            if sample.stamp_ns - first >= seconds * NS_PER_S:
+                break
+    fix = estimator.learned_noise().fix
+    return None if fix is None else fix.std
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--table", action="store_true", help="the accuracy table per preset")
     parser.add_argument("--blend", action="store_true", help="the blend time's trade-off")
+    parser.add_argument("--told", action="store_true", help="stated fix noise against learned (noise table)")
     parser.add_argument("--seeds", default="1,2,3", help="seeds of the noisy presets (comma-separated)")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -323,6 +391,9 @@ def main() -> None:
         return
     if args.blend:
         blend(seeds)
+        return
+    if args.told:
+        told(seeds)
         return
     sensor_model_costs()
     for preset in ("dvl_ins", "usbl"):

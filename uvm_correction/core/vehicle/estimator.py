@@ -791,8 +791,12 @@ class VehicleEstimator:
             s[_P + i] = m.position[i]
             j = _CT + 6 * i
             vv = max(s[j + 3], c.velocity_std**2) if keep_velocity else c.velocity_std**2
+            # the bias back to its prior, mean and variance alike: one learned while the fixes were
+            # taken as far more exact than they are (a wrong stated figure before the noise was
+            # learned) was confidently wrong, and kept, it lost the filter again within 0.5 s
+            s[_BA + i] = 0.0
             if not keep_velocity:
-                s[_V + i], s[_BA + i] = 0.0, 0.0
+                s[_V + i] = 0.0
             s[j : j + 6] = [variance[i], 0.0, 0.0, vv, 0.0, c.accel_bias_std**2]
         iso = variance[0] == variance[1] == variance[2] and s[_CT + 3] == s[_CT + 9] == s[_CT + 15]
         s[_ISO_T] = float(iso)

@@ -35,9 +35,13 @@ Mean, start and outliers
 
 Prior
     A stated figure (``> 0``; 0 is "unknown") is used until data come and then counts as
-    :data:`PRIOR_SAMPLES` samples in a geometric mean with the learned figure; once
-    :data:`SETTLED_FIX_SAMPLES` samples are in and the two disagree by more than
-    :data:`DISAGREEMENT` (in std), the prior is dropped: it is not a figure of these sensors.
+    :data:`PRIOR_SAMPLES` samples in a geometric mean with the learned figure; while the two
+    disagree by more than :data:`DISAGREEMENT` (in std) the prior is left out: it is not a figure
+    of these sensors. That test starts with the first learned figure (:data:`FIX_START` samples,
+    a 45 % std of the std: a factor 3 is still told apart), because a figure far too small, kept
+    for the 2 s until :data:`SETTLED_FIX_SAMPLES`, let the filter learn a confidently wrong
+    accelerometer bias from noise it took for motion (offline, told 1e-12 m^2 for 2 mm fixes:
+    gated out and re-initialised every second for the whole run, 35 mm eps_rms).
     With neither: :data:`DEFAULT_FIX_STD` and the IMU defaults until the first samples.
 
 Uncertainty: the learned std's relative std is ``sqrt(c / n) / 2`` with ``c`` =
@@ -288,9 +292,9 @@ def fix_variance(s: list[float], base: int, stated: tuple[float, float, float]) 
         return (s0 if s0 > 0.0 else d, s1 if s1 > 0.0 else d, s2 if s2 > 0.0 else d)
     m = base + F_MEAN
     return (
-        combined(stated[0], s[m], n, SETTLED_FIX_SAMPLES),
-        combined(stated[1], s[m + 1], n, SETTLED_FIX_SAMPLES),
-        combined(stated[2], s[m + 2], n, SETTLED_FIX_SAMPLES),
+        combined(stated[0], s[m], n, FIX_START),
+        combined(stated[1], s[m + 1], n, FIX_START),
+        combined(stated[2], s[m + 2], n, FIX_START),
     )
 
 
@@ -316,7 +320,7 @@ def imu_variances(
         m = base + offset
         out.append(
             tuple(
-                combined(stated[i], max(s[m + i], FLOOR_VARIANCE), n, SETTLED_IMU_SAMPLES) for i in (0, 1, 2)
+                combined(stated[i], max(s[m + i], FLOOR_VARIANCE), n, IMU_START) for i in (0, 1, 2)
             )
         )
     o, r, f = out
