@@ -291,8 +291,11 @@ class SensorModel:
             for name, child in zip(_STREAMS, children, strict=True)
         }
         p = params
-        stated = p.position_noise if p.stated_position_noise is None else p.stated_position_noise
-        self._position_variance = _variance(stated)
+        if p.stated_position_noise is None:  # the truth
+            self._position_variance = _variance(p.position_noise)
+        else:  # what an integrator states: 0 is nothing (a PoseStamped), the estimator learns it
+            stated = p.stated_position_noise * p.stated_position_noise
+            self._position_variance = (stated, stated, stated)
         self._orientation_variance = _variance(p.attitude_noise)
         self._rate_variance = _variance(p.rate_noise)
         self._force_variance = _variance(p.acceleration_noise)
