@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from cmt_harness import MS, Harness, harness
 from diagnostic_msgs.msg import DiagnosticStatus
+from ros_helpers import spin_until
 
 from uvm_correction.core.correction.transform import correct
 from uvm_correction.core.vehicle.motion import VehicleMotion
@@ -22,6 +24,7 @@ from uvm_correction.core.vehicle.sensor_model import (
     load_sensor_preset,
     sensor_streams,
 )
+from uvm_correction.nodes import cmt as cmt_module
 from uvm_correction.ros.conversions import imu_to_msg, pose_to_msg, stamp_to_ns
 
 MOTION = VehicleMotion.paper()
@@ -33,13 +36,13 @@ def _diag(variance: tuple[float, float, float]) -> list[float]:
 
 
 def feed(
-    h: Harness, sensors: SensorParameters, end: float, *, target_every: int = 0
+    h: Harness, sensors: SensorParameters, end: float, *, target_every: int = 0, start: float = 0.01
 ) -> list[tuple[int, float]]:
-    """Send the streams of [0.01, end] s (stamp 0 means unset) in delivery order; with ``target_every``
+    """Send the streams of [start, end] s (stamp 0 means unset) in delivery order; with ``target_every``
     send a target stamped at the delivery time after every that many samples; return
     (stamp, |output - exact|) per output."""
     errors: list[tuple[int, float]] = []
-    for k, sample in enumerate(sensor_streams(sensors, MOTION, 0.01, end).deliveries()):
+    for k, sample in enumerate(sensor_streams(sensors, MOTION, start, end).deliveries()):
         if isinstance(sample, PositionFix):
             h.send(h.nav, pose_to_msg(sample.stamp_ns, "world", sample.position, [0, 0, 0, 1]))
         else:
@@ -111,11 +114,15 @@ def test_an_uncertain_vehicle_state_weights_the_correction_down_and_warns() -> N
     assert status.level == DiagnosticStatus.WARN
     weight = float({kv.key: kv.value for kv in status.values}["correction weight"])
     assert 0.0 < weight < 0.9
+    values = {kv.key: kv.value for kv in status.values}
     s = MOTION.sample([1.005])
     full = correct(TARGET, s.position[0], s.rotation()[0])
     p = np.array([out.pose.position.x, out.pose.position.y, out.pose.position.z])
-    # Between no correction and the full one, nearer the target by the weight.
-    assert np.linalg.norm(p - TARGET) < np.linalg.norm(full - TARGET)
+    # The published target is P plus the weight times the estimated correction, and that is the
+    # true one within what the estimate's std explains (3 sigma at the 1 m lever).
+    estimated = (p - TARGET) / weight
+    sigma = float(values["estimate position std [m]"]) + float(values["estimate attitude std [rad]"])
+    assert np.linalg.norm(estimated - (full - TARGET)) < 3.0 * sigma
 
 
 def test_a_silent_imu_stops_the_corrected_stream() -> None:
@@ -126,3 +133,56 @@ def test_a_silent_imu_stops_the_corrected_stream() -> None:
         assert h.send_target(800 * MS, position=TARGET) is None  # 0.3 s past the newest sample
         status = h.wait_status(lambda s: s.level == DiagnosticStatus.STALE)
     assert "vehicle state unknown" in status.message
+
+
+DVL_INS_CLASS = SensorParameters(
+    nav_rate=10.0, gyro_rate=100.0, position_noise=0.002, attitude_noise=0.0002, acceleration_noise=0.02
+)
+"""docs/estimator.md's DVL-aided-INS class stream (no delay: the test feeds in delivery order)."""
+
+
+def test_a_stated_fix_noise_the_data_contradict_is_warned_about_once_and_does_not_hold_the_start() -> None:
+    warnings: list[str] = []
+    with harness(vehicle_state="estimator", position_noise=0.0004) as h:  # 5x too low
+        logger = h.cmt.get_logger()
+        original = logger.warning
+        logger.warning = lambda text, *a, **k: warnings.append(str(text)) or original(text, *a, **k)  # type: ignore[method-assign]
+        feed(h, DVL_INS_CLASS, 4.0)
+        # the watch sees the disagreement at each status (1 Hz and on change) and warns after 3 s of it
+        assert spin_until(h.executor, lambda: "fix" in h.cmt.noise_watch.warned, timeout=15.0), (
+            "no warning about position_noise"
+        )
+        feed(h, DVL_INS_CLASS, 4.25, start=4.005)  # fixes 3 s after the first ones: the std settled
+        out = h.send_target(4_251 * MS, position=TARGET)
+        assert out is not None
+        assert h.cmt._not_ready() is None, h.cmt._not_ready()
+        values = {kv.key: kv.value for kv in h.wait_status(lambda s: True).values}
+    said = [w for w in warnings if "position_noise" in w]
+    assert len(said) == 1, warnings  # once
+    assert "parameter position_noise states a fix noise of 0.0004 m" in said[0]
+    assert values["fix noise stated [m]"] == "0.0004 (parameter position_noise)"
+    learned = [float(v) for v in values["fix noise learned [m]"].split(" +- ")[0].split()]
+    # Measured 1.40, 1.87, 2.23 mm per axis (38 samples: a 16 % std of the std each), 1.87 mm pooled.
+    assert all(0.001 < v < 0.003 for v in learned), values["fix noise learned [m]"]
+    pooled = float(np.sqrt(np.mean(np.square(learned))))
+    assert abs(pooled / 0.002 - 1.0) < 0.2, pooled
+
+
+def test_readiness_names_the_noise_learning_and_stops_waiting_for_it_at_the_deadline(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    with harness(vehicle_state="estimator") as h:  # told nothing about the fixes
+        feed(h, DVL_INS_CLASS, 0.8)  # 8 fixes: 6 difference samples of the 20 that settle it
+        assert h.send_target(801 * MS, position=TARGET) is not None
+        reason = h.cmt._not_ready()
+        assert reason is not None and "learning the noise of the /nav/pose fixes" in reason, reason
+        first = h.cmt._first_fix_ns
+        assert first is not None
+        monkeypatch.setattr(cmt_module, "READY_DEADLINE", 1.0)  # 10 s in the node: 1 s here
+        clock = h.cmt.get_clock()
+        assert spin_until(h.executor, lambda: clock.now().nanoseconds - first > 1.2e9, timeout=10.0), (
+            "node clock did not pass the deadline"
+        )
+        assert h.send_target(802 * MS, position=TARGET) is not None
+        late = h.cmt._not_ready()
+        assert late is None or "learning" not in late, late

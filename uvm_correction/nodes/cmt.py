@@ -172,8 +172,9 @@ READY_DEADLINE = 10.0
 """[s] after the first fused fix the estimate's settling, the noise learning and the weight's ramp no
 longer hold the start (the chain then starts, and a warning names what was still unsettled)."""
 
-NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 1e-5}
-"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors)."""
+NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 2e-4}
+"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors; the
+rates' differences hold the motion's own second difference, ~3e-5 rad/s on the paper's motion at 100 Hz)."""
 
 ESTIMATOR_SETTLE = 1.0
 """[s] cmt reports ready once it has fused fixes for this long and the estimate's position std
@@ -350,7 +351,7 @@ class Cmt(Node):
         """The correction law (core/correction/law.py): eq. (2) weighted by the estimate's certainty."""
         self._horizon_max = 0.0
         self._fix_stds: collections.deque[tuple[int, float]] = collections.deque()
-        """(node clock [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
+        """(fix stamp [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
         self._last_std = (0.0, 0.0)
         self._first_fix_ns: int | None = None
         """Node clock [ns] of the first fix the estimator fused (READY_DEADLINE runs from it)."""
@@ -732,9 +733,12 @@ class Cmt(Node):
         state = self.estimator.estimate(stamp_ns)
         if state is None:
             return
-        now = self._now_ns()
-        self._fix_stds.append((now, math.sqrt(sum(v * v for v in state.position_std))))
-        while self._fix_stds and now - self._fix_stds[0][0] > 2 * ESTIMATOR_SETTLE * NS_PER_S:
+        # on the fixes' own stamps: the filter's settling is a matter of the data it fused, not of when
+        # they were delivered (a burst after a stall, a replay)
+        if self._fix_stds and stamp_ns <= self._fix_stds[-1][0]:
+            return  # a late fix: the newest state is still the one tracked
+        self._fix_stds.append((stamp_ns, math.sqrt(sum(v * v for v in state.position_std))))
+        while self._fix_stds and stamp_ns - self._fix_stds[0][0] > 2 * ESTIMATOR_SETTLE * NS_PER_S:
             self._fix_stds.popleft()
 
     def _settling(self) -> str:
@@ -754,18 +758,21 @@ class Cmt(Node):
     def _unsettled(self) -> str:
         """What of the estimate is not settled yet ("" once all is): its std, the fixes' noise learned,
         the correction weight's ramp. A weight that only follows the noise does not count (ramping)."""
-        unsettled = self._settling()
-        if unsettled:
-            return f"vehicle-state estimator settling: {unsettled}"
+        reasons = []
+        settling = self._settling()
+        if settling:
+            reasons.append(f"vehicle-state estimator settling: {settling}")
         fix = self.estimator.learned_noise().fix
         if fix is None or not fix.settled:
             samples = 0 if fix is None else fix.samples
             topic = self._nav_topic
-            return f"learning the noise of the {topic} fixes ({samples} of {SETTLED_FIX_SAMPLES} samples)"
+            reasons.append(
+                f"learning the noise of the {topic} fixes ({samples} of {SETTLED_FIX_SAMPLES} samples)"
+            )
         weight = self.law.weight
         if weight.ramping():
-            return f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})"
-        return ""
+            reasons.append(f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})")
+        return "; ".join(reasons)
 
     def _correct_estimated(self, stamp_ns: int, target: np.ndarray) -> None:
         """Eq. (2) with the estimator's vehicle state at the target stamp, weighted by its certainty."""
