@@ -21,9 +21,12 @@ Method: differences that cancel the motion (not the filter's innovations)
     IMU's error integrated over two intervals (0.02 m/s^2 at 200 Hz: ~1e-9 m^2 against the
     4e-6 of a 2 mm fix) and the attitude's share of the acceleration (0.2 mrad: ~1e-10 m^2).
     The IMU's noise the same way on its own samples, per body axis: the rates' and the
-    specific force's second differences (``6 R`` at a steady rate; the motion's own second
-    difference over 5 ms is ~1e-6 rad/s against 5e-4), the orientation's first difference less
-    the gyro's rotation over the interval (``2 R``).
+    specific force's fourth differences at a steady interval (``x0 - 4 x1 + 6 x2 - 4 x3 + x4``:
+    ``70 R``; the motion's own share is ``(omega T)^4`` of its amplitude, 1e-9 rad/s on the paper's
+    motion at 100 Hz and 3e-3 rad/s for a 0.1 rad yaw at 20 rad/s, where second differences
+    took 0.08 rad/s of motion for noise and the rate tracker, trusting the gyro 3000x less,
+    lagged the yaw by 36 mm at the effector), the orientation's first difference less the gyro's
+    rotation over the interval (``2 R``).
 
 Mean, start and outliers
     The first :data:`FIX_START` fix samples per axis start the mean at their median over the
@@ -92,8 +95,10 @@ DEFAULT_FORCE_STD = 0.02
 """[m/s^2] the same for the specific force."""
 FIX_SAMPLE_SPREAD = 2.0 * (1.0 + 2.0 * (4.0 / 9.0 + 1.0 / 36.0))
 """Relative variance of one fix sample's contribution to the mean (module text)."""
-IMU_SAMPLE_SPREAD = FIX_SAMPLE_SPREAD
-"""The same for the IMU's second differences (the same correlation)."""
+IMU_SAMPLE_SPREAD = 2.0 * (1.0 + 2.0 * (56.0**2 + 28.0**2 + 8.0**2 + 1.0) / 70.0**2)
+"""The same for the IMU's fourth differences (neighbours correlated -0.8, 0.4, -0.11, 0.014)."""
+IMU_INTERVAL_TOLERANCE = 0.1
+"""Relative change of the IMU interval beyond which its differences restart (a dropped sample)."""
 MEDIAN_CHI2_1 = 0.45494
 """Median of chi-square with one degree of freedom."""
 FLOOR_VARIANCE = 1e-24
@@ -107,10 +112,11 @@ F_FIRST = 23  # the first FIX_START samples, axis after axis
 FIX_SIZE = F_FIRST + 3 * FIX_START
 
 # IMU learner layout.
-I_STAGE, I_T, I_T1, I_N = 0, 1, 2, 3
-I_W, I_DW, I_F, I_DF, I_Q = 4, 7, 10, 13, 16  # last rate, its first difference / T, force, ..., quaternion
-I_RATE, I_FORCE, I_ATT = 20, 23, 26  # mean samples per axis
-IMU_SIZE = 29
+I_STAGE, I_T, I_T1, I_N, I_N4 = 0, 1, 2, 3, 4  # ..., attitude samples, fourth-difference samples
+I_W, I_F = 5, 17  # the last four rates and forces, oldest first, 3 axes each
+I_Q = 29  # the last orientation
+I_RATE, I_FORCE, I_ATT = 33, 36, 39  # mean samples per axis
+IMU_SIZE = 42
 
 
 class Learned(NamedTuple):
@@ -207,45 +213,46 @@ def imu_sample(
     stage = s[base + I_STAGE]
     interval = (stamp_ns - s[base + I_T]) * 1e-9
     s[base + I_T] = stamp_ns
+    t1 = s[base + I_T1]
+    s[base + I_T1] = interval
+    iw, iff, iq = base + I_W, base + I_F, base + I_Q
     if stage == 0.0 or not 0.0 < interval <= MAX_IMU_INTERVAL:
         s[base + I_STAGE] = 1.0
-        s[base + I_W : base + I_W + 3] = w
-        s[base + I_F : base + I_F + 3] = f
-        s[base + I_Q : base + I_Q + 4] = q
+        s[iw + 9 : iw + 12] = w
+        s[iff + 9 : iff + 12] = f
+        s[iq : iq + 4] = q
         return
-    a = 1.0 / interval
-    iw, iff = base + I_W, base + I_F
-    dw = ((w[0] - s[iw]) * a, (w[1] - s[iw + 1]) * a, (w[2] - s[iw + 2]) * a)
-    df = ((f[0] - s[iff]) * a, (f[1] - s[iff + 1]) * a, (f[2] - s[iff + 2]) * a)
-    if stage >= 2.0:
-        b = 1.0 / s[base + I_T1]
-        inv = 1.0 / (a * a + (a + b) * (a + b) + b * b)
-        n = s[base + I_N] + 1.0
-        s[base + I_N] = n
-        k = 1.0 / (n if n < IMU_WINDOW else IMU_WINDOW)
-        idw, idf, r, fo, at = base + I_DW, base + I_DF, base + I_RATE, base + I_FORCE, base + I_ATT
-        qx, qy, qz, qw = s[base + I_Q : base + I_Q + 4]
-        # the orientation's change less the gyro's rotation over the interval (mean rate)
-        tx, ty, tz = _relative_log(qx, qy, qz, qw, q)
-        half = 0.5 * interval
+    if abs(interval - t1) > IMU_INTERVAL_TOLERANCE * t1:
+        stage = 1.0  # the orientation's difference still holds; the rates' and forces' restart
+    # the orientation's change less the gyro's rotation over the interval (mean rate): 2 R
+    tx, ty, tz = _relative_log(s[iq], s[iq + 1], s[iq + 2], s[iq + 3], q)
+    half = 0.5 * interval
+    w0, w1, w2 = s[iw + 9], s[iw + 10], s[iw + 11]
+    e0, e1, e2 = tx - (w[0] + w0) * half, ty - (w[1] + w1) * half, tz - (w[2] + w2) * half
+    n = s[base + I_N] + 1.0
+    s[base + I_N] = n
+    k = 1.0 / (n if n < IMU_WINDOW else IMU_WINDOW)
+    at = base + I_ATT
+    s[at] += (0.5 * e0 * e0 - s[at]) * k
+    s[at + 1] += (0.5 * e1 * e1 - s[at + 1]) * k
+    s[at + 2] += (0.5 * e2 * e2 - s[at + 2]) * k
+    if stage >= 5.0:  # fourth differences at a steady interval: 70 R (the motion's is ~(w T)^4 of it)
+        n4 = s[base + I_N4] + 1.0
+        s[base + I_N4] = n4
+        k = 1.0 / (70.0 * (n4 if n4 < IMU_WINDOW else IMU_WINDOW))
+        r, fo = base + I_RATE, base + I_FORCE
+        kk = 1.0 / (n4 if n4 < IMU_WINDOW else IMU_WINDOW)
         for i in (0, 1, 2):
-            e = dw[i] - s[idw + i]
-            s[r + i] += (e * e * inv - s[r + i]) * k
-            e = df[i] - s[idf + i]
-            s[fo + i] += (e * e * inv - s[fo + i]) * k
-        e0 = tx - (w[0] + s[iw]) * half
-        e1 = ty - (w[1] + s[iw + 1]) * half
-        e2 = tz - (w[2] + s[iw + 2]) * half
-        s[at] += (0.5 * e0 * e0 - s[at]) * k
-        s[at + 1] += (0.5 * e1 * e1 - s[at + 1]) * k
-        s[at + 2] += (0.5 * e2 * e2 - s[at + 2]) * k
+            e = s[iw + i] - 4.0 * s[iw + 3 + i] + 6.0 * s[iw + 6 + i] - 4.0 * s[iw + 9 + i] + w[i]
+            s[r + i] += e * e * k - s[r + i] * kk
+            e = s[iff + i] - 4.0 * s[iff + 3 + i] + 6.0 * s[iff + 6 + i] - 4.0 * s[iff + 9 + i] + f[i]
+            s[fo + i] += e * e * k - s[fo + i] * kk
     s[base + I_STAGE] = stage + 1.0
-    s[base + I_T1] = interval
-    s[iw : iw + 3] = w
-    s[iff : iff + 3] = f
-    s[base + I_DW : base + I_DW + 3] = dw
-    s[base + I_DF : base + I_DF + 3] = df
-    s[base + I_Q : base + I_Q + 4] = q
+    s[iw : iw + 9] = s[iw + 3 : iw + 12]
+    s[iw + 9 : iw + 12] = w
+    s[iff : iff + 9] = s[iff + 3 : iff + 12]
+    s[iff + 9 : iff + 12] = f
+    s[iq : iq + 4] = q
 
 
 def _relative_log(
@@ -306,23 +313,19 @@ def imu_variances(
     force: tuple[float, float, float],
 ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
     """(orientation [rad^2], rate [rad^2/s^2], force [m^2/s^4]) variances per axis the filter uses."""
-    n = s[base + I_N]
     out = []
-    for stated, offset, default in (
-        (orientation, I_ATT, DEFAULT_ATTITUDE_STD),
-        (rate, I_RATE, DEFAULT_RATE_STD),
-        (force, I_FORCE, DEFAULT_FORCE_STD),
+    for stated, offset, default, count in (
+        (orientation, I_ATT, DEFAULT_ATTITUDE_STD, I_N),
+        (rate, I_RATE, DEFAULT_RATE_STD, I_N4),
+        (force, I_FORCE, DEFAULT_FORCE_STD, I_N4),
     ):
+        n = s[base + count]
         if n < IMU_START:
             d = default * default
             out.append(tuple(v if v > 0.0 else d for v in stated))
             continue
         m = base + offset
-        out.append(
-            tuple(
-                combined(stated[i], max(s[m + i], FLOOR_VARIANCE), n, IMU_START) for i in (0, 1, 2)
-            )
-        )
+        out.append(tuple(combined(stated[i], max(s[m + i], FLOOR_VARIANCE), n, IMU_START) for i in (0, 1, 2)))
     o, r, f = out
     return (o[0], o[1], o[2]), (r[0], r[1], r[2]), (f[0], f[1], f[2])
 
@@ -356,15 +359,15 @@ def fix_learned(s: list[float], base: int) -> Learned | None:
 
 def imu_learned(s: list[float], base: int) -> tuple[Learned, Learned, Learned] | None:
     """(orientation [rad], rate [rad/s], force [m/s^2]) learned std per axis (None before IMU_START)."""
-    n = s[base + I_N]
-    if n < IMU_START:
+    n, n4 = s[base + I_N], s[base + I_N4]
+    if n4 < IMU_START:
         return None
-    window = min(n, IMU_WINDOW)
-    settled = n >= SETTLED_IMU_SAMPLES
+    window, window4 = min(n, IMU_WINDOW), min(n4, IMU_WINDOW)
+    settled = n4 >= SETTLED_IMU_SAMPLES
     return (
         _learned(s[base + I_ATT : base + I_ATT + 3], window, 2.0, settled),
-        _learned(s[base + I_RATE : base + I_RATE + 3], window, IMU_SAMPLE_SPREAD, settled),
-        _learned(s[base + I_FORCE : base + I_FORCE + 3], window, IMU_SAMPLE_SPREAD, settled),
+        _learned(s[base + I_RATE : base + I_RATE + 3], window4, IMU_SAMPLE_SPREAD, settled),
+        _learned(s[base + I_FORCE : base + I_FORCE + 3], window4, IMU_SAMPLE_SPREAD, settled),
     )
 
 
