@@ -31,8 +31,13 @@ Publishes
     ``status`` (DiagnosticArray, STATE QoS): at 1 Hz and on change of level or message.
     Its value ``ready`` is ``yes`` once a target was published within the last
     :data:`READY_AGE` s (corrected, or with correction disabled), the estimator
-    has settled (:data:`ESTIMATOR_SETTLE`), and ``cmt/target`` has a
-    subscriber (:mod:`uvm_correction.ros.readiness`).
+    has settled (:data:`ESTIMATOR_SETTLE`, on the fixes' stamps), the fixes' noise
+    is learned (20 difference samples: 2.2 s at 10 Hz) and the correction weight
+    is not ramping (one that only follows the noise does not count), and
+    ``cmt/target`` has a subscriber (:mod:`uvm_correction.ros.readiness`). The
+    estimate's conditions stop holding the start :data:`READY_DEADLINE` s after
+    the first fused fix (a warning names what was still unsettled); the others
+    name their input.
 
 Engaging (``engaged``, runtime): false holds the arm where it is: each target
 gets the last published P* again (new stamp), so IPK and the plant stay put on
@@ -47,9 +52,15 @@ Vehicle state (``vehicle_state``)
     kinematics, fixes and orientation fused, late samples re-run, outliers
     gated), and each target is corrected with the estimator's smoothed output
     at the target's own stamp, predicted past the newest sample: the latency is
-    compensated, the noise is not differentiated by the plant. Fix variance:
-    ``position_noise`` [m] (PoseStamped carries none); the IMU's variances come
-    from its covariances. ``sensor_preset`` (a name under ``config/sensors``)
+    compensated, the noise is not differentiated by the plant. The sensors' noise
+    is learned from the samples (:mod:`uvm_correction.core.vehicle.noise_learning`:
+    the fixes' per axis, the IMU's orientation, rate and force noise); a stated
+    figure is its prior: ``position_noise`` [m] for nav/pose (PoseStamped carries
+    none; 0, the default: nothing stated), the pose covariance of odom, the IMU's
+    covariances (<= 0: nothing stated). A stated figure the data contradict by more
+    than 3x for 3 s is warned about once, naming the parameter or topic field and
+    the learned figure; the status carries both (``... noise stated``, ``... noise
+    learned``, with the learned figure's std and sample count). ``sensor_preset`` (a name under ``config/sensors``)
     sets both the fix noise and the estimator's tuning from the preset, as the
     offline simulator does. A target is not corrected while the estimator has
     no fix or IMU sample yet, or when its prediction reaches further than
@@ -243,7 +254,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "position_noise",
         0.0,
-        "[m] std. dev. of the nav/pose fixes per axis (PoseStamped carries no covariance); estimator only",
+        "[m] std. dev. of the nav/pose fixes per axis as stated (PoseStamped carries no covariance): a "
+        "prior of the noise the estimator learns from the fixes, left out while the data disagree by more "
+        "than 3x (a warning names it); 0: nothing stated; estimator only",
         minimum=0.0,
         maximum=10.0,
         read_only=True,
