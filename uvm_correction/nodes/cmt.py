@@ -61,8 +61,8 @@ Vehicle state (``vehicle_state``)
     than 3x for 3 s is warned about once, naming the parameter or topic field and
     the learned figure; the status carries both (``... noise stated``, ``... noise
     learned``, with the learned figure's std and sample count). ``sensor_preset``
-    (a name under ``config/sensors``) sets both the fix noise and the estimator's tuning from the preset, as the
-    offline simulator does. A target is not corrected while the estimator has
+    (a name under ``config/sensors``) sets both the fix noise and the estimator's
+    tuning from the preset, as the offline simulator does. A target is not corrected while the estimator has
     no fix or IMU sample yet, or when its prediction reaches further than
     ``sensor_timeout`` past the newest sample (STALE).
 
