@@ -27,8 +27,15 @@ from rclpy.node import Node
 from ros_helpers import spin_until, wait_for_subscribers
 
 from uvm_correction.core.correction.transform import correct
-from uvm_correction.core.rotation import matrix_from_quaternion, quaternion_product, quaternion_rotate_inverse
+from uvm_correction.core.rotation import (
+    matrix_from_quaternion,
+    quaternion_from_angles,
+    quaternion_product,
+    quaternion_rotate_inverse,
+)
 from uvm_correction.core.vehicle.frame_convention import FRD_TO_FLU_QUATERNION, NED_TO_ENU_QUATERNION
+from uvm_correction.core.vehicle.motion import VehicleMotion
+from uvm_correction.core.vehicle.sensor_model import SensorParameters, sensor_streams
 from uvm_correction.ros.conversions import imu_to_msg, odometry_to_msg, stamp_to_ns
 from uvm_correction.ros.qos import COMMAND_QOS
 
@@ -194,3 +201,54 @@ def test_hold_latches_the_effectors_world_pose_and_release_keeps_the_arm_still()
         assert out is not None
         np.testing.assert_array_equal(target_position(out), held)  # the arm stays where it is on the vehicle
         probe.destroy_node()
+
+
+def _placeholder_run(pose_variance: float | None, seed: int) -> float:
+    """RMS [m] of cmt/target against the exact correction, odometry at 10 Hz of the paper's motion
+    with 2 mm fixes, its pose covariance ``pose_variance`` on the whole diagonal (None: the truth,
+    4e-6 m^2 for the position and exact orientation)."""
+    motion = VehicleMotion.paper()
+    fixes = sensor_streams(
+        SensorParameters(nav_rate=10.0, gyro_rate=10.0, position_noise=0.002, seed=seed), motion, 0.1, 6.0
+    ).nav
+    errors = []
+    with harness(vehicle_input="odometry", vehicle_state="estimator") as h:
+        for fix in fixes:
+            s = motion.sample([fix.stamp_ns / 1e9])
+            qx, qy, qz, qw = quaternion_from_angles(*s.angles[0]).tolist()
+            q = (qx, qy, qz, qw)
+            velocity_body = quaternion_rotate_inverse(q, tuple(s.velocity[0].tolist()))
+            variance = [4e-6] * 3 + [1e-12] * 3 if pose_variance is None else [pose_variance] * 6
+            h.send(
+                h.odom,
+                odometry_to_msg(
+                    fix.stamp_ns,
+                    "odom",
+                    "base_link",
+                    fix.position,
+                    q,
+                    velocity_body,
+                    s.angular_velocity_body()[0],
+                    variance,
+                    [1e-12] * 6,
+                ),
+            )
+            if fix.stamp_ns >= 3_000 * MS:  # after the start (cmt is ready by then: 2.2 s of fixes)
+                stamp = fix.stamp_ns + 5 * MS
+                out = h.send_target(stamp, position=TARGET)
+                assert out is not None
+                t = motion.sample([stamp / 1e9])
+                exact = correct(TARGET, t.position[0], t.rotation()[0])
+                errors.append(float(np.linalg.norm(target_position(out) - exact)))
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_placeholder_odometry_covariances_give_the_told_the_truth_correction() -> None:
+    # robot_localization-style streams often carry 1e-9 or 1.0 on the pose covariance's diagonal
+    for seed in (1, 2):
+        truth = _placeholder_run(None, seed)
+        for placeholder in (1e-9, 1.0):
+            rms = _placeholder_run(placeholder, seed)
+            # Measured, seeds 1 / 2: told the truth 8.36 / 9.42 mm (the 10 Hz odometry's own limit: its
+            # acceleration is differenced from the twist), 1e-9: 8.27 / 9.51, 1.0: 8.49 / 9.93 (<= 1.054x)
+            assert rms <= 1.25 * truth, (seed, placeholder, rms, truth)
