@@ -267,11 +267,7 @@ def _variances3(values: Sequence[float] | float, name: str) -> Vector3:
             type(x) is float
             and type(y) is float
             and type(z) is float
-            and (
-                0.0 <= x < math.inf
-                and 0.0 <= y < math.inf
-                and 0.0 <= z < math.inf
-            )
+            and (0.0 <= x < math.inf and 0.0 <= y < math.inf and 0.0 <= z < math.inf)
         ):
             return values
     if isinstance(values, int | float):
@@ -599,7 +595,6 @@ class VehicleEstimator:
             orientation_var, rate_var, force_var = _nl.imu_variances(
                 s, _NI, m.orientation_variance, m.rate_variance, m.force_variance
             )
-            orientation_var, rate_var, force_var = _used(orientation_var), _used(rate_var), _used(force_var)
         else:
             orientation_var, rate_var, force_var = m.orientation_variance, m.rate_variance, m.force_variance
             orientation_var, rate_var = _floored(orientation_var), _floored(rate_var)

@@ -116,7 +116,11 @@ I_STAGE, I_T, I_T1, I_N, I_N4 = 0, 1, 2, 3, 4  # ..., attitude samples, fourth-d
 I_W, I_F = 5, 17  # the last four rates and forces, oldest first, 3 axes each
 I_Q = 29  # the last orientation
 I_RATE, I_FORCE, I_ATT = 33, 36, 39  # mean samples per axis
-IMU_SIZE = 42
+I_CACHE_N, I_CACHE_STATED, I_CACHE = 42, 43, 52  # imu_variances' last answer: 1 + its I_N, for what
+IMU_SIZE = 61
+IMU_REUSE = 8
+"""IMU samples an answer of :func:`imu_variances` is reused for (the means move by <1/200 per sample
+once settled; the exp and log of nine priors were half of the learning's cost)."""
 
 
 class Learned(NamedTuple):
@@ -242,11 +246,20 @@ def imu_sample(
         k = 1.0 / (70.0 * (n4 if n4 < IMU_WINDOW else IMU_WINDOW))
         r, fo = base + I_RATE, base + I_FORCE
         kk = 1.0 / (n4 if n4 < IMU_WINDOW else IMU_WINDOW)
-        for i in (0, 1, 2):
-            e = s[iw + i] - 4.0 * s[iw + 3 + i] + 6.0 * s[iw + 6 + i] - 4.0 * s[iw + 9 + i] + w[i]
-            s[r + i] += e * e * k - s[r + i] * kk
-            e = s[iff + i] - 4.0 * s[iff + 3 + i] + 6.0 * s[iff + 6 + i] - 4.0 * s[iff + 9 + i] + f[i]
-            s[fo + i] += e * e * k - s[fo + i] * kk
+        h = s[iw : iw + 12]
+        e0 = h[0] - 4.0 * h[3] + 6.0 * h[6] - 4.0 * h[9] + w[0]
+        e1 = h[1] - 4.0 * h[4] + 6.0 * h[7] - 4.0 * h[10] + w[1]
+        e2 = h[2] - 4.0 * h[5] + 6.0 * h[8] - 4.0 * h[11] + w[2]
+        s[r] += e0 * e0 * k - s[r] * kk
+        s[r + 1] += e1 * e1 * k - s[r + 1] * kk
+        s[r + 2] += e2 * e2 * k - s[r + 2] * kk
+        h = s[iff : iff + 12]
+        e0 = h[0] - 4.0 * h[3] + 6.0 * h[6] - 4.0 * h[9] + f[0]
+        e1 = h[1] - 4.0 * h[4] + 6.0 * h[7] - 4.0 * h[10] + f[1]
+        e2 = h[2] - 4.0 * h[5] + 6.0 * h[8] - 4.0 * h[11] + f[2]
+        s[fo] += e0 * e0 * k - s[fo] * kk
+        s[fo + 1] += e1 * e1 * k - s[fo + 1] * kk
+        s[fo + 2] += e2 * e2 * k - s[fo + 2] * kk
     s[base + I_STAGE] = stage + 1.0
     s[iw : iw + 9] = s[iw + 3 : iw + 12]
     s[iw + 9 : iw + 12] = w
@@ -279,8 +292,7 @@ def combined(stated: float, learned: float, samples: float, settled_at: float) -
         return learned
     if samples >= settled_at and not (learned * _D2_LOW <= stated <= learned * _D2_HIGH):
         return learned
-    w = PRIOR_SAMPLES / (PRIOR_SAMPLES + samples)
-    return math.exp(w * math.log(stated) + (1.0 - w) * math.log(learned))
+    return learned * (stated / learned) ** (PRIOR_SAMPLES / (PRIOR_SAMPLES + samples))
 
 
 _D2_HIGH = DISAGREEMENT * DISAGREEMENT
@@ -312,7 +324,40 @@ def imu_variances(
     rate: tuple[float, float, float],
     force: tuple[float, float, float],
 ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
-    """(orientation [rad^2], rate [rad^2/s^2], force [m^2/s^4]) variances per axis the filter uses."""
+    """(orientation [rad^2], rate [rad^2/s^2], force [m^2/s^4]) variances per axis the filter fuses
+    with, pooled (:func:`pooled`) and floored (recomputed every IMU_REUSE samples or when a stated
+    figure changes; kept in the state, so a re-run gives the same answers)."""
+    n = s[base + I_N]
+    c, cs = base + I_CACHE, base + I_CACHE_STATED
+    at = s[base + I_CACHE_N]  # 1 + the I_N of the answer kept; 0: none
+    if (
+        at > 0.0
+        and n + 1.0 - at < IMU_REUSE
+        and s[cs] == orientation[0]
+        and s[cs + 1] == orientation[1]
+        and s[cs + 2] == orientation[2]
+        and s[cs + 3] == rate[0]
+        and s[cs + 4] == rate[1]
+        and s[cs + 5] == rate[2]
+        and s[cs + 6] == force[0]
+        and s[cs + 7] == force[1]
+        and s[cs + 8] == force[2]
+    ):
+        return (s[c], s[c + 1], s[c + 2]), (s[c + 3], s[c + 4], s[c + 5]), (s[c + 6], s[c + 7], s[c + 8])
+    o, r, f = (_fused(v) for v in _imu_variances(s, base, orientation, rate, force))
+    s[base + I_CACHE_N] = n + 1.0 if n >= IMU_START else 0.0  # the prior's answers are not reused
+    s[cs : cs + 9] = (*orientation, *rate, *force)
+    s[c : c + 9] = (*o, *r, *f)
+    return o, r, f
+
+
+def _imu_variances(
+    s: list[float],
+    base: int,
+    orientation: tuple[float, float, float],
+    rate: tuple[float, float, float],
+    force: tuple[float, float, float],
+) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
     out = []
     for stated, offset, default, count in (
         (orientation, I_ATT, DEFAULT_ATTITUDE_STD, I_N),
@@ -328,6 +373,16 @@ def imu_variances(
         out.append(tuple(combined(stated[i], max(s[m + i], FLOOR_VARIANCE), n, IMU_START) for i in (0, 1, 2)))
     o, r, f = out
     return (o[0], o[1], o[2]), (r[0], r[1], r[2]), (f[0], f[1], f[2])
+
+
+FUSED_FLOOR = 1e-12
+"""[unit^2] the least variance the filter fuses with (sensor_model.EXACT_VARIANCE)."""
+
+
+def _fused(values: tuple[float, float, float]) -> tuple[float, float, float]:
+    """What the filter fuses with: :func:`pooled`, at least FUSED_FLOOR."""
+    a, b, c = pooled(values)
+    return (max(a, FUSED_FLOOR), max(b, FUSED_FLOOR), max(c, FUSED_FLOOR))
 
 
 def pooled(values: tuple[float, float, float]) -> tuple[float, float, float]:
