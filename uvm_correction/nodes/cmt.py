@@ -183,8 +183,9 @@ READY_DEADLINE = 10.0
 """[s] after the first fused fix the estimate's settling, the noise learning and the weight's ramp no
 longer hold the start (the chain then starts, and a warning names what was still unsettled)."""
 
-NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 1e-5}
-"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors)."""
+NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 1e-4}
+"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors: through
+the graph the exact gyro's fourth differences show 1-2e-5 rad/s, its timer-driven sampling's jitter)."""
 
 ESTIMATOR_SETTLE = 1.0
 """[s] cmt reports ready once it has fused fixes for this long and the estimate's position std
