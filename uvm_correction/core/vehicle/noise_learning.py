@@ -29,8 +29,11 @@ Method: differences that cancel the motion (not the filter's innovations)
     rotation over the interval (``2 R``).
 
 Mean, start and outliers
-    The first :data:`FIX_START` fix samples per axis start the mean at their median over the
-    median of chi-square(1) (0.455), so that one outlier among them does not set it; after that
+    The first :data:`FIX_START` fix samples per axis start the mean at the second smallest of them
+    over that order statistic's median for chi-square(1) samples (0.163): one outlier fix spoils
+    the three differences it enters, and the median of five let it set the start (USBL, 3 % of
+    1 m outliers at 4 Hz: a start 3x the truth's std, kept because the outliers then stayed below
+    DROP_RATIO times it; the estimate's std 66 mm instead of 45); after that
     the mean runs over the last ~:data:`FIX_WINDOW` samples (``m += (x - m) / min(n, window)``).
     A fix sample above :data:`DROP_RATIO` times the mean on any axis (p ~ 6e-7 for Gaussian
     noise) is dropped, unless :data:`DROP_ACCEPT` in a row were (the noise did grow). A gap of
@@ -62,7 +65,7 @@ import math
 from typing import NamedTuple
 
 FIX_START = 5
-"""Fix samples per axis whose median starts the mean."""
+"""Fix samples per axis whose second smallest starts the mean."""
 FIX_WINDOW = 100
 """Fix samples the running mean spans (10 s at 10 Hz)."""
 IMU_START = 20
@@ -79,8 +82,9 @@ DISAGREEMENT = 3.0
 """Stated and learned std further apart than this factor: the stated figure is dropped (and ``cmt`` warns)."""
 DROP_RATIO = 25.0
 """A fix sample above this many times the mean is an outlier (chi-square(1): p ~ 6e-7)."""
-DROP_ACCEPT = 3
-"""Consecutive drops after which samples are taken again (the noise grew)."""
+DROP_ACCEPT = 7
+"""Consecutive drops after which samples are taken again (the noise grew). One outlier fix spoils the
+three differences it enters (coefficients 1, -2, 1), two in a row six: 3 let the third in."""
 MAX_FIX_INTERVAL = 2.0
 """[s] a longer interval between fixes restarts the differences."""
 MAX_IMU_INTERVAL = 0.1
@@ -99,8 +103,8 @@ IMU_SAMPLE_SPREAD = 2.0 * (1.0 + 2.0 * (56.0**2 + 28.0**2 + 8.0**2 + 1.0) / 70.0
 """The same for the IMU's fourth differences (neighbours correlated -0.8, 0.4, -0.11, 0.014)."""
 IMU_INTERVAL_TOLERANCE = 0.1
 """Relative change of the IMU interval beyond which its differences restart (a dropped sample)."""
-MEDIAN_CHI2_1 = 0.45494
-"""Median of chi-square with one degree of freedom."""
+SECOND_OF_FIVE = 0.16327
+"""Median of the second smallest of five chi-square(1) samples (2e6 draws)."""
 FLOOR_VARIANCE = 1e-24
 """[unit^2] the least learned variance (a perfect sensor's differences are rounding)."""
 
@@ -175,7 +179,7 @@ def _add_fix_sample(s: list[float], base: int, x0: float, x1: float, x2: float) 
         if n == FIX_START:
             for axis in (0, 1, 2):
                 values = sorted(s[first + axis * FIX_START : first + (axis + 1) * FIX_START])
-                s[m + axis] = max(values[FIX_START // 2] / MEDIAN_CHI2_1, FLOOR_VARIANCE)
+                s[m + axis] = max(values[1] / SECOND_OF_FIVE, FLOOR_VARIANCE)
         return
     m0, m1, m2 = s[m], s[m + 1], s[m + 2]
     if x0 > DROP_RATIO * m0 or x1 > DROP_RATIO * m1 or x2 > DROP_RATIO * m2:
