@@ -249,8 +249,8 @@ def test_placeholder_odometry_covariances_give_the_told_the_truth_correction() -
         truth = _placeholder_run(None, seed)
         for placeholder in (1e-9, 1.0):
             rms = _placeholder_run(placeholder, seed)
-            # Measured, seeds 1 / 2: told the truth 8.36 / 9.42 mm (the 10 Hz odometry's own limit: its
-            # acceleration is differenced from the twist), 1e-9: 8.27 / 9.51, 1.0: 8.49 / 9.93 (<= 1.054x)
+            # Measured, seeds 1 / 2: told the truth 8.37 / 10.00 mm (the 10 Hz odometry's own limit: its
+            # acceleration is differenced from the twist), 1e-9: 8.29 / 9.88, 1.0: 8.50 / 10.36 (<= 1.037x)
             assert rms <= 1.25 * truth, (seed, placeholder, rms, truth)
 
 

@@ -52,8 +52,8 @@ def test_the_fixes_noise_is_learned_within_30_percent_after_10_s_on_every_seed()
         errors.append(pooled_std(noise.fix) / 0.002 - 1.0)
         per_axis += [v / 0.002 - 1.0 for v in noise.fix.std]
         assert used == pytest.approx(max(noise.fix.std), rel=0.35)  # the filter fuses with it
-    # Measured over these 20 seeds: pooled over the axes (what the filter fuses with) -7 % to +15 %;
-    # per axis -16 % to +31 % (a std of ~10 %, as the learner's own uncertainty says).
+    # Measured over these 20 seeds: pooled over the axes (what the filter fuses with) -8 % to +9 %;
+    # per axis -19 % to +20 % (a std of ~10 %, as the learner's own uncertainty says).
     assert max(abs(e) for e in errors) < 0.3, errors
     assert max(abs(e) for e in per_axis) < 0.45, per_axis
 
@@ -100,7 +100,7 @@ def test_an_outlier_fix_does_not_move_the_learned_figure() -> None:
         DVL_INS_CLASS, seed=5, outlier_probability=0.03, outlier_magnitude=1.0, position_fix="usbl"
     )
     noise, _ = learned_after(params, 10.0)
-    # Measured: 2.14 mm pooled with 3 % outliers of 1 m (each would add ~0.1 m to a plain mean's std).
+    # Measured: 2.18 mm pooled with 3 % outliers of 1 m (each would add ~0.1 m to a plain mean's std).
     assert abs(pooled_std(noise.fix) / 0.002 - 1.0) < 0.3
 
 
