@@ -81,9 +81,11 @@ def test_a_message_published_from_a_delivery_waits_until_that_delivery_returns(c
         events.append(f"middle done a{msg.header.stamp.sec}")
 
     middle.create_subscription(PoseStamped, "a", on_a, RELIABLE)
-    last.create_subscription(
-        PoseStamped, "b", lambda m: events.append(f"last got b{m.header.stamp.sec}"), RELIABLE
-    )
+
+    def on_b(msg: PoseStamped) -> None:
+        events.append(f"last got b{msg.header.stamp.sec}")
+
+    last.create_subscription(PoseStamped, "b", on_b, RELIABLE)
     connect([first, middle, last])
     out_first.publish(pose(1))
     out_first.publish(pose(2))
@@ -134,9 +136,11 @@ def test_written_to_dds_while_a_subscriber_outside_is_matched(ctx: Context, pair
     outside_node.create_subscription(PoseStamped, "x", outside.append, RELIABLE)
     executor = make_executor(ctx, outside_node)
     try:
-        assert spin_until(executor, lambda: publisher.get_subscription_count() == 2, timeout=10.0)
+        assert spin_until(executor, lambda: publisher.get_subscription_count() == 2, timeout=10.0), (
+            "the outside node's subscription to match"
+        )
         publisher.publish(pose(2))
-        assert spin_until(executor, lambda: len(outside) == 1, timeout=10.0)
+        assert spin_until(executor, lambda: len(outside) == 1, timeout=10.0), "the message through DDS"
     finally:
         executor.shutdown()
     assert route.written_to_dds == 1 and route.delivered == 2

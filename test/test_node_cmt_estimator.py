@@ -8,14 +8,19 @@ the newest sample (the latency compensation) through the node's real message pat
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
 from cmt_harness import MS, Harness, harness
 from diagnostic_msgs.msg import DiagnosticStatus
-from ros_helpers import spin_until
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from ros_helpers import spin_until, wait_for_subscribers
+from test_node_cmt_odometry import _call
 
 from uvm_correction.core.correction.transform import correct
+from uvm_correction.core.rotation import matrix_from_quaternion
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.sensor_model import (
     ImuSample,
@@ -26,6 +31,7 @@ from uvm_correction.core.vehicle.sensor_model import (
 )
 from uvm_correction.nodes import cmt as cmt_module
 from uvm_correction.ros.conversions import imu_to_msg, pose_to_msg, stamp_to_ns
+from uvm_correction.ros.qos import COMMAND_QOS
 
 MOTION = VehicleMotion.paper()
 TARGET = np.array([0.1, 0.2, 1.0])
@@ -146,7 +152,12 @@ def test_a_stated_fix_noise_the_data_contradict_is_warned_about_once_and_does_no
     with harness(vehicle_state="estimator", position_noise=0.0004) as h:  # 5x too low
         logger = h.cmt.get_logger()
         original = logger.warning
-        logger.warning = lambda text, *a, **k: warnings.append(str(text)) or original(text, *a, **k)  # type: ignore[method-assign]
+
+        def kept(text: str, *args: Any, **kwargs: Any) -> bool:
+            warnings.append(str(text))
+            return bool(original(text, *args, **kwargs))
+
+        logger.warning = kept  # the warnings this test reads
         feed(h, DVL_INS_CLASS, 4.0)
         # the watch sees the disagreement at each status (1 Hz and on change) and warns after 3 s of it
         assert spin_until(h.executor, lambda: "fix" in h.cmt.noise_watch.warned, timeout=15.0), (
@@ -186,3 +197,36 @@ def test_readiness_names_the_noise_learning_and_stops_waiting_for_it_at_the_dead
         assert h.send_target(802 * MS, position=TARGET) is not None
         late = h.cmt._not_ready()
         assert late is None or "learning" not in late, late
+
+
+def test_hold_takes_the_vehicle_as_a_target_would_and_refuses_a_stale_estimate() -> None:
+    """cmt/hold and the targets share one choice of vehicle state: the estimator's here, refused
+    past sensor_timeout for both."""
+    sensors = SensorParameters(nav_rate=50.0, gyro_rate=100.0)
+    with harness(vehicle_state="estimator", sensor_timeout=0.2) as h:
+        probe = Node("hold_probe", context=h.cmt.context)
+        h.executor.add_node(probe)
+        effector = probe.create_publisher(PoseStamped, "ipk/effector_pose", COMMAND_QOS)
+        assert wait_for_subscribers(h.executor, [effector])
+        feed(h, sensors, 0.5)
+        lever = (0.3, 0.5, -0.2)  # the effector in the body frame
+
+        def latch_at(stamp_ns: int) -> None:
+            before = h.cmt._effector
+            effector.publish(pose_to_msg(stamp_ns, h.cmt.body_frame, lever, [0, 0, 0, 1]))
+            assert spin_until(h.executor, lambda: h.cmt._effector is not before, 5.0), (
+                "cmt to take ipk/effector_pose"
+            )
+
+        latch_at(800 * MS)  # 0.3 s past the newest sample: a target stamped there is not corrected
+        answer = _call(h, probe, "cmt/hold")
+        assert not answer.success and "vehicle state unknown" in answer.message, answer.message
+        assert h.send_target(800 * MS, position=TARGET) is None
+        latch_at(490 * MS)
+        answer = _call(h, probe, "cmt/hold")
+        assert answer.success, answer.message
+        state = h.cmt.estimator.estimate(490 * MS)
+        assert state is not None and h.cmt._hold is not None
+        world = np.asarray(state.position) + matrix_from_quaternion(state.quaternion) @ np.asarray(lever)
+        np.testing.assert_allclose(h.cmt._hold[0], world, rtol=0, atol=1e-12)
+        probe.destroy_node()

@@ -12,6 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import Executor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from ros_helpers import make_executor, ros_context, spin_for, spin_until, wait_for_subscribers
 from sensor_msgs.msg import JointState
 
@@ -29,7 +30,7 @@ IDENTITY = [0.0, 0.0, 0.0, 1.0]
 class Graph:
     executor: Executor
     node: Ipk
-    publisher: object
+    publisher: Publisher
     commands: list[JointState]
     statuses: list[DiagnosticStatus]
 
@@ -39,10 +40,14 @@ class Graph:
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
         msg.pose.orientation.w = 1.0
-        self.publisher.publish(msg)  # type: ignore[attr-defined]
+        self.publisher.publish(msg)
 
     def wait_commands(self, count: int) -> bool:
-        return spin_until(self.executor, lambda: len(self.commands) >= count, timeout=5.0)
+        """Spin until ``count`` ipk/joint_command arrived; fails naming them after 5 s."""
+        assert spin_until(self.executor, lambda: len(self.commands) >= count, timeout=5.0), (
+            f"{count} ipk/joint_command; got {len(self.commands)}"
+        )
+        return True
 
 
 @pytest.fixture
@@ -53,7 +58,11 @@ def graph() -> Iterator[Graph]:
         commands: list[JointState] = []
         statuses: list[DiagnosticStatus] = []
         probe.create_subscription(JointState, "ipk/joint_command", commands.append, COMMAND_QOS)
-        probe.create_subscription(DiagnosticArray, "status", lambda m: statuses.extend(m.status), STATE_QOS)
+
+        def on_status(msg: DiagnosticArray) -> None:
+            statuses.extend(msg.status)
+
+        probe.create_subscription(DiagnosticArray, "status", on_status, STATE_QOS)
         publisher = probe.create_publisher(PoseStamped, "cmt/target", COMMAND_QOS)
         executor = make_executor(ctx, node, probe)
         assert wait_for_subscribers(executor, [publisher])
@@ -93,8 +102,8 @@ def test_unreachable_target_gives_a_finite_nearest_solution(graph: Graph, arm: A
     assert math.isclose(miss, 3.0 - arm.outer_radius, abs_tol=1e-9)
     assert graph.node.counts["unreachable"] == 1
     assert spin_until(
-        graph.executor, lambda: any(s.level == DiagnosticStatus.WARN for s in graph.statuses), 3.0
-    )
+        graph.executor, lambda: any(s.level == DiagnosticStatus.WARN for s in graph.statuses), 5.0
+    ), "an ipk status at WARN for the unreachable target"
 
 
 def test_nan_and_wrong_frame_targets_are_dropped(graph: Graph, arm: ArmModel) -> None:
@@ -103,6 +112,7 @@ def test_nan_and_wrong_frame_targets_are_dropped(graph: Graph, arm: ArmModel) ->
     graph.send(2_000, good, frame="world")
     graph.send(3_000, good)
     assert graph.wait_commands(1)
+    # The two bad targets went first; 0.2 s more (in-process delivery takes ~1 ms): no command for them.
     spin_for(graph.executor, 0.2)
     assert len(graph.commands) == 1
     assert stamp_to_ns(graph.commands[0].header.stamp) == 3_000
@@ -114,7 +124,7 @@ def test_branch_continuity_over_a_stream(graph: Graph, arm: ArmModel) -> None:
     qs = [np.array([0.2, 0.3, -0.8]) + s * np.array([0.2, -0.1, 0.3]) for s in np.linspace(0, 1, 20)]
     for i, q in enumerate(qs):  # one at a time: COMMAND_QOS keeps the last 10 only
         stamp = 1_000_000_000 + 100_000_000 * i  # 10 Hz: at most 0.16 rad/s, within every limit
-        graph.publisher.publish(pose_to_msg(stamp, "body", arm.forward(q), IDENTITY))  # type: ignore[attr-defined]
+        graph.publisher.publish(pose_to_msg(stamp, "body", arm.forward(q), IDENTITY))
         assert graph.wait_commands(i + 1)
     received = np.array([c.position for c in graph.commands])
     np.testing.assert_allclose(received, np.array(qs), atol=1e-9)

@@ -6,11 +6,12 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
 
-from uvm_correction.core.rotation import quaternion_log, quaternion_product
+from uvm_correction.core.rotation import Quaternion4, quaternion_log, quaternion_product
 from uvm_correction.core.vehicle.motion import VehicleMotion
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
@@ -28,11 +29,11 @@ IDENTITY = (0.0, 0.0, 0.0, 1.0)
 REST_FORCE = (0.0, 0.0, 9.81)
 
 
-def _relative_angles(measured: list[tuple[float, ...]], true: np.ndarray) -> np.ndarray:
+def _relative_angles(measured: list[Quaternion4], true: np.ndarray) -> np.ndarray:
     """Body-frame rotation vectors of ``true^-1 measured``."""
     return np.array(
         [
-            quaternion_log(quaternion_product((-t[0], -t[1], -t[2], t[3]), m))  # type: ignore[arg-type]
+            quaternion_log(quaternion_product((-t[0], -t[1], -t[2], t[3]), m))
             for m, t in zip(measured, true.tolist(), strict=True)
         ]
     )
@@ -93,7 +94,8 @@ def test_latency_jitter_has_its_std_and_keeps_each_stream_in_order() -> None:
     ],
 )
 def test_white_noise_has_the_stated_std(key: str, std: float) -> None:
-    params = replace(SensorParameters(nav_rate=200.0, gyro_rate=200.0), **{key: std})
+    change: dict[str, Any] = {key: std}  # one float field of SensorParameters
+    params = replace(SensorParameters(nav_rate=200.0, gyro_rate=200.0), **change)
     streams = sensor_streams(params, MOTION, 0.0, 25.0)  # 5001 samples: the std to ~1 %
     imu_times = np.array([s.stamp_ns for s in streams.imu]) / NS_PER_S
     exact = true_imu(MOTION, imu_times)
@@ -198,7 +200,7 @@ def test_the_per_sample_class_gives_the_stream_functions_samples() -> None:
         exact.specific_force.tolist(),
         strict=True,
     ):
-        assert model.imu(sample.stamp_ns, tuple(q), tuple(w), tuple(f)) == sample  # type: ignore[arg-type]
+        assert model.imu(sample.stamp_ns, tuple(q), tuple(w), tuple(f)) == sample
 
 
 def test_presets_load_with_their_stated_values() -> None:
