@@ -61,7 +61,7 @@ def test_the_fixes_noise_is_learned_within_30_percent_after_10_s_on_every_seed()
 def test_the_imus_noise_is_learned_per_axis() -> None:
     noise, _ = learned_after(replace(DVL_INS_CLASS, seed=3), 10.0)
     assert noise.attitude is not None and noise.rate is not None and noise.force is not None
-    # Measured: 996-1000 samples, each axis within 6.4 % (the learner's std of the std: 2.2-3.8 %).
+    # Measured: 996 samples, each axis within 6.4 % (the learner's std of the std: 3.4-3.8 %).
     for figure, truth in ((noise.attitude, 0.0002), (noise.rate, 0.0005), (noise.force, 0.02)):
         for value, uncertainty in zip(figure.std, figure.uncertainty, strict=True):
             assert abs(value / truth - 1.0) < 0.1, (figure, truth)
@@ -71,7 +71,7 @@ def test_the_imus_noise_is_learned_per_axis() -> None:
 def test_perfect_sensors_learn_figures_far_below_any_real_noise() -> None:
     exact = SensorParameters(nav_rate=50.0, gyro_rate=100.0)
     noise, used = learned_after(exact, 3.0)
-    # Measured: fixes 0.8-2.3e-7 m (fused with the 1e-6 m floor), attitude 2-4e-8 rad, rate 2-5e-9
+    # Measured: fixes 0.8-2.3e-7 m (fused with the 1e-6 m floor), attitude 0.7-2e-9 rad, rate 2-5e-9
     # rad/s, force 6e-9-2e-8 m/s^2 (the paper motion's own fourth differences at 100 Hz).
     assert noise.fix is not None and max(noise.fix.std) < 1e-5
     assert used < 1e-5

@@ -25,8 +25,10 @@ Method: differences that cancel the motion (not the filter's innovations)
     ``70 R``; the motion's own share is ``(omega T)^4`` of its amplitude, 1e-9 rad/s on the paper's
     motion at 100 Hz and 3e-3 rad/s for a 0.1 rad yaw at 20 rad/s, where second differences
     took 0.08 rad/s of motion for noise and the rate tracker, trusting the gyro 3000x less,
-    lagged the yaw by 36 mm at the effector), the orientation's first difference less the gyro's
-    rotation over the interval (``2 R``).
+    lagged the yaw by 36 mm at the effector), and the orientation's own fourth difference (the
+    third difference of the rotation vectors between successive orientations: ``70 R``; not
+    against the gyro, which a source may have differenced from the same orientations: a pose-only
+    recording's motion then counted as attitude noise, 0.94 mm eps_max where it had 0.16).
 
 Mean, start and outliers
     The first :data:`FIX_START` fix samples per axis start the mean at the second smallest of them
@@ -121,7 +123,8 @@ I_W, I_F = 5, 17  # the last four rates and forces, oldest first, 3 axes each
 I_Q = 29  # the last orientation
 I_RATE, I_FORCE, I_ATT = 33, 36, 39  # mean samples per axis
 I_CACHE_N, I_CACHE_STATED, I_CACHE = 42, 43, 52  # imu_variances' last answer: 1 + its I_N, for what
-IMU_SIZE = 61
+I_R = 61  # the last three rotation vectors between orientations, oldest first
+IMU_SIZE = 70
 IMU_REUSE = 8
 """IMU samples an answer of :func:`imu_variances` is reused for (the means move by <1/200 per sample
 once settled; the exp and log of nine priors were half of the learning's cost)."""
@@ -231,19 +234,13 @@ def imu_sample(
         s[iq : iq + 4] = q
         return
     if abs(interval - t1) > IMU_INTERVAL_TOLERANCE * t1:
-        stage = 1.0  # the orientation's difference still holds; the rates' and forces' restart
-    # the orientation's change less the gyro's rotation over the interval (mean rate): 2 R
+        stage = 1.0  # a dropped sample: the differences restart
+    # the orientation's own fourth difference: the third difference of the rotation vectors between
+    # successive orientations (70 R), not the gyro's rotation, which a source may have differenced
+    # from the same orientations (a pose-only recording: that took the motion for noise)
     tx, ty, tz = _relative_log(s[iq], s[iq + 1], s[iq + 2], s[iq + 3], q)
-    half = 0.5 * interval
-    w0, w1, w2 = s[iw + 9], s[iw + 10], s[iw + 11]
-    e0, e1, e2 = tx - (w[0] + w0) * half, ty - (w[1] + w1) * half, tz - (w[2] + w2) * half
-    n = s[base + I_N] + 1.0
-    s[base + I_N] = n
-    k = 1.0 / (n if n < IMU_WINDOW else IMU_WINDOW)
-    at = base + I_ATT
-    s[at] += (0.5 * e0 * e0 - s[at]) * k
-    s[at + 1] += (0.5 * e1 * e1 - s[at + 1]) * k
-    s[at + 2] += (0.5 * e2 * e2 - s[at + 2]) * k
+    s[base + I_N] += 1.0
+    ir = base + I_R
     if stage >= 5.0:  # fourth differences at a steady interval: 70 R (the motion's is ~(w T)^4 of it)
         n4 = s[base + I_N4] + 1.0
         s[base + I_N4] = n4
@@ -264,12 +261,22 @@ def imu_sample(
         s[fo] += e0 * e0 * k - s[fo] * kk
         s[fo + 1] += e1 * e1 * k - s[fo + 1] * kk
         s[fo + 2] += e2 * e2 * k - s[fo + 2] * kk
+        h = s[ir : ir + 9]
+        e0 = tx - 3.0 * h[6] + 3.0 * h[3] - h[0]
+        e1 = ty - 3.0 * h[7] + 3.0 * h[4] - h[1]
+        e2 = tz - 3.0 * h[8] + 3.0 * h[5] - h[2]
+        at = base + I_ATT
+        s[at] += e0 * e0 * k - s[at] * kk
+        s[at + 1] += e1 * e1 * k - s[at + 1] * kk
+        s[at + 2] += e2 * e2 * k - s[at + 2] * kk
     s[base + I_STAGE] = stage + 1.0
     s[iw : iw + 9] = s[iw + 3 : iw + 12]
     s[iw + 9 : iw + 12] = w
     s[iff : iff + 9] = s[iff + 3 : iff + 12]
     s[iff + 9 : iff + 12] = f
     s[iq : iq + 4] = q
+    s[ir : ir + 6] = s[ir + 3 : ir + 9]
+    s[ir + 6 : ir + 9] = (tx, ty, tz)
 
 
 def _relative_log(
@@ -364,7 +371,7 @@ def _imu_variances(
 ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
     out = []
     for stated, offset, default, count in (
-        (orientation, I_ATT, DEFAULT_ATTITUDE_STD, I_N),
+        (orientation, I_ATT, DEFAULT_ATTITUDE_STD, I_N4),
         (rate, I_RATE, DEFAULT_RATE_STD, I_N4),
         (force, I_FORCE, DEFAULT_FORCE_STD, I_N4),
     ):
@@ -418,13 +425,13 @@ def fix_learned(s: list[float], base: int) -> Learned | None:
 
 def imu_learned(s: list[float], base: int) -> tuple[Learned, Learned, Learned] | None:
     """(orientation [rad], rate [rad/s], force [m/s^2]) learned std per axis (None before IMU_START)."""
-    n, n4 = s[base + I_N], s[base + I_N4]
+    n4 = s[base + I_N4]
     if n4 < IMU_START:
         return None
-    window, window4 = min(n, IMU_WINDOW), min(n4, IMU_WINDOW)
+    window4 = min(n4, IMU_WINDOW)
     settled = n4 >= SETTLED_IMU_SAMPLES
     return (
-        _learned(s[base + I_ATT : base + I_ATT + 3], window, 2.0, settled),
+        _learned(s[base + I_ATT : base + I_ATT + 3], window4, IMU_SAMPLE_SPREAD, settled),
         _learned(s[base + I_RATE : base + I_RATE + 3], window4, IMU_SAMPLE_SPREAD, settled),
         _learned(s[base + I_FORCE : base + I_FORCE + 3], window4, IMU_SAMPLE_SPREAD, settled),
     )
