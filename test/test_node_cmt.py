@@ -167,7 +167,10 @@ def test_pipeline_nav_gyro_sim_fps_cmt_with_a_shared_start_time() -> None:
         since_first.append((stamp - stamp_to_ns(out[0].header.stamp)) / 1e9)
     late = np.array([e for e, t in zip(errors, since_first, strict=True) if t >= 1.0])
     # The estimator starts from a velocity it does not know, and the correction weight rises from its
-    # first value at most 2 per second: 1.9 to 3.6 mm at worst in the first 0.5 s. From 1 s on
+    # first value at most 2 per second: 1.9 to 3.6 mm at worst in the first 0.5 s; with the noise
+    # learned (cmt told nothing) 12-16 mm in the first 50 targets, 3 runs: the fixes count as 1 cm
+    # until 5 difference samples are in (0.14 s at 50 Hz), and after 1 s median 1.7-2.1 um, worst
+    # 3.1-4.0 um, the last 50 targets 3.1-4.0 um (idle machine; a loaded one gave 224 um once). From 1 s on
     # (counted in time: a loaded machine delivers fewer targets in the first second), 12 runs: median
     # 3 to 34 um, worst 5 to 104 um, the last 50 targets 4 to 34 um; the slow runs settle an
     # accelerometer-bias estimate that took up the start. All four nodes share one thread here, so
