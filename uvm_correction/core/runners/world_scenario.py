@@ -6,6 +6,11 @@ Keys (every one optional; unknown keys are refused, naming them)::
       engine: mujoco              # builtin (the decoupled W(s) plant, no engine) or mujoco
       vehicle: prescribed         # prescribed (follows vehicle_motion) or free (Fossen's model)
       drive: paper                # paper (W(s) motor + the scenario's CS) or servo (the arm's firmware)
+      load_feedforward: drag      # paper drive: the arm's load from the package's model added to the CS
+                                  # (none; rigid: links' inertia, Coriolis, base motion, net weight;
+                                  # drag: and the package's strip-theory drag; water: and its added mass)
+      cs_integral: true           # paper drive: the feedforward CS with an integral, its three poles at the
+                                  # CS's bandwidth (false: the paper's PD CS)
       servo_rate: 100.0           # [Hz] the servo's command rate (Alpha class 100, Bravo class 400)
       servo_bandwidth: 30.0       # [rad/s] the servo's closed-loop triple pole
       timestep: 0.001             # [s] physics step
@@ -29,7 +34,10 @@ from typing import Any
 from uvm_correction.core.world.config import ENGINES, VEHICLE_KINDS, SeaState, StationKeeping, VehicleModel
 
 DRIVES = ("paper", "servo")
+LOAD_FEEDFORWARDS = ("none", "rigid", "drag", "water")
 KEYS = {
+    "load_feedforward",
+    "cs_integral",
     "engine",
     "vehicle",
     "drive",
@@ -58,6 +66,13 @@ class WorldSection:
     """``prescribed`` (follows ``vehicle_motion``) or ``free`` (Fossen's model in the sea)."""
     drive: str = "paper"
     """``paper`` (W(s) motor as joint torque with the scenario's CS) or ``servo`` (the arm's firmware)."""
+    load_feedforward: str = "drag"
+    """The paper drive's load feedforward (core/drives/load_feedforward.py): ``none``, ``rigid`` (the
+    links' inertia, Coriolis terms, the base's motion, net weight), ``drag`` (and the package's
+    strip-theory drag: the terms the engine's water has) or ``water`` (and its added mass too)."""
+    cs_integral: bool = True
+    """The paper drive's feedforward CS with an integral on the engine, the loop's three poles at the
+    CS's bandwidth (core/drives/load_feedforward.py); false: the paper's PD CS."""
     servo_rate: float = 100.0
     """[Hz] the servo's command rate (Alpha class 100, Bravo class 400)."""
     servo_bandwidth: float = 30.0
@@ -122,8 +137,23 @@ def world_section(data: object) -> WorldSection | None:
     drive = data.get("drive", "paper")
     if drive not in DRIVES:
         raise WorldSectionError(f"world.drive: {drive!r} is not one of {', '.join(DRIVES)}")
+    load_feedforward = data.get("load_feedforward", "drag")
+    if load_feedforward not in LOAD_FEEDFORWARDS:
+        raise WorldSectionError(
+            f"world.load_feedforward: {load_feedforward!r} is not one of {', '.join(LOAD_FEEDFORWARDS)}"
+        )
+    cs_integral = data.get("cs_integral", True)
+    if not isinstance(cs_integral, bool):
+        raise WorldSectionError(f"world.cs_integral: expected true or false, got {cs_integral!r}")
     plain = {}
-    for key in ("vehicle", "servo_rate", "servo_bandwidth", "timestep", "integrator", "arm_buoyancy"):
+    for key in (
+        "vehicle",
+        "servo_rate",
+        "servo_bandwidth",
+        "timestep",
+        "integrator",
+        "arm_buoyancy",
+    ):
         if key in data:
             plain[key] = data[key]
     for key in ("servo_rate", "servo_bandwidth", "timestep", "arm_buoyancy"):
@@ -133,6 +163,8 @@ def world_section(data: object) -> WorldSection | None:
     return WorldSection(
         engine=str(engine),
         drive=str(drive),
+        load_feedforward=str(load_feedforward),
+        cs_integral=cs_integral,
         vehicle_model=_dataclass_section(VehicleModel, data.get("vehicle_model"), "vehicle_model"),
         sea=_dataclass_section(SeaState, data.get("sea"), "sea"),
         station_keeping=_dataclass_section(StationKeeping, data.get("station_keeping"), "station_keeping"),
