@@ -31,8 +31,13 @@ Publishes
     ``status`` (DiagnosticArray, STATE QoS): at 1 Hz and on change of level or message.
     Its value ``ready`` is ``yes`` once a target was published within the last
     :data:`READY_AGE` s (corrected, or with correction disabled), the estimator
-    has settled (:data:`ESTIMATOR_SETTLE`), and ``cmt/target`` has a
-    subscriber (:mod:`uvm_correction.ros.readiness`).
+    has settled (:data:`ESTIMATOR_SETTLE`, on the fixes' stamps), the fixes' noise
+    is learned (20 difference samples: 2.2 s at 10 Hz) and the correction weight
+    is not ramping (one that only follows the noise does not count), and
+    ``cmt/target`` has a subscriber (:mod:`uvm_correction.ros.readiness`). The
+    estimate's conditions stop holding the start :data:`READY_DEADLINE` s after
+    the first fused fix (a warning names what was still unsettled); the others
+    name their input.
 
 Engaging (``engaged``, runtime): false holds the arm where it is: each target
 gets the last published P* again (new stamp), so IPK and the plant stay put on
@@ -47,11 +52,17 @@ Vehicle state (``vehicle_state``)
     kinematics, fixes and orientation fused, late samples re-run, outliers
     gated), and each target is corrected with the estimator's smoothed output
     at the target's own stamp, predicted past the newest sample: the latency is
-    compensated, the noise is not differentiated by the plant. Fix variance:
-    ``position_noise`` [m] (PoseStamped carries none); the IMU's variances come
-    from its covariances. ``sensor_preset`` (a name under ``config/sensors``)
-    sets both the fix noise and the estimator's tuning from the preset, as the
-    offline simulator does. A target is not corrected while the estimator has
+    compensated, the noise is not differentiated by the plant. The sensors' noise
+    is learned from the samples (:mod:`uvm_correction.core.vehicle.noise_learning`:
+    the fixes' per axis, the IMU's orientation, rate and force noise); a stated
+    figure is its prior: ``position_noise`` [m] for nav/pose (PoseStamped carries
+    none; 0, the default: nothing stated), the pose covariance of odom, the IMU's
+    covariances (<= 0: nothing stated). A stated figure the data contradict by more
+    than 3x for 3 s is warned about once, naming the parameter or topic field and
+    the learned figure; the status carries both (``... noise stated``, ``... noise
+    learned``, with the learned figure's std and sample count). ``sensor_preset``
+    (a name under ``config/sensors``) sets both the fix noise and the estimator's
+    tuning from the preset, as the offline simulator does. A target is not corrected while the estimator has
     no fix or IMU sample yet, or when its prediction reaches further than
     ``sensor_timeout`` past the newest sample (STALE).
 
@@ -60,8 +71,10 @@ Vehicle state (``vehicle_state``)
     size of the correction ``|R^T (P - Pc) - P|``, the published target is
     ``P + w (R^T (P - Pc) - P)`` with ``w = d^2 / (d^2 + sigma^2)``, the weight
     that minimises the expected squared error (1 to 1e-3 when the estimate is
-    good), changing by at most :data:`WEIGHT_RATE` per second so that the target
-    never jumps. Below :data:`WEIGHT_WARN` the status is WARN with the numbers.
+    good), changing by at most ``WEIGHT_RATE`` per second so that the target
+    never jumps. Below ``WEIGHT_WARN`` the status is WARN with the numbers. The law is
+    :mod:`uvm_correction.core.correction.law`, the one the offline simulator and the
+    envelope apply too.
 
     ``interpolate``: the raw fixes and attitudes paired at the target stamp as
     described below (no estimation, no weighting): for exact, fast sensors and
@@ -117,6 +130,7 @@ from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
 from uvm_correction.core.arm.description import TARGET_MODES
+from uvm_correction.core.correction.law import CorrectionLaw
 from uvm_correction.core.correction.transform import correct, correct_orientation
 from uvm_correction.core.rotation import (
     matrix_from_quaternion,
@@ -127,6 +141,7 @@ from uvm_correction.core.rotation import (
 from uvm_correction.core.vehicle.estimator import Admission as EstimatorAdmission
 from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator, VehicleState
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
+from uvm_correction.core.vehicle.noise_learning import SETTLED_FIX_SAMPLES, DisagreementWatch, Learned
 from uvm_correction.core.vehicle.sensor_model import (
     EXACT_VARIANCE,
     SensorParameterError,
@@ -164,18 +179,20 @@ FAULT_WINDOW = 1.0
 NO_IMU_YET = "no IMU sample yet"
 """The estimator's answer to a fix that comes before any IMU sample."""
 
+READY_DEADLINE = 10.0
+"""[s] after the first fused fix the estimate's settling, the noise learning and the weight's ramp no
+longer hold the start (the chain then starts, and a warning names what was still unsettled)."""
+
+NOISE_RESOLUTION = {"fix": 1e-4, "attitude": 1e-5, "rate": 1e-4}
+"""[m], [rad], [rad/s] stated and learned std both below this are not compared (perfect sensors: through
+the graph the exact gyro's fourth differences show 1-2e-5 rad/s, its timer-driven sampling's jitter)."""
+
 ESTIMATOR_SETTLE = 1.0
 """[s] cmt reports ready once it has fused fixes for this long and the estimate's position std
 after a fix fell by less than SETTLED_DROP over it: the estimator starts from an unknown velocity
 and settles in ~0.1 s at 50 Hz fixes, in ~10 s with 4 Hz acoustic fixes."""
 SETTLED_DROP = 0.1
 
-WEIGHT_RATE = 2.0
-"""[1/s] fastest change of the correction weight: a jump of the estimate's std (a re-initialised
-filter) must not turn into a jump of the target (from corrected to uncorrected is ~0.1 m)."""
-
-WEIGHT_WARN = 0.9
-"""Below this correction weight (uncertain vehicle state) the status is WARN."""
 
 ODOMETRY_FIRST_VARIANCE = 1.0
 """[m^2/s^4] the acceleration variance of an odom sample with no previous one to difference."""
@@ -238,7 +255,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "position_noise",
         0.0,
-        "[m] std. dev. of the nav/pose fixes per axis (PoseStamped carries no covariance); estimator only",
+        "[m] std. dev. of the nav/pose fixes per axis as stated (PoseStamped carries no covariance): a "
+        "prior of the noise the estimator learns from the fixes, left out while the data disagree by more "
+        "than 3x (a warning names it); 0: nothing stated; estimator only",
         minimum=0.0,
         maximum=10.0,
         read_only=True,
@@ -337,13 +356,24 @@ class Cmt(Node):
         }
         self.use_estimator = p.str("vehicle_state") == "estimator"
         self.estimator, self._fix_variance = estimator_from_parameters(p)
-        self._last_weight = 1.0
-        self._weight_stamp_ns: int | None = None
-        self._weight_target = 1.0
+        preset = p.str("sensor_preset")
+        self._fix_source = (
+            f"parameter sensor_preset ({preset}) position_noise" if preset else "parameter position_noise"
+        )
+        self.law = CorrectionLaw()
+        """The correction law (core/correction/law.py): eq. (2) weighted by the estimate's certainty."""
         self._horizon_max = 0.0
         self._fix_stds: collections.deque[tuple[int, float]] = collections.deque()
-        """(node clock [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
+        """(fix stamp [ns], position std [m] right after the fix) of the fused fixes, ~2 s of them."""
         self._last_std = (0.0, 0.0)
+        self._first_fix_ns: int | None = None
+        """Node clock [ns] of the first fix the estimator fused (READY_DEADLINE runs from it)."""
+        self._deadline_warned = False
+        self.noise_watch = DisagreementWatch()
+        """Stated noise figures against the learned ones (warned about once each)."""
+        self._stated: dict[str, tuple[str, float]] = {}
+        """Per quantity (fix, attitude, rate) where its stated variance came from and the variance
+        (the largest axis's) [m^2], [rad^2], [rad^2/s^2]; 0: nothing stated."""
         self.faults = FaultLog(self.get_logger().warning, throttle=THROTTLE_S)
         """Every warning this node logs goes through here (throttled per topic, field and kind)."""
         self._last_ages: dict[str, float | None] = {"position": None, "attitude": None}
@@ -463,10 +493,16 @@ class Cmt(Node):
         """A position fix of C (z-up world) into the estimator or the pairing buffer; ``variance``
         None: the ``position_noise`` / ``sensor_preset`` one."""
         if self.use_estimator:
+            if variance is None:
+                self._stated["fix"] = (self._fix_source, self._fix_variance)
+            else:
+                self._stated["fix"] = (f"{topic} pose.covariance", max(variance))
             fix = self.estimator.add_fix(
                 stamp_ns, position, self._fix_variance if variance is None else variance
             )
             if fix.accepted:
+                if self._first_fix_ns is None:
+                    self._first_fix_ns = self._now_ns()
                 self._track_settling(stamp_ns)
             self._estimated(topic, fix)
             return
@@ -501,6 +537,8 @@ class Cmt(Node):
                 )
                 ox, oy, oz = odom.orientation_variance.tolist()
                 ax, ay, az = odom.angular_velocity_variance.tolist()
+                self._stated["attitude"] = (f"{topic} pose.covariance (orientation)", max(ox, oy, oz, 0.0))
+                self._stated["rate"] = (f"{topic} twist.covariance (angular)", max(ax, ay, az, 0.0))
                 added = self.estimator.add_imu(
                     stamp, q, _variances((ox, oy, oz)), rates, _variances((ax, ay, az)), force, force_variance
                 )
@@ -545,6 +583,14 @@ class Cmt(Node):
         q, rates = self._attitude(quaternion, imu.angular_velocity)
         if self.use_estimator:
             fx, fy, fz = imu.linear_acceleration.tolist()
+            self._stated["attitude"] = (
+                f"{topic} orientation_covariance",
+                max(float(np.max(_diagonal(imu.orientation_covariance))), 0.0),
+            )
+            self._stated["rate"] = (
+                f"{topic} angular_velocity_covariance",
+                max(float(np.max(_diagonal(imu.angular_velocity_covariance))), 0.0),
+            )
             estimated = self.estimator.add_imu(
                 imu.stamp_ns,
                 q,
@@ -734,9 +780,12 @@ class Cmt(Node):
         state = self.estimator.estimate(stamp_ns)
         if state is None:
             return
-        now = self._now_ns()
-        self._fix_stds.append((now, math.sqrt(sum(v * v for v in state.position_std))))
-        while self._fix_stds and now - self._fix_stds[0][0] > 2 * ESTIMATOR_SETTLE * NS_PER_S:
+        # on the fixes' own stamps: the filter's settling is a matter of the data it fused, not of when
+        # they were delivered (a burst after a stall, a replay)
+        if self._fix_stds and stamp_ns <= self._fix_stds[-1][0]:
+            return  # a late fix: the newest state is still the one tracked
+        self._fix_stds.append((stamp_ns, math.sqrt(sum(v * v for v in state.position_std))))
+        while self._fix_stds and stamp_ns - self._fix_stds[0][0] > 2 * ESTIMATOR_SETTLE * NS_PER_S:
             self._fix_stds.popleft()
 
     def _settling(self) -> str:
@@ -753,6 +802,25 @@ class Cmt(Node):
             return f"position std {older[-1] * 1000:.1f} -> {std_now * 1000:.1f} mm in {ESTIMATOR_SETTLE:g} s"
         return ""
 
+    def _unsettled(self) -> str:
+        """What of the estimate is not settled yet ("" once all is): its std, the fixes' noise learned,
+        the correction weight's ramp. A weight that only follows the noise does not count (ramping)."""
+        reasons = []
+        settling = self._settling()
+        if settling:
+            reasons.append(f"vehicle-state estimator settling: {settling}")
+        fix = self.estimator.learned_noise().fix
+        if fix is None or not fix.settled:
+            samples = 0 if fix is None else fix.samples
+            topic = self._nav_topic
+            reasons.append(
+                f"learning the noise of the {topic} fixes ({samples} of {SETTLED_FIX_SAMPLES} samples)"
+            )
+        weight = self.law.weight
+        if weight.ramping():
+            reasons.append(f"correction weight moving to {weight.target:.2f} (now {weight.weight:.2f})")
+        return "; ".join(reasons)
+
     def _correct_estimated(self, stamp_ns: int, target: np.ndarray, state: VehicleState | None) -> None:
         """Eq. (2) with the estimator's vehicle ``state`` at the target stamp, weighted by its certainty."""
         why = self._unusable(state)
@@ -765,33 +833,27 @@ class Cmt(Node):
             )
             self.state.set(DiagnosticStatus.STALE, f"vehicle state unknown ({why}): not correcting")
             return
-        position = np.asarray(state.position)
-        full = correct(target, position, matrix_from_quaternion(state.quaternion))
-        lever = float(np.linalg.norm(target - position))
-        position_var = sum(v * v for v in state.position_std)
-        attitude_var = sum(v * v for v in state.attitude_std)
-        sigma2 = position_var + lever * lever * attitude_var
-        step = full - target
-        d2 = float(step @ step)
-        weight = d2 / (d2 + sigma2) if d2 > 0.0 else 1.0
-        self._weight_target = weight
-        if self._weight_stamp_ns is not None:  # the weight moves at most WEIGHT_RATE per second
-            step_max = WEIGHT_RATE * max(0.0, (stamp_ns - self._weight_stamp_ns) / NS_PER_S)
-            weight = min(max(weight, self._last_weight - step_max), self._last_weight + step_max)
-        self._weight_stamp_ns = stamp_ns
-        self._last_weight = weight
-        self._last_std = (math.sqrt(position_var), math.sqrt(attitude_var))
+        applied = self.law.apply(
+            stamp_ns,
+            target,
+            np.asarray(state.position),
+            matrix_from_quaternion(state.quaternion),
+            state.position_std,
+            state.attitude_std,
+        )
+        self._last_std = (
+            math.sqrt(sum(v * v for v in state.position_std)),
+            math.sqrt(sum(v * v for v in state.attitude_std)),
+        )
         self._horizon_max = max(self._horizon_max, state.horizon)
-        if weight < WEIGHT_WARN:
+        if applied.uncertain:
             message = (
-                f"uncertain vehicle state: std {math.sqrt(sigma2) * 1000:.1f} mm against a correction of "
-                f"{math.sqrt(d2) * 1000:.1f} mm: correction weighted {weight:.2f}"
+                f"uncertain vehicle state: std {applied.sigma * 1000:.1f} mm against a correction of "
+                f"{applied.correction * 1000:.1f} mm: correction weighted {applied.weight:.2f}"
             )
-            self._publish(
-                stamp_ns, target + weight * step, message, DiagnosticStatus.WARN, vehicle=state.quaternion
-            )
+            self._publish(stamp_ns, applied.target, message, DiagnosticStatus.WARN, vehicle=state.quaternion)
         else:
-            self._publish(stamp_ns, target + weight * step, "correcting", vehicle=state.quaternion)
+            self._publish(stamp_ns, applied.target, "correcting", vehicle=state.quaternion)
 
     # -- output -------------------------------------------------------------------------------
 
@@ -866,7 +928,8 @@ class Cmt(Node):
             values["vehicle state"] = "estimator"
             values["estimate position std [m]"] = f"{self._last_std[0]:.6f}"
             values["estimate attitude std [rad]"] = f"{self._last_std[1]:.6f}"
-            values["correction weight"] = f"{self._last_weight:.4f}"
+            values["correction weight"] = f"{self.law.weight.weight:.4f}"
+            values.update(self._noise_values())
             values["longest prediction since last status [s]"] = f"{self._horizon_max:.4f}"
             self._horizon_max = 0.0
         else:
@@ -874,6 +937,33 @@ class Cmt(Node):
         rejection = self.state.last_rejection()
         if rejection is not None:
             values["last rejected input"] = rejection
+        return values
+
+    def _noise_values(self) -> dict[str, str]:
+        """The learned noise with its uncertainty and the stated figures, for the status; each stated
+        figure that disagrees with the data (noise_learning.DisagreementWatch) warned about once."""
+        learned = self.estimator.learned_noise()
+        values = {"blend time [s]": f"{self.estimator.blend_time:.4f}"}
+        now = self._now_ns()
+        for name, unit, figure in (
+            ("fix", "m", learned.fix),
+            ("attitude", "rad", learned.attitude),
+            ("rate", "rad/s", learned.rate),
+            ("force", "m/s^2", learned.force),
+        ):
+            values[f"{name} noise learned [{unit}]"] = _learned_text(figure)
+            if name not in self._stated:
+                continue
+            source, variance = self._stated[name]
+            values[f"{name} noise stated [{unit}]"] = (
+                f"{math.sqrt(variance):.6g} ({source})" if variance > 0.0 else f"none ({source})"
+            )
+            ratio = self.noise_watch.check(name, variance, figure, NOISE_RESOLUTION[name], now)
+            if ratio and figure is not None:
+                self.get_logger().warning(
+                    f"{source} states a {name} noise of {math.sqrt(variance):.3g} {unit}, the data show "
+                    f"{_learned_text(figure)} ({ratio:.1f}x apart): the learned figure is used"
+                )
         return values
 
     def _not_ready(self) -> str | None:
@@ -884,28 +974,39 @@ class Cmt(Node):
         if not self.engaged:
             return "disengaged"
         if self.use_estimator and self.correction_enabled:
-            unsettled = self._settling()
+            unsettled = self._unsettled()
             if unsettled:
-                return f"vehicle-state estimator settling: {unsettled}"
-            if abs(self._weight_target - self._last_weight) > 0.01:
-                return f"correction weight moving to {self._weight_target:.2f} (now {self._last_weight:.2f})"
+                first = self._first_fix_ns
+                if first is None or (self._now_ns() - first) / NS_PER_S < READY_DEADLINE:
+                    return unsettled
+                if not self._deadline_warned:
+                    self._deadline_warned = True
+                    self.get_logger().warning(
+                        f"ready {READY_DEADLINE:g} s after the first {self._nav_topic} fix with {unsettled}"
+                    )
         if self._publisher.get_subscription_count() == 0:
             return "no subscriber on cmt/target"
         return None
 
 
 def _variances(values: Vector3) -> Vector3:
-    """Per-axis variances; unknown (<= 0) taken as exact."""
-    return (max(values[0], EXACT_VARIANCE), max(values[1], EXACT_VARIANCE), max(values[2], EXACT_VARIANCE))
+    """Per-axis variances; unknown (<= 0) as 0, which the estimator learns (noise_learning.py)."""
+    return (max(values[0], 0.0), max(values[1], 0.0), max(values[2], 0.0))
 
 
 def _diagonal(covariance: np.ndarray) -> tuple[float, float, float]:
-    """The per-axis variances of a row-major 3x3 covariance; unknown (<= 0) taken as exact."""
-    return (
-        max(float(covariance[0]), EXACT_VARIANCE),
-        max(float(covariance[4]), EXACT_VARIANCE),
-        max(float(covariance[8]), EXACT_VARIANCE),
-    )
+    """The per-axis variances of a row-major 3x3 covariance; unknown (<= 0) as 0 (learned)."""
+    return (max(float(covariance[0]), 0.0), max(float(covariance[4]), 0.0), max(float(covariance[8]), 0.0))
+
+
+def _learned_text(figure: Learned | None) -> str:
+    """A learned std per axis with its uncertainty, for the status and the warnings."""
+    if figure is None:
+        return "learning (too few samples)"
+    x, y, z = figure.std
+    u = max(figure.uncertainty)
+    settled = "" if figure.settled else ", settling"
+    return f"{x:.3g} {y:.3g} {z:.3g} +- {u:.2g} ({figure.samples} samples{settled})"
 
 
 def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator, float]:
@@ -918,7 +1019,7 @@ def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator
             raise ParameterError(f"parameter 'sensor_preset' = {preset!r}: {exc}") from None
     else:
         sensors = SensorParameters(position_noise=values.float("position_noise"))
-    variance = max(sensors.position_noise**2, EXACT_VARIANCE)
+    variance = sensors.position_noise**2  # 0: nothing stated, the estimator learns it
     blend = values.float("blend_time")
     changes = {"blend_time": blend} if blend >= 0.0 else {}
     return VehicleEstimator(EstimatorConfig.for_sensors(sensors, **changes)), variance
