@@ -37,15 +37,14 @@ class Case(NamedTuple):
 
 
 CASES = {
-    # The issue's graph target is 0.5 mm and 200x; the physics does not allow it: on the engine the
-    # paper's arm is no longer decoupled and its CS, built for W(s), meets the links' load as a
-    # disturbance: 1.12 mm corrected, 116 mm uncorrected (104x) offline with that CS (docs/world.md;
-    # offline the CS now has the links' load fed forward and an integral: 0.037 mm, 3154x, which
-    # arm_plant's paper drive does not have yet). Through the
-    # graph: 1.118 mm, 116.0 mm, 104x at a load average of 4 to 6; 43.3 mm (median 0.49 mm), 115.4 mm
-    # at 7.8 (a stall: the plant at 1 kHz in Python needs its share of a core). Held within 3x of
-    # the quiet run.
-    "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 3.4e-3, 35.0),
+    # The issue's graph target is 0.5 mm and 200x. arm_plant's paper drive on the engine has the
+    # offline runner's CS (the links' load fed forward, the integral; offline 0.0363 mm, 3154x).
+    # Through the graph: 0.044 mm corrected (RMS 0.020), 112.2 mm uncorrected, 2528x at a load average
+    # of 4.9 to 6.8; 0.071 mm (RMS 0.020), 115.3 mm, 1614x at 6.7 to 4.9. With the paper's PD CS it was
+    # 1.118 mm, 104x. A stall (the plant at 1 kHz in Python behind its clock) still costs far more:
+    # 52.5 mm (median 0.016 mm) at 6.1 with a full suite at nice 0 beside it. Held within 3x of the
+    # quieter run.
+    "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 0.13e-3, 800.0),
     # The issue's targets: 1 mm and 30x (offline on the same world: 0.011 mm, 50 mm uncorrected).
     "bluerov2_heavy_alpha5_sea": Case(
         "bluerov2_heavy_alpha5_sea_graph.yaml", "bluerov2_heavy_alpha5_sea_scenario.yaml", 1e-3, 30.0
