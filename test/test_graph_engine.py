@@ -52,9 +52,10 @@ CASES = {
 }
 NOT_REAL_TIME = {
     "bluerov2_heavy_alpha5_sea": (
-        "the free world's step (0.13 ms of CPU) and the servo's (0.03 ms) on top of the node's ROS work: "
-        "measured at 80 % of real time at a load average of 7 on the 2 cores (7061 states in 88 s), so "
-        "nav_gyro_sim's truth went stale after 10 s and fps never started"
+        "the free world's step, the sea and the servo (0.28 ms of CPU a 1 ms step in process, no one "
+        "term dominant) on top of the node's ROS work: at a load average of 4.3 to 5.5 on the 2 cores the "
+        "run went to the end with stalls behind the clock: corrected eps_max 74.9 mm (median 0.205 mm), "
+        "uncorrected 41.9 mm (offline 0.011 mm); earlier at 7, 80 % of real time and fps never started"
     )
 }
 """Cases measured not to keep real time on this project's shared machine: expected to fail there."""
