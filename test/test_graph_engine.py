@@ -8,10 +8,11 @@ at 100 Hz, nav_gyro_sim sampling the plant's truth. Each is run corrected and un
 the report's (``report.load_run``: the arm from the bag's joint_states, the truth, the scenario's
 path) over the program's [0, duration] s. One pair of runs serves every assertion of its case.
 
-Load: the plant steps the engine at 1 kHz in Python (0.2 ms of CPU a step measured; the builtin
-plant's 0.04 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.15 to 1.36
-times the builtin plant's CPU at a load average of 4 to 7 on the 2 cores; far beyond that it falls
-behind its clock, and these runs miss their targets on the machine, not on the physics.
+Load: the plant steps the engine at 1 kHz in Python (``bench/bench_plant_step.py``: 0.27 ms of CPU a
+step with the paper drive's CS on the engine, 0.26 ms on the free vehicle with the servo; the builtin
+plant's 0.12 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.64 to 1.76
+times the builtin plant's CPU at a load average of 3.5 to 4.8 on the 2 cores; far beyond that it
+falls behind its clock, and these runs miss their targets on the machine, not on the physics.
 """
 
 from __future__ import annotations
@@ -39,12 +40,12 @@ class Case(NamedTuple):
 CASES = {
     # The issue's graph target is 0.5 mm and 200x. arm_plant's paper drive on the engine has the
     # offline runner's CS (the links' load fed forward, the integral; offline 0.0363 mm, 3154x).
-    # Through the graph: 0.044 mm corrected (RMS 0.020), 112.2 mm uncorrected, 2528x at a load average
-    # of 4.9 to 6.8; 0.071 mm (RMS 0.020), 115.3 mm, 1614x at 6.7 to 4.9. With the paper's PD CS it was
-    # 1.118 mm, 104x. A stall (the plant at 1 kHz in Python behind its clock) still costs far more:
-    # 52.5 mm (median 0.016 mm) at 6.1 with a full suite at nice 0 beside it. Held within 3x of the
-    # quieter run.
-    "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 0.13e-3, 800.0),
+    # Through the graph: 0.041 mm corrected (RMS 0.019), 115.3 mm uncorrected, 2787x at a load average
+    # of 2.4 to 2.6; 0.044 mm, 112.2 mm, 2528x at 4.9 to 6.8; 0.071 mm, 115.3 mm, 1614x at 6.7 to 4.9.
+    # With the paper's PD CS it was 1.118 mm, 104x. A stall (the plant at 1 kHz in Python behind its
+    # clock) still costs far more: 52.5 mm (median 0.016 mm) at 6.1 with a full suite at nice 0 beside
+    # it. Held within about 3x of the quiet run.
+    "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 0.13e-3, 900.0),
     # The issue's targets: 1 mm and 30x (offline on the same world: 0.011 mm, 50 mm uncorrected).
     "bluerov2_heavy_alpha5_sea": Case(
         "bluerov2_heavy_alpha5_sea_graph.yaml", "bluerov2_heavy_alpha5_sea_scenario.yaml", 1e-3, 30.0
@@ -55,7 +56,8 @@ NOT_REAL_TIME = {
         "the free world's step, the sea and the servo (0.28 ms of CPU a 1 ms step in process, no one "
         "term dominant) on top of the node's ROS work: at a load average of 4.3 to 5.5 on the 2 cores the "
         "run went to the end with stalls behind the clock: corrected eps_max 74.9 mm (median 0.205 mm), "
-        "uncorrected 41.9 mm (offline 0.011 mm); earlier at 7, 80 % of real time and fps never started"
+        "uncorrected 41.9 mm; at 2.4 to 2.6: 2.07 mm (median 0.40 mm), 50.0 mm, 24x against the targets' "
+        "1 mm and 30x (offline 0.011 mm); earlier at 7, 80 % of real time and fps never started"
     )
 }
 """Cases measured not to keep real time on this project's shared machine: expected to fail there."""
