@@ -10,8 +10,8 @@ path) over the program's [0, duration] s. One pair of runs serves every assertio
 
 Load: the plant steps the engine at 1 kHz in Python (``bench/bench_plant_step.py``: 0.27 ms of CPU a
 step with the paper drive's CS on the engine, 0.26 ms on the free vehicle with the servo; the builtin
-plant's 0.12 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.64 to 1.76
-times the builtin plant's CPU at a load average of 3.5 to 4.8 on the 2 cores; far beyond that it
+plant's 0.12 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.51 to 1.76
+times the builtin plant's CPU at a load average of 3.4 to 4.8 on the 2 cores; far beyond that it
 falls behind its clock, and these runs miss their targets on the machine, not on the physics.
 """
 
