@@ -39,16 +39,26 @@ _STARTS_DDS_OR_PROCESSES = re.compile(
 )
 
 
+_RUNS_A_PIPELINE = re.compile(
+    r"\b(install_prefix|run_graph|run_corrected|graph_run|composed|pipeline|PIPELINE)\b"
+)
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Every test of a module that names rclpy, a process, a graph helper or a Dask cluster joins
-    :data:`SERIAL_GROUP`."""
-    starts: dict[Path, bool] = {}
+    :data:`SERIAL_GROUP`; the modules that run a whole pipeline go last, so that
+    they mostly run after the other worker has finished the plain-core tests."""
+    kinds: dict[Path, int] = {}
     for item in items:
         path = item.path
-        if path not in starts:
-            starts[path] = bool(_STARTS_DDS_OR_PROCESSES.search(path.read_text()))
-        if starts[path]:
+        if path not in kinds:
+            text = path.read_text()
+            kinds[path] = (
+                2 if _RUNS_A_PIPELINE.search(text) else 1 if _STARTS_DDS_OR_PROCESSES.search(text) else 0
+            )
+        if kinds[path]:
             item.add_marker(pytest.mark.xdist_group(SERIAL_GROUP))
+    items.sort(key=lambda item: kinds[item.path])  # stable: each module's order kept
 
 
 @pytest.fixture(scope="module")
