@@ -41,10 +41,10 @@ CASES = {
     # The issue's graph target is 0.5 mm and 200x. arm_plant's paper drive on the engine has the
     # offline runner's CS (the links' load fed forward, the integral; offline 0.0363 mm, 3174x).
     # Through the graph: 0.041 mm corrected (RMS 0.019), 115.3 mm uncorrected, 2787x at a load average
-    # of 2.4 to 2.6; 0.044 mm, 112.2 mm, 2528x at 4.9 to 6.8; 0.071 mm, 115.3 mm, 1614x at 6.7 to 4.9.
-    # With the paper's PD CS it was 1.118 mm, 104x. A stall (the plant at 1 kHz in Python behind its
-    # clock) still costs far more: 52.5 mm (median 0.016 mm) at 6.1 with a full suite at nice 0 beside
-    # it. Held within about 3x of the quiet run.
+    # of 2.4 to 2.6; 0.042 mm, 115.3 mm, 2747x at 2.9; 0.044 mm, 112.2 mm, 2528x at 4.9 to 6.8; 0.071 mm,
+    # 115.3 mm, 1614x at 6.7 to 4.9. With the paper's PD CS it was 1.118 mm, 104x. A starved graph
+    # (this one at nice 10) still costs far more: 52.5 mm (median 0.016 mm) at 6.1 beside a full suite
+    # at nice 0; 297 mm at 9.0 beside another graph at nice -10. Held within about 3x of the quiet run.
     "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 0.13e-3, 900.0),
     # The issue's targets: 1 mm and 30x (offline on the same world: 0.011 mm, 50 mm uncorrected).
     "bluerov2_heavy_alpha5_sea": Case(
