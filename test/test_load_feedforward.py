@@ -25,8 +25,10 @@ PERIOD = 1e-3
 def _controller(model: str, integral: bool) -> FeedforwardControl | LoadFeedforward:
     scenario = load_scenario(CONFIG / "paper_engine_scenario.yaml")
     actuators = scenario.joint_actuators(3)
+    cs = make_controller(scenario, actuators)
+    assert isinstance(cs, FeedforwardControl), "the paper engine scenario's CS is the feedforward one"
     return paper_engine_controller(
-        make_controller(scenario, actuators),
+        cs,
         load_arm(scenario),
         actuators,
         BaseMotion.still,
