@@ -17,6 +17,7 @@ falls behind its clock, and these runs miss their targets on the machine, not on
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -60,7 +61,10 @@ NOT_REAL_TIME = {
         "1 mm and 30x (offline 0.011 mm); earlier at 7, 80 % of real time and fps never started"
     )
 }
-"""Cases measured not to keep real time on this project's shared machine: expected to fail there."""
+"""Cases measured not to keep real time on this project's 2-core machine: run only where
+:data:`REAL_TIME_ENV` says the machine keeps the free world's 1 kHz plant in real time (each such
+run costs about 80 s of the suite and measures the machine there, not the physics)."""
+REAL_TIME_ENV = "UVM_ENGINE_REAL_TIME"
 
 
 def _run(install_prefix: Path, directory: Path, case: Case, corrected: bool) -> float:
@@ -87,7 +91,13 @@ def _run(install_prefix: Path, directory: Path, case: Case, corrected: bool) -> 
 @pytest.mark.parametrize(
     "name",
     [
-        pytest.param(name, marks=pytest.mark.xfail(reason=NOT_REAL_TIME[name], strict=False))
+        pytest.param(
+            name,
+            marks=pytest.mark.skipif(
+                os.environ.get(REAL_TIME_ENV) != "1",
+                reason=f"{REAL_TIME_ENV}=1 runs it where the plant keeps real time: {NOT_REAL_TIME[name]}",
+            ),
+        )
         if name in NOT_REAL_TIME
         else name
         for name in CASES
