@@ -12,7 +12,6 @@ instead of writing, as ``test/test_parameter_tables.py`` does::
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import re
 import sys
@@ -20,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from uvm_correction.ros.params import ParameterSpec
+from uvm_correction.tools.generated_page import page_main
 
 NODES = ("nav_gyro_sim", "fps", "cmt", "ipk", "arm_plant", "viz", "recorder", "replay")
 """The node modules under ``uvm_correction/nodes`` that declare parameters, in pipeline order."""
@@ -119,20 +119,7 @@ def render(nodes: Sequence[str] = NODES) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="parameter_tables", description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=DOC, help="page to write (docs/parameters.md)")
-    parser.add_argument("--check", action="store_true", help="compare with the page instead of writing it")
-    args = parser.parse_args(argv)
-    text = render()
-    if args.check:
-        current = args.output.read_text(encoding="utf-8") if args.output.is_file() else ""
-        if current != text:
-            print(f"{args.output} is stale: run `{COMMAND}`", file=sys.stderr)
-            return 1
-        return 0
-    args.output.write_text(text, encoding="utf-8")
-    print(f"wrote {args.output}")
-    return 0
+    return page_main("parameter_tables", __doc__.splitlines()[0], DOC, COMMAND, render, argv)
 
 
 if __name__ == "__main__":

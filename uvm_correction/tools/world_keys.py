@@ -10,7 +10,6 @@ docstring under it in ``core/runners/world_scenario.py`` (``WorldSection``) and
 
 from __future__ import annotations
 
-import argparse
 import ast
 import dataclasses
 import inspect
@@ -20,6 +19,7 @@ from pathlib import Path
 
 from uvm_correction.core.runners.world_scenario import WorldSection
 from uvm_correction.core.world.config import SeaState, StationKeeping, VehicleModel
+from uvm_correction.tools.generated_page import page_main
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "world_keys.md"
 COMMAND = "python -m uvm_correction.tools.world_keys"
@@ -83,20 +83,7 @@ def render() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="world_keys", description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=DOC, help="page to write (docs/world_keys.md)")
-    parser.add_argument("--check", action="store_true", help="compare with the page instead of writing it")
-    args = parser.parse_args(argv)
-    text = render()
-    if args.check:
-        current = args.output.read_text(encoding="utf-8") if args.output.is_file() else ""
-        if current != text:
-            print(f"{args.output} is stale: run `{COMMAND}`", file=sys.stderr)
-            return 1
-        return 0
-    args.output.write_text(text, encoding="utf-8")
-    print(f"wrote {args.output}")
-    return 0
+    return page_main("world_keys", __doc__.splitlines()[0], DOC, COMMAND, render, argv)
 
 
 if __name__ == "__main__":
