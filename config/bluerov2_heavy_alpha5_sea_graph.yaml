@@ -61,7 +61,8 @@ arm_plant:
     publish_rate: 100.0   # [Hz]
     command_timeout: 0.25 # [s] hold only after this long without a command
     reference_window: 5   # [samples] reference estimator
-    reference_degree: 3   # cubic fit: no lag in q*'' at 100 Hz commands (bench/gap_analysis.py)
+    reference_degree: 2   # the servo is fed this fit at its ticks (at most 10 ms on): a cubic amplified the stream's
+                          # noise into a 25 Hz shoulder-elbow ring (0.47-3.2 mm); quadratic 0.08 mm (docs/world.md)
     command_delay: 0.0    # [s] 0.02 makes the arm a function of the command stream only (replays reproduce
                           # runs) but, measured, more sensitive to scheduling stalls: README, node graph
     control_law: feedforward

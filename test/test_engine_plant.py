@@ -164,6 +164,43 @@ def test_servo_drive_follows_a_100_hz_command_stream() -> None:
     assert plant.state().voltage.tolist() == [0.0, 0.0]
 
 
+def _servo_tracking_error(sampling: str, phase: float) -> float:
+    """Worst joint error [rad] after 1 s of the 100 Hz stream stamped ``phase`` s after the bus ticks."""
+    engine = RigidJoints(np.array([0.02, 0.005]))
+    plant = _servo_plant(engine)
+    plant.servo_sampling = sampling
+    plant.command(0.0, _stream(0.0))
+    plant.advance_to(0.0)
+    errors = []
+    for k in range(0, 300):
+        t = k * 0.01 + phase
+        plant.command(t, _stream(t))
+        plant.advance_to(t)
+        if t > 1.0:
+            errors.append(np.abs(plant.state().position - _stream(t)).max())
+    return float(max(errors))
+
+
+def test_servo_is_fed_the_stream_at_its_ticks_not_the_newest_command() -> None:
+    # Commands stamped 6 ms after the servo's bus ticks: at each tick the newest is 4 ms old, and
+    # forwarding it lags the arm by that (the stream at up to 0.3 rad/s); the stream sampled at the
+    # tick does not lag (phases 0, 3, 6, 9 ms: newest 8.7e-5, 2.1e-3, 1.2e-3, 2.6e-4 rad; stream 8.7e-5
+    # to 8.9e-5 rad).
+    newest = _servo_tracking_error("newest", 0.006)
+    stream = _servo_tracking_error("stream", 0.006)
+    assert newest > 5e-4  # measured 1.16e-3 rad
+    assert stream < 3e-4  # measured 8.8e-5 rad, as in phase
+    with pytest.raises(ValueError, match="servo_sampling"):
+        EngineArmPlant(
+            FeedforwardControl(ActuatorParameters(), H, 20.0),
+            RigidJoints(np.array([0.02, 0.005])),
+            _servo_plant(RigidJoints(np.array([0.02, 0.005]))).drive,
+            period=H,
+            joints=JOINTS,
+            servo_sampling="latest",
+        )
+
+
 def test_servo_drive_holds_the_last_command_when_the_stream_stops() -> None:
     engine = RigidJoints(np.array([0.02, 0.005]))
     plant = _servo_plant(engine)
@@ -171,12 +208,13 @@ def test_servo_drive_holds_the_last_command_when_the_stream_stops() -> None:
         t = k * 0.01
         plant.command(t, _stream(t))
         plant.advance_to(t)
-    last = np.array(_stream(0.5))
+    heading = np.array(_stream(0.51))  # one command period past the last command, 0.5 s
     plant.advance_to(1.5)  # a second without commands
     assert plant.holding and plant.hold_reason is HoldReason.TIMEOUT
     state = plant.state()
-    # Held on the last command (sampled again, it has no rate left to extrapolate): measured 2.7e-12 rad.
-    assert np.abs(state.position - last).max() < 1e-9
+    # Held where the stream's fit reached one period on, not carried on for command_timeout (that
+    # was 0.029 rad): measured 2.8e-6 rad from the stream there (its fit's extrapolation error).
+    assert np.abs(state.position - heading).max() < 1e-5
     assert np.abs(state.velocity).max() < 1e-9  # at rest: measured 6.5e-11 rad/s
 
 

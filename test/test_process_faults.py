@@ -186,8 +186,7 @@ def tracking_steadily(probe: Probe, t: float) -> bool:
     """The last :data:`STEADY_SAMPLES` ``arm/deviation`` received after ``t`` all have eps < RESUMED_EPS."""
     after = [msg for rx, msg in probe.received["arm/deviation"] if rx > t][-STEADY_SAMPLES:]
     return len(after) == STEADY_SAMPLES and all(
-        math.dist((m.vector.x, m.vector.y, m.vector.z), (0, 0, 0)) < RESUMED_EPS
-        for m in after
+        math.dist((m.vector.x, m.vector.y, m.vector.z), (0, 0, 0)) < RESUMED_EPS for m in after
     )
 
 
@@ -276,10 +275,7 @@ def test_each_pipeline_node_killed_and_restarted_graph_resumes_without_a_jump(tm
     )
     assert len(started) == 2, started  # the first start and the restart
     stamp_ns, joints = int(started[-1][0]), dict(j.rsplit(" ", 1) for j in started[-1][1].split(", "))
-    given = {
-        stamp_to_ns(m.header.stamp): m
-        for _, m in probe.received["ipk/joint_command"]
-    }
+    given = {stamp_to_ns(m.header.stamp): m for _, m in probe.received["ipk/joint_command"]}
     assert stamp_ns in given, f"the restarted plant started on a command the probe never saw ({stamp_ns} ns)"
     command = given[stamp_ns]
     started_at = [float(joints[name]) for name in command.name]

@@ -24,12 +24,17 @@ Drives
     is built with them). With the arm's own load small against ``N^2 J`` this is W(s); what
     the load adds is now the engine's coupled dynamics, not neglected.
     ``servo``: the arm's firmware servo (:class:`~uvm_correction.core.drives.servo.JointServo`),
-    fed, at every step, the newest command whose stamp (plus ``command_delay``) the step has
-    reached: what a real arm has received by then, arrival taken at the stamp so the run
-    depends on the command stream only. The servo samples it at its own command rate. The
-    plant's hold rules stand (no fresh command within ``command_timeout``: holding), but not its
-    reference estimator: the state's reference is the servo's setpoint. A held plant gives the
-    servo no new command, so it holds the last one, as an arm's firmware does.
+    fed at each of its command ticks the command stream brought to the tick's time: the
+    reference estimator's fit of the commands whose stamp (plus ``command_delay``) the step has
+    reached, evaluated at the tick (what a trajectory controller on the host sends at its
+    update, each command taken at its stamp so the run depends on the command stream only;
+    extrapolated at most one command period past the newest command).
+    ``servo_sampling="newest"`` forwards the newest such command instead, as a driver that
+    passes on what it last received: the arm then lags by the phase between the command stamps
+    and the bus ticks, up to one command period (6 ms measured through the graph, 0.3 mm of
+    eps on the free vehicle in the shipped sea). The plant's hold rules stand (no fresh command
+    within ``command_timeout``: holding); the state's reference is the servo's setpoint. A held
+    plant gives the servo no new command, so it holds the last one, as an arm's firmware does.
 
 Outputs: :meth:`~ArmPlant.state` as the builtin plant's (``acceleration``: the engine's joint
 velocity change over the last step over h; ``voltage``: the paper drive's, zeros with the
@@ -54,6 +59,8 @@ FloatArray = NDArray[np.float64]
 
 DRIVES = ("paper", "servo")
 """The ``drive`` choices of the plant on the engine (``arm_plant`` parameter, scenario ``world.drive``)."""
+SERVO_SAMPLINGS = ("stream", "newest")
+"""What the servo is fed at its ticks (module text): the stream at the tick's time, or the newest command."""
 
 
 class JointEngine(Protocol):
@@ -113,7 +120,11 @@ class EngineArmPlant(ArmPlant):
         estimator_window: int = 5,
         estimator_degree: int = 2,
         command_delay: float = 0.0,
+        servo_sampling: str = "stream",
     ) -> None:
+        if servo_sampling not in SERVO_SAMPLINGS:
+            raise ValueError(f"servo_sampling must be one of {SERVO_SAMPLINGS}, got {servo_sampling!r}")
+        self.servo_sampling = servo_sampling
         self.engine = engine
         self.drive = drive
         self.before_step = before_step
@@ -121,7 +132,7 @@ class EngineArmPlant(ArmPlant):
         """[N m] the drive's joint torques over the last step."""
         self.engine_resets = 0
         """Times the engine was reset (the first state, a restart, a stall passed over)."""
-        self._servo_command: FloatArray | None = None
+        self._newest_command: FloatArray | None = None
         self._no_voltage = np.zeros(joints)
         super().__init__(
             controller,
@@ -150,7 +161,7 @@ class EngineArmPlant(ArmPlant):
         self.engine_resets += 1
         if isinstance(self.drive, JointServo):
             self.drive.reset(position)
-            self._servo_command = None
+            self._newest_command = None
 
     def _set_initial(self, position: ArrayLike) -> None:
         super()._set_initial(position)
@@ -165,12 +176,15 @@ class EngineArmPlant(ArmPlant):
 
     def _take_due_commands(self, now: float) -> None:
         """The servo's share of :meth:`ArmPlant._current_reference`: the queued commands the step at
-        ``now`` has reached (the newest is what the arm has received) and the hold state, without
-        the reference estimator's fit, which the servo does not use (40 us a step saved)."""
+        ``now`` has reached enter the estimator (the newest is kept as well), and the hold state;
+        the fit is evaluated only where the servo samples (module text), not at every step."""
         due = now - self.command_delay
         while self._queue and self._queue[0][0] <= due:
             stamp, q = self._queue.popleft()
-            self._servo_command = q
+            if self._held is not None and stamp > self._applied_stamp + self.max_age:
+                self.estimator.reset()  # a new stream: do not fit it together with the old one
+            self.estimator.add(stamp, q)
+            self._newest_command = q
             self._applied_stamp = stamp
         if math.isfinite(self._applied_stamp) and due <= self._applied_stamp + self.command_timeout:
             self._held = None
@@ -178,6 +192,19 @@ class EngineArmPlant(ArmPlant):
         elif self._held is None or self.hold_reason is HoldReason.STALL:
             assert self._q is not None
             self._hold(self._q, HoldReason.TIMEOUT)
+
+    def _servo_command(self, now: float) -> FloatArray | None:
+        """What the servo is fed at ``now`` (None: nothing new; it holds its sample)."""
+        assert isinstance(self.drive, JointServo)
+        if self.holding or self._newest_command is None or not self.drive.samples_at(now):
+            return None
+        if self.servo_sampling == "newest":
+            return self._newest_command
+        # Extrapolated at most one command period past the newest command: a stream that stops
+        # leaves the arm where it was heading one period on, at rest, not moving on for the
+        # whole command_timeout.
+        reached = self._applied_stamp + self.command_delay + self.drive.params.command_period
+        return self.estimator.reference(min(now, reached)).position
 
     def _step(self) -> None:
         """One grid step: the drive's torques, one engine step, the joints' state read back."""
@@ -188,8 +215,7 @@ class EngineArmPlant(ArmPlant):
             self.before_step(now)
         if isinstance(self.drive, JointServo):
             self._take_due_commands(now)
-            command = None if self.holding else self._servo_command
-            torque = self.drive.torque(now, self._q, self._qd, command)
+            torque = self.drive.torque(now, self._q, self._qd, self._servo_command(now))
             applied = self._no_voltage
             setpoint = self.drive.setpoint
             reference = Reference.hold(self._q if setpoint is None else setpoint)

@@ -245,6 +245,10 @@ class JointServo:
         """The command sample held since the latest tick (None before the first command)."""
         return None if self._sample is None else self._sample.copy()
 
+    def samples_at(self, time: float) -> bool:
+        """Whether a call at ``time`` [s] takes a new command sample (the first call does)."""
+        return time + _TICK_EPS >= self._next_tick
+
     @property
     def sample_time(self) -> float:
         """[s] the tick at which :attr:`sample` was taken (-inf before the first)."""
