@@ -38,6 +38,8 @@ cmt:
     sensor_timeout: 0.5   # [s] the estimator predicts across a stalled process (0.3 s: ~5 mm) rather than
                           # stop the corrected stream (the arm would hold while the vehicle drifts 0.1 m/s)
     max_extrapolation: 0.1   # [s] bridges scheduling stalls on a loaded machine
+    loop_safe_rate_tracker: true   # the arm moves this light vehicle: the estimator's rate tracker kept within
+                                   # 1/latency of the IMU (offline's rule; docs/world.md)
 
 ipk:
   ros__parameters:

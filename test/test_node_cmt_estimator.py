@@ -230,3 +230,18 @@ def test_hold_takes_the_vehicle_as_a_target_would_and_refuses_a_stale_estimate()
         world = np.asarray(state.position) + matrix_from_quaternion(state.quaternion) @ np.asarray(lever)
         np.testing.assert_allclose(h.cmt._hold[0], world, rtol=0, atol=1e-12)
         probe.destroy_node()
+
+
+def test_the_loop_safe_rate_tracker_keeps_the_trackers_bandwidth_within_the_imus_latency() -> None:
+    # dvl_ins: a 50 ms IMU at 200 Hz with 0.5 mrad/s per sample: R dt / tau^4 = 2e-4 rad^2/s^5, the
+    # offline runner's bound on a free vehicle; off (the default) the tracker keeps its 1 rad^2/s^5.
+    values = {spec.name: spec.default for spec in cmt_module.PARAMETERS}
+    values["sensor_preset"] = "dvl_ins"
+    default, _ = cmt_module.estimator_from_parameters(cmt_module.ParameterValues(values))
+    values["loop_safe_rate_tracker"] = True
+    bounded, _ = cmt_module.estimator_from_parameters(cmt_module.ParameterValues(values))
+    assert default.config.angular_jerk_psd == 1.0
+    assert bounded.config.angular_jerk_psd == pytest.approx(2.0e-4)
+    values["sensor_preset"] = "paper"  # no latency: nothing to bound
+    unbounded, _ = cmt_module.estimator_from_parameters(cmt_module.ParameterValues(values))
+    assert unbounded.config.angular_jerk_psd == 1.0

@@ -139,7 +139,12 @@ from uvm_correction.core.rotation import (
     quaternion_rotate_inverse,
 )
 from uvm_correction.core.vehicle.estimator import Admission as EstimatorAdmission
-from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator, VehicleState
+from uvm_correction.core.vehicle.estimator import (
+    EstimatorConfig,
+    VehicleEstimator,
+    VehicleState,
+    loop_safe_angular_jerk_psd,
+)
 from uvm_correction.core.vehicle.frame_convention import BODY_CONVENTIONS, WORLD_CONVENTIONS, FrameConvention
 from uvm_correction.core.vehicle.noise_learning import SETTLED_FIX_SAMPLES, DisagreementWatch, Learned
 from uvm_correction.core.vehicle.sensor_model import (
@@ -275,6 +280,14 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
         "fix noise, see EstimatorConfig.for_sensors)",
         minimum=-1.0,
         maximum=1.0,
+        read_only=True,
+    ),
+    ParameterSpec(
+        "loop_safe_rate_tracker",
+        False,
+        "[bool] true on a vehicle the arm moves (a light ROV, arm_plant's free vehicle): the estimator's "
+        "rate tracker kept within 1/latency of the IMU, else the correction rings through the arm's "
+        "reaction and the late gyro (docs/world.md)",
         read_only=True,
     ),
     ParameterSpec(
@@ -1021,7 +1034,9 @@ def estimator_from_parameters(values: ParameterValues) -> tuple[VehicleEstimator
         sensors = SensorParameters(position_noise=values.float("position_noise"))
     variance = sensors.position_noise**2  # 0: nothing stated, the estimator learns it
     blend = values.float("blend_time")
-    changes = {"blend_time": blend} if blend >= 0.0 else {}
+    changes: dict[str, float] = {"blend_time": blend} if blend >= 0.0 else {}
+    if values.bool("loop_safe_rate_tracker"):
+        changes["angular_jerk_psd"] = loop_safe_angular_jerk_psd(sensors, EstimatorConfig().angular_jerk_psd)
     return VehicleEstimator(EstimatorConfig.for_sensors(sensors, **changes)), variance
 
 

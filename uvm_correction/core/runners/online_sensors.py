@@ -19,9 +19,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uvm_correction.core.rotation import canonical_quaternion, matrix_from_quaternion
-from uvm_correction.core.vehicle.estimator import EstimatorConfig, VehicleEstimator
+from uvm_correction.core.vehicle.estimator import (
+    EstimatorConfig,
+    VehicleEstimator,
+    loop_safe_angular_jerk_psd,
+)
 from uvm_correction.core.vehicle.sensor_model import (
-    EXACT_VARIANCE,
     ImuSample,
     PositionFix,
     SensorModel,
@@ -52,16 +55,6 @@ def quaternion_xyzw(rotation: FloatArray) -> tuple[float, float, float, float]:
         )
     c = canonical_quaternion(q / np.linalg.norm(q))
     return (float(c[0]), float(c[1]), float(c[2]), float(c[3]))
-
-
-def loop_safe_angular_jerk_psd(params: SensorParameters, default: float) -> float:
-    """[rad^2/s^5] the rate tracker's jerk density kept within ``1/latency`` (module text):
-    ``min(default, R dt / tau^4)``; ``default`` when the IMU has no latency."""
-    latency = params.latency if params.gyro_latency is None else params.gyro_latency
-    if latency <= 0.0:
-        return default
-    variance = max(params.rate_noise**2, EXACT_VARIANCE)
-    return min(default, variance / params.gyro_rate / latency**4)
 
 
 @dataclass

@@ -180,6 +180,18 @@ class EstimatorConfig:
         return dataclasses.replace(base, **values)
 
 
+def loop_safe_angular_jerk_psd(params: SensorParameters, default: float) -> float:
+    """[rad^2/s^5] the rate tracker's jerk density kept within ``1/latency``: on a vehicle the
+    arm moves (docs/world.md), a faster tracker closes a loop through the correction, the arm's
+    reaction and the late gyro;
+    ``min(default, R dt / tau^4)``; ``default`` when the IMU has no latency."""
+    latency = params.latency if params.gyro_latency is None else params.gyro_latency
+    if latency <= 0.0:
+        return default
+    variance = max(params.rate_noise**2, EXACT_VARIANCE)
+    return min(default, variance / params.gyro_rate / latency**4)
+
+
 class VehicleState(NamedTuple):
     """The vehicle at one stamp (world frame unless said otherwise), with the filter's std."""
 
