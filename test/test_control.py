@@ -408,37 +408,6 @@ def test_limiter_leads_a_step_within_the_limits_without_overshoot() -> None:
     assert 0.55 < arrival < 0.75
 
 
-def test_a_sampled_reference_passes_its_noise_through_and_is_led_on_a_jump() -> None:
-    # A 100 Hz stream's sample-to-sample noise (here 3 mrad steps, above STEP_FACTOR * VMAX * H)
-    # engaged the continuous limiter at every sample; with the tolerance of one command period at
-    # full speed (VMAX * 10 ms) it passes through, and a jump beyond it is led there as before.
-    tolerance = VMAX * 0.01
-    lim = ReferenceLimiter([-3.0] * 3, [3.0] * 3, [VMAX] * 3, [AMAX] * 3, H, position_tolerance=tolerance)
-    continuous = limiter()
-    rng = np.random.default_rng(3)
-    noise = rng.normal(0.0, 0.003, (100, 3))
-    led = 0
-    for k in range(1000):
-        wanted = Reference.hold(noise[k // 10])  # a staircase of noisy samples
-        out = lim.limit(wanted)
-        continuous.limit(wanted)
-        led += bool(np.any(continuous.engaged))
-        np.testing.assert_array_equal(out.position, wanted.position)
-    assert lim.engagements == 0
-    assert led > 500  # of the 1000 steps the continuous limiter spent leading: measured 990
-    target = np.array([1.0, -0.5, 0.002])
-    led_out = run_limiter(lim, lambda t: Reference.hold(target), 1500)
-    assert lim.engagements == 2  # the two joints that jumped beyond the tolerance
-    positions = np.array([r.position for r in led_out])
-    assert np.max(np.abs(np.diff(positions[:, :2], axis=0))) <= VMAX * H * (1 + 1e-9)
-    np.testing.assert_array_equal(led_out[-1].position, target)
-    assert not np.any(lim.engaged)
-    never = ReferenceLimiter([-3.0], [3.0], [math.inf], [AMAX], H, position_tolerance=math.inf)
-    assert never.limit(Reference.hold([2.0])).position.tolist() == [2.0]
-    with pytest.raises(ValueError, match="position_tolerance"):
-        ReferenceLimiter([-3.0], [3.0], [VMAX], [AMAX], H, position_tolerance=0.0)
-
-
 def test_limiter_catches_a_moving_reference_then_follows_it_exactly() -> None:
     lim = limiter(-10.0, 10.0)
     lim.reset(np.zeros(3))

@@ -180,25 +180,3 @@ def test_gains_follow_each_joints_inertia_from_the_arm_model() -> None:
     servo = JointServo(ServoParameters(bandwidth=20.0), ServoLimits.from_joint_limits(arm.limits), inertia)
     assert servo.kp == pytest.approx(3.0 * 20.0**2 * inertia)
     assert servo.limits.effort.tolist() == [60.0, 60.0, 60.0]
-
-
-def test_a_noisy_stream_is_followed_not_rung() -> None:
-    # 1 mrad of white noise on a 100 Hz stream (what a noisy navigation gives the joint commands):
-    # sample steps of a few mrad, above what the setpoint's continuous limiter let through, led at
-    # the acceleration limit sample by sample: 0.36 rad/s RMS velocity error, 1.7 rad/s and 5.1 N m
-    # peaks. Passed through within one command period's travel at full speed, the noise is
-    # followed as the first-order hold draws it.
-    rng = np.random.default_rng(5)
-    noise = rng.normal(0.0, 0.001, 400)
-    inf = np.full(1, math.inf)
-    limits = ServoLimits(-inf, inf, np.full(1, 2.0), np.full(1, 9.0))
-    servo = JointServo(ServoParameters(command_rate=100.0, bandwidth=30.0), limits, [0.0163])
-
-    def command(t: float) -> np.ndarray:
-        return np.array([0.05 * math.sin(t) + noise[int(t * 100.0 + 1e-9)]])
-
-    t, _, qd, tau = _run(servo, 0.0163, command, 3.0)
-    late = t > 1.0
-    assert np.std(qd[late] - 0.05 * np.cos(t[late])) < 0.2  # measured 0.081 rad/s
-    assert np.abs(qd[late]).max() < 0.8  # measured 0.30 rad/s
-    assert np.abs(tau).max() < 2.5  # measured 0.98 N m

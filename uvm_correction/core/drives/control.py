@@ -470,14 +470,6 @@ class ReferenceLimiter:
     ``min(acceleration * period, velocity) * period`` and ``acceleration *
     period`` of the reference. Positions are clipped to ``[lower, upper]``. Infinite limits
     never engage; the output is always finite for a finite input.
-
-    ``position_tolerance`` (per joint, optional) replaces both position thresholds for a reference
-    that is sampled, not continuous (a servo's command stream): a step up to it passes through,
-    a larger one engages, and the output disengages within it again once its velocity is
-    the reference's (within ``acceleration * period``; the hand-over then leaves the loop a
-    step it follows without overshoot: a 0.1 rad step at 1 rad/s overshoots 0.17 mrad, as with
-    the continuous thresholds). Without it, the reference's noise (a few mrad a sample) engages the
-    lead at every sample, which then chatters at the acceleration limit.
     """
 
     STEP_FACTOR = 1.5
@@ -491,8 +483,6 @@ class ReferenceLimiter:
         velocity: ArrayLike,
         acceleration: ArrayLike,
         period: float,
-        *,
-        position_tolerance: ArrayLike | None = None,
     ) -> None:
         arrays = [np.array(v, dtype=float).reshape(-1) for v in (lower, upper, velocity, acceleration)]
         if len({a.shape for a in arrays}) != 1:
@@ -507,33 +497,20 @@ class ReferenceLimiter:
         self.period = float(period)
         self.brake = self.BRAKE_FRACTION * self.acceleration
         h = self.period
-        sampled = position_tolerance is not None
-        tolerance = (
-            np.broadcast_to(np.array(position_tolerance, dtype=float), self.lower.shape)
-            if sampled
-            else np.zeros_like(self.lower)
-        )
-        if sampled and not (not np.isnan(tolerance).any() and np.all(tolerance > 0.0)):
-            raise ValueError(
-                f"position_tolerance must be > 0 (inf: never engages), got {position_tolerance!r}"
-            )
         self._bounds = [
             _JointBounds(
                 lower=lo,
                 upper=hi,
                 velocity=v,
                 acceleration=a,
-                position_step=tol if sampled else self.STEP_FACTOR * v * h,
+                position_step=self.STEP_FACTOR * v * h,
                 velocity_step=self.VELOCITY_STEP_FACTOR * a * h,
                 velocity_change=a * h,
                 brake2=2.0 * b,
-                reach=tol if sampled else min(a * h, v) * h,
+                reach=min(a * h, v) * h,
             )
-            for lo, hi, v, a, b, tol in zip(
-                *(
-                    x.tolist()
-                    for x in (self.lower, self.upper, self.velocity, self.acceleration, self.brake, tolerance)
-                ),
+            for lo, hi, v, a, b in zip(
+                *(x.tolist() for x in (self.lower, self.upper, self.velocity, self.acceleration, self.brake)),
                 strict=True,
             )
         ]

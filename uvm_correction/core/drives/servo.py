@@ -20,11 +20,9 @@ Setpoint
     followed without the half-period lag of the staircase, as a firmware's setpoint generator
     does with a stream of positions. The setpoint follows its target through a
     :class:`~uvm_correction.core.drives.control.ReferenceLimiter`: unchanged while the target
-    moves within what the joint covers in one command period at its speed limit, else (a jump)
-    led there within the speed limit and an acceleration limit of :data:`ACCELERATION_SHARE` of
-    its torque over its inertia, and always within the position limits. A stream's noise (a few
-    mrad a sample) must pass through: led at the acceleration limit sample by sample, 1 mrad of
-    noise rang the arm at 0.4 rad/s RMS (the lead chattering between its bounds). In ``mode="velocity"`` the
+    moves as the joint can, else led there within the joint's speed limit and an acceleration
+    limit of :data:`ACCELERATION_SHARE` of its torque over its inertia, and always within the
+    position limits. In ``mode="velocity"`` the
     command is a joint velocity (clipped to the speed limit) that the setpoint integrates.
 
 Control law (per joint, on the physics' own step)
@@ -211,15 +209,8 @@ class JointServo:
         self.acceleration_limit: FloatArray = ACCELERATION_SHARE * limits.effort / j
         """[rad/s^2] the setpoint's acceleration limit: :data:`ACCELERATION_SHARE` of the torque limit."""
         self._vmax = limits.velocity
-        # A sample jump the joint could not make in one command period at full speed is led there;
-        # anything smaller (the stream's own motion and noise) passes through to the loop.
         self._limiter = ReferenceLimiter(
-            limits.lower,
-            limits.upper,
-            limits.velocity,
-            self.acceleration_limit,
-            self.timestep,
-            position_tolerance=limits.velocity * params.command_period,
+            limits.lower, limits.upper, limits.velocity, self.acceleration_limit, self.timestep
         )
         self._zeros = np.zeros(self.joints)
         self._zeros.setflags(write=False)
