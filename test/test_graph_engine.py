@@ -6,23 +6,24 @@ nav_gyro_sim's motion law, the paper's drive. ``config/bluerov2_heavy_alpha5_sea
 free BlueROV2-Heavy-class vehicle in the shipped sea, the Alpha-5-class arm on its firmware servo
 at 100 Hz, nav_gyro_sim sampling the plant's truth. Each is run corrected and uncorrected; eps is
 the report's (``report.load_run``: the arm from the bag's joint_states, the truth, the scenario's
-path) over the program's [0, duration] s. One pair of runs serves every assertion of its case.
+path) over the program's [0, duration] s. One pair of runs serves every assertion of its case; the
+free vehicle with the ``dvl_ins`` sensors is run corrected only (its target is eps_rms).
 
 Load: the plant steps the engine at 1 kHz in Python (``bench/bench_plant_step.py``: 0.27 ms of CPU a
 step with the paper drive's CS on the engine, 0.26 ms on the free vehicle with the servo; the builtin
 plant's 0.12 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.51 to 1.76
-times the builtin plant's CPU at a load average of 3.4 to 4.8 on the 2 cores; far beyond that it
-falls behind its clock, and these runs miss their targets on the machine, not on the physics.
+times the builtin plant's CPU at a load average of 3.4 to 4.8 on the 2 cores.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import NamedTuple
 
 import pytest
 from conftest import eps_row, run_graph
+
+from uvm_correction.reporting.accuracy_table import AccuracyRow
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 10.0
@@ -48,27 +49,26 @@ CASES = {
     # at nice 0; 297 mm at 9.0 beside another graph at nice -10. Held within about 3x of the quiet run.
     "paper_engine": Case("paper_engine_graph.yaml", "paper_engine_scenario.yaml", 0.13e-3, 900.0),
     # The issue's targets: 1 mm and 30x (offline on the same world: 0.011 mm, 50 mm uncorrected).
+    # Through the graph, the servo fed the stamped stream at its ticks and the cmt's rate tracker
+    # bounded (docs/world.md): 0.028, 0.131, 0.448 mm corrected at a load average of 1 to 2, 0.385 mm
+    # beside a CPU-bound process (load 4.4); uncorrected 48.3-50.0 mm; 112x to 1806x. Before, feeding
+    # the servo the newest command lagged it by the stamps' phase to its ticks (0.47-3.2 mm, 16-107x).
     "bluerov2_heavy_alpha5_sea": Case(
-        "bluerov2_heavy_alpha5_sea_graph.yaml", "bluerov2_heavy_alpha5_sea_scenario.yaml", 1e-3, 30.0
+        "bluerov2_heavy_alpha5_sea_graph.yaml", "bluerov2_heavy_alpha5_sea_scenario.yaml", 1e-3, 40.0
     ),
 }
-NOT_REAL_TIME = {
-    "bluerov2_heavy_alpha5_sea": (
-        "the free world's step, the sea and the servo (0.28 ms of CPU a 1 ms step in process, no one "
-        "term dominant) on top of the node's ROS work: at a load average of 4.3 to 5.5 on the 2 cores the "
-        "run went to the end with stalls behind the clock: corrected eps_max 74.9 mm (median 0.205 mm), "
-        "uncorrected 41.9 mm; at 2.4 to 2.6: 2.07 mm (median 0.40 mm), 50.0 mm, 24x against the targets' "
-        "1 mm and 30x (offline 0.011 mm); earlier at 7, 80 % of real time and fps never started"
-    )
-}
-"""Cases measured not to keep real time on this project's 2-core machine: run only where
-:data:`REAL_TIME_ENV` says the machine keeps the free world's 1 kHz plant in real time (each such
-run costs about 80 s of the suite and measures the machine there, not the physics)."""
-REAL_TIME_ENV = "UVM_ENGINE_REAL_TIME"
+DVL_INS_RMS = 3e-3
+"""[m] the issue's bound on the corrected eps_rms of the free vehicle with the ``dvl_ins`` sensors
+through the graph: measured 1.955, 2.007, 2.008 mm (eps_max 3.85-3.93 mm; offline 2.07 mm RMS)."""
+DVL_INS_MAX = 10e-3
+"""[m] eps_max is not the issue's target with these sensors: bounded near the measured 3.9 mm so that
+a loop that rings (the arm at its speed limit, 30-50 mm) fails."""
 
 
-def _run(install_prefix: Path, directory: Path, case: Case, corrected: bool) -> float:
-    """eps_max [m] of one recorded run of ``case`` (printed with its RMS)."""
+def _run(
+    install_prefix: Path, directory: Path, case: Case, corrected: bool, sensors: str = ""
+) -> AccuracyRow:
+    """The accuracy row of one recorded run of ``case`` (printed)."""
     directory.mkdir()
     params = ROOT / "config" / case.params
     result = run_graph(
@@ -80,33 +80,26 @@ def _run(install_prefix: Path, directory: Path, case: Case, corrected: bool) -> 
         duration=DURATION,
         log_dir=directory / "logs",
         timeout=300.0,
+        sensors=sensors,
     )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    label = f"{case.params} {'corrected' if corrected else 'uncorrected'}"
+    label = f"{case.params} {sensors or 'perfect'} {'corrected' if corrected else 'uncorrected'}"
     row = eps_row(directory, label, params, DURATION, ROOT / "config" / case.scenario)
     assert row.point.samples > 0.8 * DURATION * 100, row  # the plant publishes at 100 Hz
-    return float(row.point.maximum)
+    return row
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(
-            name,
-            marks=pytest.mark.skipif(
-                os.environ.get(REAL_TIME_ENV) != "1",
-                reason=f"{REAL_TIME_ENV}=1 runs it where the plant keeps real time: {NOT_REAL_TIME[name]}",
-            ),
-        )
-        if name in NOT_REAL_TIME
-        else name
-        for name in CASES
-    ],
-)
+@pytest.mark.parametrize("name", list(CASES))
 def test_the_graph_on_the_engine(install_prefix: Path, tmp_path: Path, name: str) -> None:
     case = CASES[name]
-    corrected = _run(install_prefix, tmp_path / "corrected", case, corrected=True)
-    uncorrected = _run(install_prefix, tmp_path / "uncorrected", case, corrected=False)
+    corrected = _run(install_prefix, tmp_path / "corrected", case, corrected=True).point.maximum
+    uncorrected = _run(install_prefix, tmp_path / "uncorrected", case, corrected=False).point.maximum
     print(f"{name}: ratio {uncorrected / corrected:.0f}x")
     assert corrected <= case.corrected_max, f"corrected eps_max {corrected * 1e3:.4f} mm"
     assert uncorrected / corrected >= case.ratio, f"ratio {uncorrected / corrected:.0f}x"
+
+
+def test_the_free_vehicle_with_dvl_ins_navigation(install_prefix: Path, tmp_path: Path) -> None:
+    row = _run(install_prefix, tmp_path / "corrected", CASES["bluerov2_heavy_alpha5_sea"], True, "dvl_ins")
+    assert row.point.rms <= DVL_INS_RMS, f"corrected eps_rms {row.point.rms * 1e3:.3f} mm"
+    assert row.point.maximum <= DVL_INS_MAX, f"corrected eps_max {row.point.maximum * 1e3:.3f} mm"
