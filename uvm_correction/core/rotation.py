@@ -145,22 +145,29 @@ def slerp(q0: ArrayLike, q1: ArrayLike, fraction: float) -> FloatArray:
     """Shortest-arc spherical interpolation of (x, y, z, w) quaternions, ``w >= 0`` result.
 
     ``fraction`` 0 gives q0, 1 gives q1 (as rotations); values outside [0, 1]
-    extrapolate along the same great circle.
+    extrapolate along the same great circle. On four floats, not numpy: the plant calls it at
+    every 1 ms step, where numpy's per-call overhead was most of its cost.
     """
-    a = np.asarray(q0, dtype=float)
-    b = np.asarray(q1, dtype=float)
-    a = a / np.linalg.norm(a)
-    b = b / np.linalg.norm(b)
-    dot = float(np.dot(a, b))
+    ax, ay, az, aw = np.asarray(q0, dtype=float).reshape(4).tolist()
+    bx, by, bz, bw = np.asarray(q1, dtype=float).reshape(4).tolist()
+    na = math.sqrt(ax * ax + ay * ay + az * az + aw * aw)
+    nb = math.sqrt(bx * bx + by * by + bz * bz + bw * bw)
+    ax, ay, az, aw = ax / na, ay / na, az / na, aw / na
+    bx, by, bz, bw = bx / nb, by / nb, bz / nb, bw / nb
+    dot = ax * bx + ay * by + az * bz + aw * bw
     if dot < 0.0:
-        b, dot = -b, -dot
+        bx, by, bz, bw, dot = -bx, -by, -bz, -bw, -dot
     if dot > _NLERP_DOT:
-        q = a + fraction * (b - a)
+        ka, kb = 1.0 - fraction, fraction
     else:
         theta = math.acos(min(1.0, dot))
         s = math.sin(theta)
-        q = (math.sin((1.0 - fraction) * theta) / s) * a + (math.sin(fraction * theta) / s) * b
-    return canonical_quaternion(q / np.linalg.norm(q))
+        ka, kb = math.sin((1.0 - fraction) * theta) / s, math.sin(fraction * theta) / s
+    x, y, z, w = ka * ax + kb * bx, ka * ay + kb * by, ka * az + kb * bz, ka * aw + kb * bw
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        n = -n
+    return np.array([x / n, y / n, z / n, w / n])
 
 
 def quaternion_from_rotation_vector(rotation_vector: ArrayLike) -> FloatArray:

@@ -102,6 +102,9 @@ class MujocoWorld:
         self._base_rotation = np.zeros(9)
         self._base_unit = np.eye(6, self.model.nv)  # the free joint's unit forces, solved each step
         self._base_columns = np.zeros((6, self.model.nv))
+        self._base_block = np.zeros((6, 6))  # S, then its Cholesky factor (mju_cholFactor in place)
+        self._base_force = np.zeros(6)
+        self._free_acceleration = np.zeros(self.model.nv)
         self._rate = 1.0 / config.timestep
         self._views = _Views(self.model, self.data, self._vehicle)
         self._acceleration_world = np.zeros(3)
@@ -330,10 +333,15 @@ class MujocoWorld:
         _, _, _, _, a, dw = self._prescribed
         model, data = self.model, self.data
         force = data.qfrc_passive - data.qfrc_bias + data.qfrc_applied
-        free_acc = np.zeros(model.nv)
+        free_acc = self._free_acceleration
         mujoco.mj_solveM(model, data, free_acc.reshape(1, -1), force.reshape(1, -1))
         columns = self._base_columns
         mujoco.mj_solveM(model, data, columns, self._base_unit)
-        block = columns[:, BASE]
-        wanted = np.concatenate([a, dw])
-        data.qfrc_applied[BASE] = np.linalg.solve(block, wanted - free_acc[BASE])
+        # S is a block of M^-1, symmetric positive definite: MuJoCo's own small Cholesky solve
+        # (a numpy solve's call overhead was a tenth of the prescribed step).
+        block = self._base_block
+        block[:] = columns[:, BASE]
+        mujoco.mju_cholFactor(block, 0.0)
+        wanted = np.concatenate([a, dw]) - free_acc[BASE]
+        mujoco.mju_cholSolve(self._base_force, block, wanted)
+        data.qfrc_applied[BASE] = self._base_force
