@@ -41,7 +41,7 @@ class Case(NamedTuple):
 
 CASES = {
     # The issue's graph target is 0.5 mm and 200x. arm_plant's paper drive on the engine has the
-    # offline runner's CS (the links' load fed forward, the integral; offline 0.0363 mm, 3174x).
+    # offline runner's CS (the links' load fed forward, the integral; offline 0.0370 mm, 3119x).
     # Through the graph: 0.041 mm corrected (RMS 0.019), 115.3 mm uncorrected, 2787x at a load average
     # of 2.4 to 2.6; 0.042 mm, 115.3 mm, 2747x at 2.9; 0.044 mm, 112.2 mm, 2528x at 4.9 to 6.8; 0.071 mm,
     # 115.3 mm, 1614x at 6.7 to 4.9. With the paper's PD CS it was 1.118 mm, 104x. A starved graph

@@ -47,18 +47,18 @@ def test_no_load_and_no_integral_is_the_papers_cs_itself() -> None:
 def test_the_load_is_recomputed_every_update_period_and_held_between() -> None:
     controller = _controller("drag", True)
     assert isinstance(controller, LoadFeedforward)
-    assert controller.integral and controller.update_every == round(LOAD_UPDATE_PERIOD / PERIOD) == 5
+    assert controller.integral and controller.update_every == round(LOAD_UPDATE_PERIOD / PERIOD) == 10
     q = np.array([0.1, 1.9, -2.2])
     torques = []
-    for k in range(11):
+    for k in range(21):
         t = k * PERIOD
         reference = Reference(q + 0.3 * t, np.full(3, 0.3), np.full(3, 2.0 * t + 1.0))
         u = controller.voltage(reference, reference.position, reference.velocity)
         assert np.all(np.isfinite(u))
         torques.append(controller.load_torque.copy())
-    changes = [k for k in range(1, 11) if not np.array_equal(torques[k], torques[k - 1])]
-    assert changes == [5, 10]  # recomputed at ticks 0, 5, 10 only
-    assert np.abs(torques[5] - torques[0]).max() > 0.0
+    changes = [k for k in range(1, 21) if not np.array_equal(torques[k], torques[k - 1])]
+    assert changes == [10, 20]  # recomputed at ticks 0, 10, 20 only
+    assert np.abs(torques[10] - torques[0]).max() > 0.0
 
 
 def test_an_update_below_one_tick_is_refused() -> None:

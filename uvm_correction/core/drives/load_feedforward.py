@@ -50,11 +50,12 @@ from uvm_correction.core.drives.engine_plant import PaperMotorDrive
 
 FloatArray = NDArray[np.float64]
 
-LOAD_UPDATE_PERIOD = 5e-3
+LOAD_UPDATE_PERIOD = 10e-3
 """[s] the load torque is recomputed at this period (on the reference of that tick) and held between:
-the load moves at the vehicle's and the path's frequencies (1 to 2.5 rad/s), so 200 Hz loses nothing
-(paper_engine_scenario.yaml offline: 0.0363 mm against 0.0365 mm at every 1 ms tick) and the model's
-inverse dynamics (0.2 ms with the drag, more than the rest of a 1 kHz plant step) costs a fifth.
+the load moves at the vehicle's and the path's frequencies (1 to 2.5 rad/s), so 100 Hz loses next to
+nothing (paper_engine_scenario.yaml offline: 0.0370 mm; 0.0363 mm at 5 ms, 0.0365 mm at every 1 ms
+tick) and the model's inverse dynamics (0.2 ms with the drag, as much as the rest of a 1 kHz plant
+step) costs a tenth.
 The same in the offline runner and in ``arm_plant``."""
 
 LOAD_MODELS = ("none", "rigid", "drag", "water")
