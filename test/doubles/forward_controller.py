@@ -8,9 +8,11 @@ at most its velocity limit, and integrates a velocity command within the same li
 ``servo`` (``--servo``) the command goes instead to the arm's firmware servo
 (:class:`doubles.common.ServoJoints`, position or velocity mode as the interface), which takes
 the newest at the 100 Hz update, within the joints' velocity limit. Not the default: the
-integration example's figures are the lag model's; through the servo it measured eps_max 5.4
-and 5.9 mm, median 1.18 and 1.58 mm on a machine at load average 5 to 7 (the asynchronous
-100 Hz commands alias in the servo's 100 Hz samples). Run it alone::
+integration example's figures are the lag model's. Through the servo (a quiet machine) it
+measured eps_max 4.44 mm, median 2.40 mm with the example's ``command_lead`` (0.012 s, the lag
+model's delay); the servo has none of that lag: 2.31 / 0.89 mm at 0.004 s, 4.37 / 0.75 mm at 0;
+the maximum is the asynchronous 100 Hz commands aliasing in the servo's 100 Hz samples (5.4 and
+5.9 mm at a load average of 5 to 7). Run it alone::
 
     python test/doubles/forward_controller.py --name forward_position_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a

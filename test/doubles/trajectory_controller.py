@@ -9,10 +9,11 @@ they are, linearly, to each point, reaching it at its ``time_from_start``, and s
 at the last point (no command time-out): the joints are set on the trajectory. With ``servo``
 True, the trajectory's position at each 100 Hz update is instead the command of the arm's
 firmware servo (:class:`doubles.common.ServoJoints`), which moves the joints; not the
-default: through it the mavros/JTC integration example measured 25 mm eps_max (median 2.9 mm)
-on a machine at load average 5 to 7, against 0.9 to 1.3 mm with the joints on the trajectory
-(the 100 Hz samples of a trajectory restarted at every command alias in the servo's
-first-order hold). Run it alone::
+default: through it the mavros/JTC integration example measured (a quiet machine) eps_max
+3.10 mm, median 2.19 mm with the example's ``command_lead`` (0.027 s), 1.62 / 0.90 mm at 0.020 s,
+1.85 / 1.05 mm at 0.012 s, and once 10.8 mm (median 1.04 mm) at 0.018 s; 25 mm (median 2.9 mm) at
+a load average of 5 to 7; against 0.9 to 1.3 mm with the joints on the trajectory (the 100 Hz
+samples of a trajectory restarted at every command alias in the servo's first-order hold). Run it alone::
 
     python test/doubles/trajectory_controller.py --name joint_trajectory_controller \\
         --joints alpha_axis_e alpha_axis_d alpha_axis_c alpha_axis_b --jaw alpha_axis_a
