@@ -9,10 +9,9 @@ the report's (``report.load_run``: the arm from the bag's joint_states, the trut
 path) over the program's [0, duration] s. One pair of runs serves every assertion of its case; the
 free vehicle with the ``dvl_ins`` sensors is run corrected only (its target is eps_rms).
 
-Load: the plant steps the engine at 1 kHz in Python (``bench/bench_plant_step.py``: 0.27 ms of CPU a
-step with the paper drive's CS on the engine, 0.26 ms on the free vehicle with the servo; the builtin
-plant's 0.12 ms): ``bench/bench_engine_plant.py`` measured it keeping its 100 Hz at 1.51 to 1.76
-times the builtin plant's CPU at a load average of 3.4 to 4.8 on the 2 cores.
+Load: the plant steps the engine at 1 kHz in Python (``bench/bench_plant_step.py``: 0.19 ms of CPU a
+step with the paper drive's CS on the engine; the builtin plant's 0.10 ms): ``bench/bench_engine_plant.py``
+measured it keeping its 100 Hz at 1.23 to 1.57 times the builtin plant's CPU.
 """
 
 from __future__ import annotations
