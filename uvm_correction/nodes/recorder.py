@@ -238,6 +238,8 @@ class Recorder(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("recorder", **node_kwargs)
+        self.open_files = True
+        """The bag is open until destroy_node has closed it: the runtime never ends the process then."""
         self.exit_code = 0
         self._writer: BagWriter | None = None
         p = declare_parameters(self, PARAMETERS)
@@ -460,6 +462,7 @@ class Recorder(Node):
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml written), then destroy the node."""
         self.close_bag()
+        self.open_files = False  # the process may now end even if rclpy's teardown hangs (runtime)
         super().destroy_node()
 
 

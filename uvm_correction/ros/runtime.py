@@ -23,6 +23,12 @@ it the same way (the events executor's own ``spin()`` is never used).
 SIGUSR1 writes every thread's Python stack to stderr (:mod:`faulthandler`) and the process
 goes on: ``graph_run`` sends it to a node that has not exited some seconds after SIGINT, before
 killing it, so that the node's log says where its shutdown hangs.
+
+A teardown stuck in rclpy or DDS (``destroy_node`` waiting on its handle, seen once in the demo
+beside a CPU-bound process; a known class of rclpy teardown hangs) ends the process after
+:data:`TEARDOWN_EXIT_AFTER` s with its stacks and a line naming the step on stderr, and the exit
+code it would have had: the node's work is done by then. Not while a node still has files open
+(``open_files`` true: the recorder until its bag is closed), which only ever waits.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import os
 import signal
 import sys
 import threading
+import traceback
 from collections.abc import Callable, Sequence
 from typing import NoReturn, Protocol
 
@@ -57,6 +64,9 @@ SPIN_PERIOD = 0.05
 TEARDOWN_REPORT_AFTER = 5.0
 """[s] a teardown still running this long after the stop says on stderr which step it is in
 (launchers kill a node that has not exited some seconds after SIGINT; the log then says where)."""
+TEARDOWN_EXIT_AFTER = 7.0
+"""[s] a teardown stuck this long ends the process (module text): below ``graph_run``'s 10 s before it
+asks for stacks and kills."""
 EXECUTOR_ENV = "UVM_EXECUTOR"
 """Environment variable choosing the executor when the caller does not."""
 EXECUTORS = ("single", "multi", "events")
@@ -138,9 +148,9 @@ def run_nodes(
     if hasattr(signal, "SIGUSR1"):
         faulthandler.register(signal.SIGUSR1, all_threads=True)
     stop = threading.Event()
-    teardown = _Teardown()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[Node] = []
+    teardown = _Teardown(nodes)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = EXIT_OK
     try:
         try:
@@ -192,11 +202,23 @@ def run_nodes(
 
 
 class _Teardown:
-    """Says on stderr which step a teardown is in when it has run :data:`TEARDOWN_REPORT_AFTER` s
-    (a thread that only reports: it never ends the process, which may still be closing a bag)."""
+    """Says on stderr which step a teardown is in when it has run :data:`TEARDOWN_REPORT_AFTER` s, and
+    ends a process whose teardown is stuck for :data:`TEARDOWN_EXIT_AFTER` s unless one of ``nodes``
+    still has files open (module text)."""
 
-    def __init__(self) -> None:
+    def __init__(
+        self,
+        nodes: Sequence[Node],
+        *,
+        report_after: float = TEARDOWN_REPORT_AFTER,
+        exit_after: float = TEARDOWN_EXIT_AFTER,
+        end: Callable[[int], object] = os._exit,
+    ) -> None:
         self.step = "the start of the teardown"
+        self._nodes = nodes
+        self._report_after = report_after
+        self._exit_after = exit_after
+        self._end = end
         self._finished = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -208,13 +230,36 @@ class _Teardown:
     def done(self) -> None:
         self._finished.set()
 
+    def join(self, timeout: float) -> None:
+        if self._thread is not None:
+            self._thread.join(timeout)
+
     def _watch(self) -> None:
-        if not self._finished.wait(TEARDOWN_REPORT_AFTER):
+        if self._finished.wait(self._report_after):
+            return
+        print(
+            f"shutdown: still in {self.step} {self._report_after:g} s after the stop",
+            file=sys.stderr,
+            flush=True,
+        )
+        while not self._finished.wait(max(0.0, self._exit_after - self._report_after)):
+            if any(getattr(node, "open_files", False) for node in self._nodes):
+                continue  # a bag being closed: wait for it, however long
+            code = max((int(getattr(node, "exit_code", EXIT_OK)) for node in self._nodes), default=EXIT_OK)
             print(
-                f"shutdown: still in {self.step} {TEARDOWN_REPORT_AFTER:g} s after the stop",
+                f"shutdown: stuck in {self.step} for {self._exit_after:g} s (an rclpy/DDS teardown hang; "
+                f"the node's work is done): exiting with code {code}, stacks below",
                 file=sys.stderr,
                 flush=True,
             )
+            for ident, frame in sys._current_frames().items():
+                print(
+                    f"Thread {ident:#x}:\n{''.join(traceback.format_stack(frame))}",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            self._end(code)
+            return
 
 
 class EndingNode(Protocol):
