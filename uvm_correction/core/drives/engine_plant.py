@@ -179,13 +179,9 @@ class EngineArmPlant(ArmPlant):
         ``now`` has reached enter the estimator (the newest is kept as well), and the hold state;
         the fit is evaluated only where the servo samples (module text), not at every step."""
         due = now - self.command_delay
-        while self._queue and self._queue[0][0] <= due:
-            stamp, q = self._queue.popleft()
-            if self._held is not None and stamp > self._applied_stamp + self.max_age:
-                self.estimator.reset()  # a new stream: do not fit it together with the old one
-            self.estimator.add(stamp, q)
-            self._newest_command = q
-            self._applied_stamp = stamp
+        newest = self._take_queued(due)
+        if newest is not None:
+            self._newest_command = newest
         if math.isfinite(self._applied_stamp) and due <= self._applied_stamp + self.command_timeout:
             self._held = None
             self.hold_reason = HoldReason.NONE

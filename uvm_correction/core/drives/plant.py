@@ -513,14 +513,20 @@ class ArmPlant:
         assert self._q is not None
         return self._q.copy()
 
-    def _current_reference(self, now: float) -> Reference:
-        due = now - self.command_delay
+    def _take_queued(self, due: float) -> FloatArray | None:
+        """The queued commands stamped up to ``due`` into the estimator; the newest of them (None: none)."""
+        newest = None
         while self._queue and self._queue[0][0] <= due:
-            stamp, q = self._queue.popleft()
+            stamp, newest = self._queue.popleft()
             if self._held is not None and stamp > self._applied_stamp + self.max_age:
                 self.estimator.reset()  # a new stream: do not fit it together with the old one
-            self.estimator.add(stamp, q)
+            self.estimator.add(stamp, newest)
             self._applied_stamp = stamp
+        return newest
+
+    def _current_reference(self, now: float) -> Reference:
+        due = now - self.command_delay
+        self._take_queued(due)
         fresh = len(self.estimator) > 0 and due <= self._applied_stamp + self.command_timeout
         if fresh:
             self._held = None

@@ -277,24 +277,20 @@ class MujocoWorld:
             tau = _vector("joint_torque", joint_torque, self.dof)  # raises, naming the input
         data = self.data
         qpos, qvel = self._views.qpos, self._views.qvel
+        position = qpos[0:3].copy()
         v_world = qvel[0:3].copy()
+        water, water_acceleration = self.sea.water_motion(position, data.time)
+        self.water_velocity = water
+        self._views.wind[:] = water
         applied = self._views.qfrc_applied
         applied[:] = 0.0
         applied[self._dof] = tau
         if self.free:
-            position = qpos[0:3].copy()
             mujoco.mju_quat2Mat(self._rotation_flat, qpos[3:7])
             rotation = self._rotation_flat.reshape(3, 3).copy()
-            water, water_acceleration = self.sea.water_motion(position, data.time)
-            self.water_velocity = water
-            self._views.wind[:] = water
             self._vehicle_wrench(position, rotation, v_world, water, water_acceleration)
             mujoco.mj_step(self.model, data)
-        else:
-            # Only the water's velocity (MuJoCo's wind on the links): no vehicle wrench to compute.
-            water, _ = self.sea.water_motion(qpos[0:3].copy(), data.time)
-            self.water_velocity = water
-            self._views.wind[:] = water
+        else:  # the vehicle's wrench is not needed: the base's acceleration is prescribed
             self._views.xfrc_vehicle[:] = 0.0
             self._place_vehicle()
             mujoco.mj_step1(self.model, data)
